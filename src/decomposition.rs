@@ -1,0 +1,129 @@
+//! The adaptive cell decomposition (Paper B II-C to II-E): the planar subdivision of the map
+//! by its lines, the dual adjacency graph, face and edge statistics, cogency of edges,
+//! connectivity of links and the template labels of the occupancy-only baseline.
+
+mod abstraction;
+mod arrangement;
+mod stats;
+
+pub use abstraction::{
+    cogency, corridor_chains, effective_occupancy, match_templates, AbstractionParams, Place,
+};
+pub use arrangement::{build as build_subdivision, polygon_area, Carrier, Edge, Face, Subdivision};
+pub use stats::{edge_stats, face_raster, face_spans, face_stats, EdgeStats, FaceStats, Span};
+
+use crate::grid::{MapFrame, OccupancyGrid};
+use crate::structure::Line;
+use serde::{Deserialize, Serialize};
+
+/// The adjacency graph A = (N, L): node i is face i, each link carries its edge's index.
+pub type AdjacencyGraph = petgraph::graph::UnGraph<usize, usize>;
+
+/// Parameters of the decomposition stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct DecompositionParams {
+    pub abstraction: AbstractionParams,
+}
+
+/// The decomposition of a map and everything measured on it.
+#[derive(Debug, Clone)]
+pub struct Decomposition {
+    pub frame: MapFrame,
+    /// The lines the subdivision was built from (grid frame).
+    pub lines: Vec<Line>,
+    pub subdivision: Subdivision,
+    pub spans: Vec<Vec<Span>>,
+    pub face_stats: Vec<FaceStats>,
+    pub edge_stats: Vec<EdgeStats>,
+    pub graph: AdjacencyGraph,
+    /// D(e): the link of each edge, `None` on the map's boundary.
+    pub edge_link: Vec<Option<usize>>,
+    /// D(l): the edge of each link.
+    pub link_edge: Vec<usize>,
+    /// C(e) for every edge.
+    pub cogent: Vec<bool>,
+    /// C(l) = ¬C(D(l)) for every link.
+    pub connected: Vec<bool>,
+    /// Open space (low occupancy) per face.
+    pub open: Vec<bool>,
+    /// Template labels per face.
+    pub places: Vec<Place>,
+    /// Corridor chains (faces).
+    pub corridors: Vec<Vec<usize>>,
+}
+
+/// Decomposes a grid by a set of lines: subdivision, adjacency graph, statistics, cogency,
+/// connectivity and templates.
+///
+/// Complexity O(L² + V log V) for the arrangement and O(W·H) for the statistics.
+pub fn decompose(grid: &OccupancyGrid, lines: &[Line], p: &DecompositionParams) -> Decomposition {
+    let (w, h) = (grid.width(), grid.height());
+    let subdivision = build_subdivision(lines, w as f64, h as f64);
+    let spans = face_spans(&subdivision, h, w);
+    let face_stats = face_stats(&subdivision, &spans, grid);
+    let edge_stats = edge_stats(&subdivision, grid, p.abstraction.unknown_as);
+
+    let mut graph = AdjacencyGraph::with_capacity(subdivision.faces.len(), subdivision.edges.len());
+    for f in 0..subdivision.faces.len() {
+        graph.add_node(f);
+    }
+    let mut edge_link = vec![None; subdivision.edges.len()];
+    let mut link_edge = Vec::new();
+    for (e, edge) in subdivision.edges.iter().enumerate() {
+        if let [Some(a), Some(b)] = edge.faces {
+            edge_link[e] = Some(link_edge.len());
+            link_edge.push(e);
+            graph.add_edge(petgraph::graph::NodeIndex::new(a), petgraph::graph::NodeIndex::new(b), e);
+        }
+    }
+    let cogent: Vec<bool> = subdivision
+        .edges
+        .iter()
+        .zip(&edge_stats)
+        .map(|(e, st)| cogency(&e.faces, &face_stats, st, &p.abstraction))
+        .collect();
+    let connected: Vec<bool> = link_edge.iter().map(|&e| !cogent[e]).collect();
+    let open: Vec<bool> = face_stats
+        .iter()
+        .map(|f| f.pixels > 0 && effective_occupancy(f, p.abstraction.unknown_as) <= p.abstraction.open_max_occupancy)
+        .collect();
+    let places = match_templates(&graph, &connected, &open);
+    let corridors = corridor_chains(&graph, &connected, &places);
+    Decomposition {
+        frame: *grid.frame(),
+        lines: subdivision.used_lines.iter().map(|&i| lines[i]).collect(),
+        subdivision,
+        spans,
+        face_stats,
+        edge_stats,
+        graph,
+        edge_link,
+        link_edge,
+        cogent,
+        connected,
+        open,
+        places,
+        corridors,
+    }
+}
+
+impl Decomposition {
+    /// N(n): the faces linked to face `f` by a connected link.
+    pub fn connected_neighbours(&self, f: usize) -> Vec<usize> {
+        use petgraph::visit::EdgeRef;
+        let mut v: Vec<usize> = self
+            .graph
+            .edges(petgraph::graph::NodeIndex::new(f))
+            .filter(|e| self.connected[e.id().index()])
+            .map(|e| if e.source().index() == f { e.target().index() } else { e.source().index() })
+            .collect();
+        v.sort_unstable();
+        v
+    }
+
+    /// The face of every pixel (row-major), `u32::MAX` where none.
+    pub fn face_raster(&self) -> Vec<u32> {
+        face_raster(&self.spans, self.frame.height, self.frame.width)
+    }
+}

@@ -1,0 +1,283 @@
+//! The arrangement of lines clipped to the map's rectangle as a planar subdivision
+//! (vertices, edges, faces, with half-edge traversal), after Kloetzer and Ghita's polygonal
+//! decomposition as used in Paper B II-C.
+//!
+//! Every line is a chord of the rectangle, so the subdivision is connected and every bounded
+//! face is a convex polygon. Intersections are computed in floating point and merged when
+//! they fall within [`MERGE_EPS`] of each other along a carrier, through a union–find, so
+//! three or more lines through one point give one vertex. Lines parallel to each other never
+//! intersect (same orientation gives bit-identical directions).
+
+use crate::structure::Line;
+use serde::Serialize;
+
+/// Intersections closer than this along a carrier (pixels) are one vertex.
+pub const MERGE_EPS: f64 = 1e-6;
+
+/// Where an edge lies: on a detected line, or on a side of the map's rectangle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase", tag = "kind", content = "index")]
+pub enum Carrier {
+    Line(usize),
+    /// 0 bottom, 1 right, 2 top, 3 left.
+    Boundary(u8),
+}
+
+/// An edge between two vertices; `faces` holds the face left of v0→v1, then the face right
+/// of it (`None` outside the map).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Edge {
+    pub vertices: [usize; 2],
+    pub carrier: Carrier,
+    pub faces: [Option<usize>; 2],
+}
+
+/// A bounded face: its vertices counter-clockwise and the edges between them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Face {
+    pub vertices: Vec<usize>,
+    pub edges: Vec<usize>,
+}
+
+/// The planar subdivision S = (V, E, F) of Paper B, in the grid frame (pixels, y up).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Subdivision {
+    pub width: f64,
+    pub height: f64,
+    pub vertices: Vec<[f64; 2]>,
+    pub edges: Vec<Edge>,
+    pub faces: Vec<Face>,
+    /// Indices (into the input lines) of the lines that cross the rectangle.
+    pub used_lines: Vec<usize>,
+}
+
+impl Subdivision {
+    /// N(e): the one or two bounded faces beside an edge.
+    pub fn neighbours(&self, e: usize) -> Vec<usize> {
+        self.edges[e].faces.iter().flatten().copied().collect()
+    }
+
+    /// The polygon of a face, counter-clockwise, in grid-frame pixels.
+    pub fn polygon(&self, f: usize) -> Vec<[f64; 2]> {
+        self.faces[f].vertices.iter().map(|&v| self.vertices[v]).collect()
+    }
+
+    /// Signed area of a face in square pixels (positive: counter-clockwise).
+    pub fn area(&self, f: usize) -> f64 {
+        polygon_area(&self.polygon(f))
+    }
+}
+
+/// Shoelace area of a polygon (positive when counter-clockwise).
+pub fn polygon_area(poly: &[[f64; 2]]) -> f64 {
+    let n = poly.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+        / 2.0
+}
+
+struct Seg {
+    p: [f64; 2],
+    d: [f64; 2],
+    len: f64,
+    carrier: Carrier,
+}
+
+impl Seg {
+    fn at(&self, t: f64) -> [f64; 2] {
+        [self.p[0] + self.d[0] * t, self.p[1] + self.d[1] * t]
+    }
+}
+
+/// Clips an infinite line to the rectangle [0, w] × [0, h] (Liang–Barsky).
+fn clip(line: &Line, w: f64, h: f64) -> Option<([f64; 2], [f64; 2], f64)> {
+    let d = line.direction();
+    let n = line.normal();
+    let base = [n[0] * line.rho, n[1] * line.rho];
+    let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+    for (pd, pp, lo, hi) in [(d[0], base[0], 0.0, w), (d[1], base[1], 0.0, h)] {
+        if pd.abs() < 1e-15 {
+            if pp < lo || pp > hi {
+                return None;
+            }
+        } else {
+            let (a, b) = ((lo - pp) / pd, (hi - pp) / pd);
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+        }
+    }
+    let len = t1 - t0;
+    if !(len > 1e-9) {
+        return None;
+    }
+    let p0 = [base[0] + d[0] * t0, base[1] + d[1] * t0];
+    Some((p0, d, len))
+}
+
+/// A line within this distance (pixels) of a side of the rectangle and parallel to it is
+/// dropped: it would only cut a sliver off the map.
+const BORDER_SLIVER: f64 = 1.0;
+
+/// Builds the subdivision of the rectangle [0, w] × [0, h] by `lines`.
+///
+/// Complexity O(L² + V log V) for L lines and V vertices.
+pub fn build(lines: &[Line], w: f64, h: f64) -> Subdivision {
+    let mut segs: Vec<Seg> = vec![
+        Seg { p: [0.0, 0.0], d: [1.0, 0.0], len: w, carrier: Carrier::Boundary(0) },
+        Seg { p: [w, 0.0], d: [0.0, 1.0], len: h, carrier: Carrier::Boundary(1) },
+        Seg { p: [w, h], d: [-1.0, 0.0], len: w, carrier: Carrier::Boundary(2) },
+        Seg { p: [0.0, h], d: [0.0, -1.0], len: h, carrier: Carrier::Boundary(3) },
+    ];
+    let mut used_lines = Vec::new();
+    for (i, l) in lines.iter().enumerate() {
+        let Some((p0, d, len)) = clip(l, w, h) else { continue };
+        let p1 = [p0[0] + d[0] * len, p0[1] + d[1] * len];
+        let near = |a: f64, b: f64, lim: f64| a.min(lim - a) < BORDER_SLIVER && b.min(lim - b) < BORDER_SLIVER;
+        let sliver = (d[0].abs() < 1e-9 && near(p0[0], p1[0], w)) || (d[1].abs() < 1e-9 && near(p0[1], p1[1], h));
+        if sliver {
+            continue;
+        }
+        used_lines.push(i);
+        segs.push(Seg { p: p0, d, len, carrier: Carrier::Line(i) });
+    }
+
+    // Incidence records: (point, (segment, t) twice).
+    let mut points: Vec<[f64; 2]> = Vec::new();
+    let mut on_seg: Vec<Vec<(f64, usize)>> = vec![Vec::new(); segs.len()];
+    let eps_t = 1e-9 * w.max(h).max(1.0);
+    for i in 0..segs.len() {
+        for j in i + 1..segs.len() {
+            let (a, b) = (&segs[i], &segs[j]);
+            if let (Carrier::Line(x), Carrier::Line(y)) = (a.carrier, b.carrier) {
+                if lines[x].theta == lines[y].theta {
+                    continue;
+                }
+            }
+            let den = a.d[0] * b.d[1] - a.d[1] * b.d[0];
+            if den.abs() < 1e-12 {
+                continue;
+            }
+            let q = [b.p[0] - a.p[0], b.p[1] - a.p[1]];
+            let ta = (q[0] * b.d[1] - q[1] * b.d[0]) / den;
+            let tb = (q[0] * a.d[1] - q[1] * a.d[0]) / den;
+            if ta < -eps_t || ta > a.len + eps_t || tb < -eps_t || tb > b.len + eps_t {
+                continue;
+            }
+            let (ta, tb) = (ta.clamp(0.0, a.len), tb.clamp(0.0, b.len));
+            let (pa, pb) = (a.at(ta), b.at(tb));
+            let r = points.len();
+            points.push([(pa[0] + pb[0]) / 2.0, (pa[1] + pb[1]) / 2.0]);
+            on_seg[i].push((ta, r));
+            on_seg[j].push((tb, r));
+        }
+    }
+
+    // Merge coincident records along each carrier.
+    let mut uf: Vec<usize> = (0..points.len()).collect();
+    fn find(uf: &mut [usize], mut x: usize) -> usize {
+        while uf[x] != x {
+            uf[x] = uf[uf[x]];
+            x = uf[x];
+        }
+        x
+    }
+    for list in &mut on_seg {
+        list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for k in 1..list.len() {
+            if list[k].0 - list[k - 1].0 < MERGE_EPS {
+                let (ra, rb) = (find(&mut uf, list[k - 1].1), find(&mut uf, list[k].1));
+                if ra != rb {
+                    uf[ra.max(rb)] = ra.min(rb);
+                }
+            }
+        }
+    }
+    let mut vid = vec![usize::MAX; points.len()];
+    let mut sums: Vec<([f64; 2], usize)> = Vec::new();
+    for r in 0..points.len() {
+        let root = find(&mut uf, r);
+        if vid[root] == usize::MAX {
+            vid[root] = sums.len();
+            sums.push(([0.0, 0.0], 0));
+        }
+        let v = vid[root];
+        vid[r] = v;
+        sums[v].0[0] += points[r][0];
+        sums[v].0[1] += points[r][1];
+        sums[v].1 += 1;
+    }
+    let vertices: Vec<[f64; 2]> = sums.iter().map(|(s, n)| [s[0] / *n as f64, s[1] / *n as f64]).collect();
+
+    // Edges between consecutive vertices of each carrier; the boundary comes first, so a line
+    // lying on the boundary adds nothing.
+    let mut edges: Vec<Edge> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    for (si, list) in on_seg.iter().enumerate() {
+        let mut seq: Vec<usize> = list.iter().map(|&(_, r)| vid[r]).collect();
+        seq.dedup();
+        for w2 in seq.windows(2) {
+            let (a, b) = (w2[0], w2[1]);
+            if a != b && seen.insert((a.min(b), a.max(b))) {
+                edges.push(Edge { vertices: [a, b], carrier: segs[si].carrier, faces: [None, None] });
+            }
+        }
+    }
+
+    // Half-edges 2e (v0→v1) and 2e+1 (v1→v0); around each vertex sorted counter-clockwise.
+    let nh = edges.len() * 2;
+    let origin = |h: usize| edges[h / 2].vertices[h % 2];
+    let mut around: Vec<Vec<(f64, usize)>> = vec![Vec::new(); vertices.len()];
+    for h in 0..nh {
+        let (u, v) = (origin(h), origin(h ^ 1));
+        let (pu, pv) = (vertices[u], vertices[v]);
+        around[u].push(((pv[1] - pu[1]).atan2(pv[0] - pu[0]), h));
+    }
+    let mut pos = vec![0usize; nh];
+    for list in &mut around {
+        list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for (k, &(_, h)) in list.iter().enumerate() {
+            pos[h] = k;
+        }
+    }
+    // next(h): at h's head, the outgoing half-edge just clockwise of h's twin, so that the
+    // traced face lies to the left.
+    let next = |h: usize| -> usize {
+        let t = h ^ 1;
+        let v = origin(t);
+        let list = &around[v];
+        list[(pos[t] + list.len() - 1) % list.len()].1
+    };
+    let mut face_of = vec![usize::MAX; nh];
+    let mut faces: Vec<Face> = Vec::new();
+    const OUTER: usize = usize::MAX - 1;
+    for start in 0..nh {
+        if face_of[start] != usize::MAX {
+            continue;
+        }
+        let mut cycle = vec![start];
+        let mut h = next(start);
+        while h != start && cycle.len() <= nh {
+            cycle.push(h);
+            h = next(h);
+        }
+        let poly: Vec<[f64; 2]> = cycle.iter().map(|&h| vertices[origin(h)]).collect();
+        let id = if polygon_area(&poly) > 0.0 {
+            faces.push(Face { vertices: cycle.iter().map(|&h| origin(h)).collect(), edges: cycle.iter().map(|&h| h / 2).collect() });
+            faces.len() - 1
+        } else {
+            OUTER
+        };
+        for &h in &cycle {
+            face_of[h] = id;
+        }
+    }
+    for (e, edge) in edges.iter_mut().enumerate() {
+        let side = |h: usize| (face_of[h] != OUTER).then_some(face_of[h]);
+        edge.faces = [side(2 * e), side(2 * e + 1)];
+    }
+    Subdivision { width: w, height: h, vertices, edges, faces, used_lines }
+}

@@ -1,0 +1,254 @@
+//! Reading ROS map_server / nav2 map YAML files and their images (nav2 `map_io` semantics).
+
+use super::{GridError, MapFrame, OccupancyGrid, FREE, OCCUPIED, UNKNOWN};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// How pixel values become occupancy (the YAML's `mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum MapMode {
+    /// Occupied, free or unknown by the two thresholds.
+    #[default]
+    Trinary,
+    /// Like trinary, but values between the thresholds keep a graded occupancy.
+    Scale,
+    /// Pixel values 0..=100 are occupancy per cent; anything else is unknown.
+    Raw,
+}
+
+/// The fields of a map YAML. Unknown fields are ignored, as map_server does.
+#[derive(Debug, Clone, Deserialize)]
+pub struct MapYaml {
+    pub image: String,
+    pub resolution: f64,
+    #[serde(default = "default_origin")]
+    pub origin: Vec<f64>,
+    #[serde(default, deserialize_with = "bool_or_int")]
+    pub negate: bool,
+    #[serde(default = "default_occupied")]
+    pub occupied_thresh: f64,
+    #[serde(default = "default_free")]
+    pub free_thresh: f64,
+    #[serde(default)]
+    pub mode: MapMode,
+}
+
+fn default_origin() -> Vec<f64> {
+    vec![0.0, 0.0, 0.0]
+}
+fn default_occupied() -> f64 {
+    0.65
+}
+fn default_free() -> f64 {
+    0.196
+}
+
+fn bool_or_int<'de, D: serde::Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum B {
+        Bool(bool),
+        Int(i64),
+    }
+    match B::deserialize(d)? {
+        B::Bool(b) => Ok(b),
+        B::Int(i) => Ok(i != 0),
+    }
+}
+
+/// How an image is turned into occupancy when there is no YAML (a bare image), or to
+/// override choices the YAML cannot express.
+#[derive(Debug, Clone)]
+pub struct LoadOptions {
+    pub resolution: f64,
+    pub origin: [f64; 3],
+    pub negate: bool,
+    pub occupied_thresh: f64,
+    pub free_thresh: f64,
+    pub mode: MapMode,
+    /// In trinary mode, grey 205 (what map_saver writes for unknown) stays unknown even when
+    /// `free_thresh` is above 0.196. Older nav2 map_saver wrote `free_thresh: 0.25`, which
+    /// would turn all unexplored space free on reload (fixed upstream in navigation2 #5278).
+    pub saver_unknown_is_unknown: bool,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        Self {
+            resolution: 0.05,
+            origin: [0.0; 3],
+            negate: false,
+            occupied_thresh: default_occupied(),
+            free_thresh: default_free(),
+            mode: MapMode::Trinary,
+            saver_unknown_is_unknown: true,
+        }
+    }
+}
+
+fn invalid(path: &Path, message: impl Into<String>) -> GridError {
+    GridError::Invalid { path: path.display().to_string(), message: message.into() }
+}
+
+/// Loads a map: a `.yaml` names its image; any other file is read as a bare image with
+/// `bare` supplying resolution, origin and thresholds.
+pub fn load_map(path: &Path, bare: Option<&LoadOptions>) -> Result<OccupancyGrid, GridError> {
+    let is_yaml = matches!(
+        path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(),
+        Some("yaml" | "yml")
+    );
+    if !is_yaml {
+        let opts = bare.cloned().unwrap_or_default();
+        return load_image(path, &opts);
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|source| GridError::Io { path: path.display().to_string(), source })?;
+    let yaml: MapYaml = serde_norway::from_str(&text).map_err(|e| {
+        let at = e.location().map(|l| format!(":{}:{}", l.line(), l.column())).unwrap_or_default();
+        GridError::Yaml { path: format!("{}{at}", path.display()), message: e.to_string() }
+    })?;
+    if yaml.origin.len() < 2 || yaml.origin.len() > 3 {
+        return Err(invalid(path, "origin must be [x, y] or [x, y, yaw]"));
+    }
+    let image: PathBuf = if Path::new(&yaml.image).is_absolute() {
+        PathBuf::from(&yaml.image)
+    } else {
+        path.parent().unwrap_or(Path::new(".")).join(&yaml.image)
+    };
+    let opts = LoadOptions {
+        resolution: yaml.resolution,
+        origin: [yaml.origin[0], yaml.origin[1], yaml.origin.get(2).copied().unwrap_or(0.0)],
+        negate: yaml.negate,
+        occupied_thresh: yaml.occupied_thresh,
+        free_thresh: yaml.free_thresh,
+        mode: yaml.mode,
+        saver_unknown_is_unknown: bare.is_none_or(|b| b.saver_unknown_is_unknown),
+    };
+    validate(path, &opts)?;
+    load_image(&image, &opts)
+}
+
+fn validate(path: &Path, o: &LoadOptions) -> Result<(), GridError> {
+    if !(o.resolution.is_finite() && o.resolution > 0.0) {
+        return Err(invalid(path, format!("resolution must be positive, got {}", o.resolution)));
+    }
+    if o.origin.iter().any(|v| !v.is_finite()) {
+        return Err(invalid(path, "origin has a non-finite value"));
+    }
+    let ok = |t: f64| t.is_finite() && (0.0..=1.0).contains(&t);
+    if !ok(o.occupied_thresh) || !ok(o.free_thresh) || o.free_thresh > o.occupied_thresh {
+        return Err(invalid(
+            path,
+            format!(
+                "thresholds must satisfy 0 <= free_thresh ({}) <= occupied_thresh ({}) <= 1",
+                o.free_thresh, o.occupied_thresh
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Loads an image (PGM/PPM, PNG grey, grey+alpha, RGB, RGBA) as an occupancy grid.
+///
+/// Colour is averaged to grey as nav2 does; a pixel whose alpha is below 255 is unknown.
+/// p = (255 − grey)/255 (or grey/255 when negated); trinary: p ≥ occupied → occupied,
+/// p ≤ free → free, otherwise unknown.
+pub fn load_image(path: &Path, o: &LoadOptions) -> Result<OccupancyGrid, GridError> {
+    validate(path, o)?;
+    let bytes = std::fs::read(path)
+        .map_err(|source| GridError::Io { path: path.display().to_string(), source })?;
+    let img = image::ImageReader::new(std::io::Cursor::new(&bytes))
+        .with_guessed_format()
+        .map_err(|e| GridError::Image { path: path.display().to_string(), message: e.to_string() })?
+        .decode()
+        .map_err(|e| GridError::Image { path: path.display().to_string(), message: e.to_string() })?;
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    if w == 0 || h == 0 {
+        return Err(invalid(path, "the image is empty (0 pixels)"));
+    }
+    // (grey, alpha) per pixel; grey is the mean of the colour channels.
+    let grey_alpha: Vec<(u8, u8)> = match &img {
+        image::DynamicImage::ImageLuma8(g) => g.pixels().map(|p| (p.0[0], 255)).collect(),
+        image::DynamicImage::ImageLumaA8(g) => g.pixels().map(|p| (p.0[0], p.0[1])).collect(),
+        other => other
+            .to_rgba8()
+            .pixels()
+            .map(|p| {
+                let s = u16::from(p.0[0]) + u16::from(p.0[1]) + u16::from(p.0[2]);
+                ((f64::from(s) / 3.0).round() as u8, p.0[3])
+            })
+            .collect(),
+    };
+    let cells: Vec<u8> = grey_alpha.iter().map(|&(g, a)| classify(g, a, o)).collect();
+    if !cells.iter().any(|&v| v != UNKNOWN && v >= 50) {
+        return Err(invalid(path, "the map has no occupied cell: nothing to decompose"));
+    }
+    let frame = MapFrame { resolution: o.resolution, origin: o.origin, width: w, height: h };
+    Ok(OccupancyGrid::new(frame, cells))
+}
+
+fn classify(grey: u8, alpha: u8, o: &LoadOptions) -> u8 {
+    if alpha < 255 {
+        return UNKNOWN;
+    }
+    if o.mode == MapMode::Raw {
+        return if grey <= 100 { grey } else { UNKNOWN };
+    }
+    if o.mode == MapMode::Trinary && o.saver_unknown_is_unknown && !o.negate && grey == 205 {
+        return UNKNOWN;
+    }
+    let shade = f64::from(grey) / 255.0;
+    let p = if o.negate { shade } else { 1.0 - shade };
+    if p >= o.occupied_thresh {
+        OCCUPIED
+    } else if p <= o.free_thresh {
+        FREE
+    } else if o.mode == MapMode::Scale {
+        let span = o.occupied_thresh - o.free_thresh;
+        (((p - o.free_thresh) / span) * 100.0).round().clamp(1.0, 99.0) as u8
+    } else {
+        UNKNOWN
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn saver_values_and_isaac_unknown() {
+        let o = LoadOptions::default();
+        assert_eq!(classify(254, 255, &o), FREE);
+        assert_eq!(classify(0, 255, &o), OCCUPIED);
+        assert_eq!(classify(205, 255, &o), UNKNOWN);
+        assert_eq!(classify(127, 255, &o), UNKNOWN);
+        assert_eq!(classify(254, 0, &o), UNKNOWN);
+        let legacy = LoadOptions { free_thresh: 0.25, ..LoadOptions::default() };
+        assert_eq!(classify(205, 255, &legacy), UNKNOWN);
+        let strict = LoadOptions { saver_unknown_is_unknown: false, ..legacy };
+        assert_eq!(classify(205, 255, &strict), FREE);
+    }
+
+    #[test]
+    fn thresholds_are_inclusive() {
+        // p = (255 - 89)/255 = 0.65098.. >= 0.65; p = 1 - 205/255 = 0.19607.. with free 0.19607..
+        let o = LoadOptions { occupied_thresh: 166.0 / 255.0, ..LoadOptions::default() };
+        assert_eq!(classify(89, 255, &o), OCCUPIED);
+        let f = LoadOptions { free_thresh: 50.0 / 255.0, saver_unknown_is_unknown: false, ..o };
+        assert_eq!(classify(205, 255, &f), FREE);
+    }
+
+    #[test]
+    fn negate_scale_raw() {
+        let neg = LoadOptions { negate: true, ..LoadOptions::default() };
+        assert_eq!(classify(255, 255, &neg), OCCUPIED);
+        assert_eq!(classify(0, 255, &neg), FREE);
+        let scale = LoadOptions { mode: MapMode::Scale, ..LoadOptions::default() };
+        let mid = classify(128, 255, &scale);
+        assert!(mid > 0 && mid < 100, "{mid}");
+        let raw = LoadOptions { mode: MapMode::Raw, ..LoadOptions::default() };
+        assert_eq!(classify(42, 255, &raw), 42);
+        assert_eq!(classify(101, 255, &raw), UNKNOWN);
+    }
+}

@@ -1,0 +1,26 @@
+//! # semmap
+//!
+//! Turns a robot's 2-D occupancy grid map of a warehouse or an office into a semantic map,
+//! after the adaptive metric-topological cell decomposition of Paper B and the semantic
+//! labelling of Paper C (see `README.md`).
+//!
+//! The stages run one way: [`grid`] (maps in) → [`structure`] (orientations, lines) →
+//! [`decomposition`] (subdivision, adjacency graph, cogency) → [`products`] (JSON,
+//! pictures). [`synth`] makes warehouses and offices with ground truth; [`pipeline`] chains
+//! the stages; [`params`] holds every parameter.
+
+pub mod decomposition;
+pub mod geometry;
+pub mod grid;
+pub mod output;
+pub mod params;
+pub mod pipeline;
+pub mod products;
+pub mod structure;
+pub mod synth;
+
+pub use decomposition::{decompose, Decomposition, DecompositionParams, Place};
+pub use grid::{load_map, GridError, LoadOptions, MapFrame, OccupancyGrid};
+pub use params::Params;
+pub use pipeline::{decompose_map, Structure, Timings};
+pub use structure::{Line, Orientations};

@@ -1,0 +1,329 @@
+//! The `semmap` command line: parses arguments, calls the library, maps errors to exit
+//! codes (0 success, 1 internal failure, 2 bad input or usage).
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use semmap::output::OutputDir;
+use semmap::products::{decomposition_json, render_decomposition};
+use semmap::structure::Level;
+use semmap::synth::{self, LidarParams, ScannerHeight, Survey};
+use semmap::{load_map, LoadOptions, Params};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "semmap", version, about = "Occupancy grid maps to semantic maps (adaptive cell decomposition, Paper B/C)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Generate a synthetic map with ground truth (map.yaml, map.pgm, truth.png, truth.json).
+    Synth(SynthArgs),
+    /// Decompose a map: decomposition.json and decomposition.png.
+    Decompose(DecomposeArgs),
+    /// Print every parameter with its default value, as TOML.
+    Params,
+    /// Generate a synthetic warehouse and decompose it, writing everything to a folder.
+    Demo {
+        /// Folder to write to.
+        #[arg(long, default_value = "semmap-demo")]
+        out: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Kind {
+    Warehouse,
+    Office,
+    Polygon,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum SensorArg {
+    /// A simulated 2-D lidar driving the corridors (free / occupied / unknown like SLAM).
+    Lidar,
+    /// Every cell known exactly.
+    Ideal,
+}
+
+#[derive(Args)]
+struct SynthArgs {
+    kind: Kind,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long)]
+    out: PathBuf,
+    /// Width of a hall or building, metres (warehouse default 60, office 40).
+    #[arg(long)]
+    width: Option<f64>,
+    /// Length of a hall or building, metres (warehouse default 45, office 24).
+    #[arg(long)]
+    length: Option<f64>,
+    /// Metres per pixel.
+    #[arg(long, default_value_t = 0.05)]
+    resolution: f64,
+    /// Rotation of the (first) hall, degrees.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    rotation: f64,
+    /// Warehouse: add a second hall at this rotation (degrees).
+    #[arg(long, allow_negative_numbers = true)]
+    second_hall: Option<f64>,
+    /// Warehouse: what the scanner sees (goods height or pallet-foot height).
+    #[arg(long, value_enum, default_value = "goods")]
+    scanner: ScannerHeight,
+    /// How the map is surveyed.
+    #[arg(long, value_enum, default_value = "lidar")]
+    sensor: SensorArg,
+    /// Lidar: metres between scans along the path.
+    #[arg(long, default_value_t = 1.0)]
+    scan_step: f64,
+    /// Lidar: range noise (standard deviation), metres.
+    #[arg(long, default_value_t = 0.01)]
+    range_noise: f64,
+    /// Warehouse: pallet cells per rack block.
+    #[arg(long)]
+    cells_per_block: Option<usize>,
+    /// Polygon: number of sides.
+    #[arg(long, default_value_t = 5)]
+    sides: usize,
+}
+
+#[derive(Args)]
+struct DecomposeArgs {
+    /// A map YAML (ROS map_server / nav2) or a bare image (PGM, PNG) with --resolution.
+    map: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    /// Parameter file (TOML, any subset of `semmap params`).
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Metres per pixel of a bare image.
+    #[arg(long)]
+    resolution: Option<f64>,
+    /// Number of dominant orientations (found automatically when absent).
+    #[arg(long)]
+    orientations: Option<usize>,
+    /// Resolution of the decomposition: coarse (for labelling) or fine (for paths).
+    #[arg(long, value_enum)]
+    level: Option<Level>,
+}
+
+/// An error and the exit status it deserves.
+struct Failure {
+    code: u8,
+    error: anyhow::Error,
+}
+
+trait BadInput<T> {
+    fn bad_input(self) -> Result<T, Failure>;
+}
+
+impl<T, E: Into<anyhow::Error>> BadInput<T> for Result<T, E> {
+    fn bad_input(self) -> Result<T, Failure> {
+        self.map_err(|e| Failure { code: 2, error: e.into() })
+    }
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure { code: 1, error: e.into() }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Synth(a) => synth_cmd(&a),
+        Command::Decompose(a) => decompose_cmd(&a).map(|_| ()),
+        Command::Params => {
+            print!("{}", Params::default().to_toml());
+            Ok(())
+        }
+        Command::Demo { out } => demo(&out),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("semmap: error: {:#}", f.error);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+fn survey(a: &SynthArgs) -> Result<Survey, Failure> {
+    if !(a.scan_step > 0.0 && a.range_noise >= 0.0) {
+        return Err(Failure { code: 2, error: anyhow::anyhow!("--scan-step must be positive and --range-noise not negative") });
+    }
+    Ok(match a.sensor {
+        SensorArg::Ideal => Survey::Ideal,
+        SensorArg::Lidar => Survey::Lidar(LidarParams { step_m: a.scan_step, range_noise_m: a.range_noise, ..LidarParams::default() }),
+    })
+}
+
+fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
+    let check = |ok: bool, what: &str| {
+        if ok {
+            Ok(())
+        } else {
+            Err(Failure { code: 2, error: anyhow::anyhow!("{what}") })
+        }
+    };
+    check(a.resolution > 0.0 && a.resolution.is_finite(), "--resolution must be positive")?;
+    for v in [a.width, a.length].into_iter().flatten() {
+        check(v > 2.0 && v <= 400.0, "--width and --length must be between 2 and 400 metres")?;
+    }
+    let spinner = spinner("synthesising");
+    let map = match a.kind {
+        Kind::Warehouse => {
+            let d = synth::WarehouseParams::default();
+            let p = synth::WarehouseParams {
+                width_m: a.width.unwrap_or(d.width_m),
+                length_m: a.length.unwrap_or(d.length_m),
+                resolution: a.resolution,
+                rotation_deg: a.rotation,
+                second_hall_deg: a.second_hall,
+                scanner: a.scanner,
+                cells_per_block: a.cells_per_block.unwrap_or(d.cells_per_block).max(1),
+                survey: survey(a)?,
+                ..d
+            };
+            synth::warehouse(&p, a.seed)
+        }
+        Kind::Office => {
+            let d = synth::OfficeParams::default();
+            let p = synth::OfficeParams {
+                width_m: a.width.unwrap_or(d.width_m),
+                length_m: a.length.unwrap_or(d.length_m),
+                resolution: a.resolution,
+                rotation_deg: a.rotation,
+                survey: survey(a)?,
+                ..d
+            };
+            synth::office(&p, a.seed)
+        }
+        Kind::Polygon => {
+            check(a.sides >= 3 && a.sides <= 64, "--sides must be between 3 and 64")?;
+            let d = synth::PolygonParams::default();
+            let p = synth::PolygonParams {
+                sides: a.sides,
+                radius_m: a.width.map_or(d.radius_m, |w| w / 2.0),
+                resolution: a.resolution,
+                rotation_deg: a.rotation,
+                survey: if a.sensor == SensorArg::Ideal { Survey::Ideal } else { survey(a)? },
+                ..d
+            };
+            synth::polygon_building(&p, a.seed)
+        }
+    };
+    spinner.finish_and_clear();
+    let dir = synth::write(&map, &a.out).with_context(|| format!("writing {}", a.out.display()))?;
+    println!(
+        "wrote {} ({} x {} px at {} m/px)",
+        dir.join("map.yaml").display(),
+        map.grid.width(),
+        map.grid.height(),
+        map.grid.frame().resolution
+    );
+    Ok(())
+}
+
+fn spinner(msg: &str) -> ProgressBar {
+    let pb = ProgressBar::new_spinner();
+    pb.set_style(ProgressStyle::with_template("{spinner} {msg} {elapsed}").expect("template"));
+    pb.enable_steady_tick(std::time::Duration::from_millis(120));
+    pb.set_message(msg.to_string());
+    pb
+}
+
+fn load_params(path: Option<&Path>) -> Result<Params, Failure> {
+    match path {
+        Some(p) => Params::from_toml_file(p).bad_input(),
+        None => Ok(Params::default()),
+    }
+}
+
+fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
+    let mut params = load_params(a.params.as_deref())?;
+    if let Some(n) = a.orientations {
+        if n == 0 {
+            return Err(Failure { code: 2, error: anyhow::anyhow!("--orientations must be at least 1") });
+        }
+        params.orientations.count = Some(n);
+    }
+    if let Some(l) = a.level {
+        params.lines.level = l;
+    }
+    let bare = a.resolution.map(|r| LoadOptions { resolution: r, ..LoadOptions::default() });
+    let is_yaml = matches!(a.map.extension().and_then(|e| e.to_str()), Some("yaml" | "yml"));
+    if !is_yaml && bare.is_none() {
+        return Err(Failure {
+            code: 2,
+            error: anyhow::anyhow!("{}: a bare image needs --resolution (metres per pixel)", a.map.display()),
+        });
+    }
+    let grid = load_map(&a.map, bare.as_ref()).bad_input()?;
+    let pb = spinner("loading");
+    let (structure, dec, timings) = semmap::decompose_map(&grid, &params, &mut |stage| pb.set_message(stage.to_string()));
+    pb.set_message("writing");
+    let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let json = decomposition_json(&dec, &structure.orientations, &params);
+    out.write("decomposition.json", serde_json::to_string_pretty(&json)? + "\n")?;
+    out.write("decomposition.png", render_decomposition(&grid, &dec, 1600.0))?;
+    let dir = out.commit().with_context(|| format!("writing {}", a.out.display()))?;
+    pb.finish_and_clear();
+    let stages: Vec<String> = timings.0.iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
+    eprintln!("timings: {}", stages.join(", "));
+    let degs: Vec<String> = structure
+        .orientations
+        .angles
+        .iter()
+        .map(|&t| format!("{:.2}", grid.frame().orientation_to_world(t).to_degrees() + 0.0))
+        .collect();
+    println!(
+        "{}: {} orientations [{}], {} lines, {} faces, {} edges ({} cogent), {} junctions -> {}",
+        a.map.display(),
+        degs.len(),
+        degs.join(", "),
+        dec.lines.len(),
+        dec.subdivision.faces.len(),
+        dec.subdivision.edges.len(),
+        dec.cogent.iter().filter(|&&c| c).count(),
+        dec.places.iter().filter(|p| matches!(p, semmap::Place::TJunction | semmap::Place::XJunction)).count(),
+        dir.display()
+    );
+    Ok(dir)
+}
+
+fn demo(out: &Path) -> Result<(), Failure> {
+    let map_dir = out.join("map");
+    synth_cmd(&SynthArgs {
+        kind: Kind::Warehouse,
+        seed: 7,
+        out: map_dir.clone(),
+        width: None,
+        length: None,
+        resolution: 0.05,
+        rotation: 0.0,
+        second_hall: None,
+        scanner: ScannerHeight::Goods,
+        sensor: SensorArg::Lidar,
+        scan_step: 1.0,
+        range_noise: 0.01,
+        cells_per_block: None,
+        sides: 5,
+    })?;
+    let dir = decompose_cmd(&DecomposeArgs {
+        map: map_dir.join("map.yaml"),
+        out: out.join("decomposition"),
+        params: None,
+        resolution: None,
+        orientations: None,
+        level: None,
+    })?;
+    println!("demo: open {}", dir.join("decomposition.png").display());
+    Ok(())
+}

@@ -1,0 +1,88 @@
+//! Every parameter of the pipeline, one serde struct per stage, gathered in [`Params`].
+//!
+//! `semmap params` prints the defaults as TOML; `--params FILE` reads a TOML file in which
+//! any subset of fields may be given (the rest keep their defaults); unknown fields are
+//! errors, so a typo never passes silently.
+
+use crate::decomposition::DecompositionParams;
+use crate::structure::{GradientParams, LineParams, OrientationParams};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// All parameters of the pipeline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Params {
+    pub gradient: GradientParams,
+    pub orientations: OrientationParams,
+    pub lines: LineParams,
+    pub decomposition: DecompositionParams,
+}
+
+/// A parameter file that does not parse, with its position.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ParamsError {
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}{position}: {message}")]
+    Parse { path: String, position: String, message: String },
+}
+
+impl Params {
+    /// The defaults as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("parameters serialise to TOML")
+    }
+
+    /// Reads a TOML parameter file over the defaults.
+    pub fn from_toml_file(path: &Path) -> Result<Self, ParamsError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ParamsError::Io { path: path.display().to_string(), source })?;
+        Self::from_toml_str(&text).map_err(|(position, message)| ParamsError::Parse {
+            path: path.display().to_string(),
+            position,
+            message,
+        })
+    }
+
+    /// Parses TOML text; the error carries ":line:column" and the message.
+    pub fn from_toml_str(text: &str) -> Result<Self, (String, String)> {
+        toml::from_str(text).map_err(|e: toml::de::Error| {
+            let position = e
+                .span()
+                .map(|s| {
+                    let before = &text[..s.start.min(text.len())];
+                    let line = before.matches('\n').count() + 1;
+                    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+                    format!(":{line}:{col}")
+                })
+                .unwrap_or_default();
+            (position, e.message().to_string())
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_through_toml() {
+        let p = Params::default();
+        assert_eq!(Params::from_toml_str(&p.to_toml()).unwrap(), p);
+    }
+
+    #[test]
+    fn partial_file_and_typo() {
+        let p = Params::from_toml_str("[orientations]\ncount = 2\n").unwrap();
+        assert_eq!(p.orientations.count, Some(2));
+        let (pos, msg) = Params::from_toml_str("[lines]\nlevl = \"fine\"\n").unwrap_err();
+        assert_eq!(pos, ":2:1");
+        assert!(msg.contains("levl"), "{msg}");
+    }
+}

@@ -1,0 +1,54 @@
+//! Chains the stages; it owns no algorithm. Each stage's time is recorded.
+
+use crate::decomposition::{decompose, Decomposition};
+use crate::grid::OccupancyGrid;
+use crate::params::Params;
+use crate::structure::{detect_lines, dominant_orientations, edge_field, select_lines, Line, Orientations};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Wall-clock seconds per stage, in the order the stages ran.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Timings(pub Vec<(String, f64)>);
+
+impl Timings {
+    fn time<T>(&mut self, name: &str, observer: &mut dyn FnMut(&str), f: impl FnOnce() -> T) -> T {
+        observer(name);
+        let t = Instant::now();
+        let out = f();
+        self.0.push((name.to_string(), t.elapsed().as_secs_f64()));
+        out
+    }
+    pub fn total(&self) -> f64 {
+        self.0.iter().map(|s| s.1).sum()
+    }
+}
+
+/// What the structure stage found: orientations, every line candidate, the selected lines.
+#[derive(Debug, Clone)]
+pub struct Structure {
+    pub orientations: Orientations,
+    pub candidates: Vec<Line>,
+    pub lines: Vec<Line>,
+}
+
+/// Orientations, lines and the decomposition of a grid. `observer` is told the name of each
+/// stage as it starts (for progress display).
+pub fn decompose_map(
+    grid: &OccupancyGrid,
+    p: &Params,
+    observer: &mut dyn FnMut(&str),
+) -> (Structure, Decomposition, Timings) {
+    let mut t = Timings::default();
+    let orientations = t.time("orientations", observer, || {
+        dominant_orientations(&edge_field(grid, &p.gradient, p.gradient.orientation_sigma_px), &p.orientations)
+    });
+    let field = t.time("gradients", observer, || edge_field(grid, &p.gradient, p.gradient.line_sigma_px));
+    let candidates = t.time("radiograms", observer, || {
+        detect_lines(&field, &orientations.angles, grid.frame().resolution, &p.lines)
+    });
+    drop(field);
+    let lines = select_lines(&candidates, &p.lines);
+    let dec = t.time("decomposition", observer, || decompose(grid, &lines, &p.decomposition));
+    (Structure { orientations, candidates, lines }, dec, t)
+}

@@ -1,0 +1,49 @@
+//! The structure of a map: dominant orientations and the lines along them (Paper B II-A, II-B).
+//!
+//! [`edge_field`] computes oriented gradients once; [`dominant_orientations`] finds the
+//! directions in which the map's elements line up; [`detect_lines`] projects the edge points
+//! along each direction (radiography) and finds a line at every peak of the radiogram.
+
+mod cwt;
+mod gmm;
+mod gradient;
+mod orientations;
+mod radiogram;
+
+pub use cwt::{find_peaks_cwt, CwtPeak, CwtPeakParams};
+pub use gradient::{edge_field, EdgeField, EdgePoint, GradientParams};
+pub use orientations::{dominant_orientations, OrientationParams, Orientations};
+pub use radiogram::{detect_lines, radiogram, select_lines, Level, LevelFilter, LineParams};
+
+use serde::Serialize;
+
+/// An infinite line of the map's structure, in the grid frame (pixels, y up).
+///
+/// Direction d = (cos θ, sin θ), normal n = (−sin θ, cos θ); the line is {p : n·p = ρ}.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Line {
+    /// Direction angle θ in radians, in [−π/2, π/2).
+    pub theta: f64,
+    /// Signed offset ρ along the normal, in pixels.
+    pub rho: f64,
+    /// Peak magnitude of the radiogram: the length of aligned boundary, in metres.
+    pub importance: f64,
+    /// Width (scale, in pixels) of the Ricker wavelet that matched the peak best.
+    pub width: f64,
+    /// Index of the dominant orientation this line belongs to.
+    pub orientation: usize,
+}
+
+impl Line {
+    pub fn direction(&self) -> [f64; 2] {
+        [self.theta.cos(), self.theta.sin()]
+    }
+    pub fn normal(&self) -> [f64; 2] {
+        [-self.theta.sin(), self.theta.cos()]
+    }
+    /// Signed distance of a grid-frame point from the line, in pixels.
+    pub fn distance(&self, p: [f64; 2]) -> f64 {
+        let n = self.normal();
+        n[0] * p[0] + n[1] * p[1] - self.rho
+    }
+}

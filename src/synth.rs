@@ -1,0 +1,124 @@
+//! Synthetic maps with ground truth: warehouses (racks of pallet cells, aisles, cross aisles,
+//! main corridors; rotated; one or two halls; scanner at goods or at pallet-foot height),
+//! offices (rooms with doors along corridors, furniture) and polygonal buildings.
+//!
+//! A scene is built in metres, rendered into a world raster, and "surveyed": either ideally
+//! (every cell known) or by a simulated 2-D lidar driving the corridors, which builds free,
+//! occupied and unknown cells the way a SLAM map does. The same seed gives the same map.
+
+mod lidar;
+mod office;
+mod polygon;
+mod scene;
+mod warehouse;
+
+pub use lidar::LidarParams;
+pub use office::{office, OfficeParams};
+pub use polygon::{polygon_building, PolygonParams};
+pub use scene::{Scene, Survey};
+pub use warehouse::{warehouse, ScannerHeight, WarehouseParams};
+
+use crate::grid::{OccupancyGrid, OCCUPIED, UNKNOWN};
+use crate::output::OutputDir;
+use serde::Serialize;
+
+/// Ground-truth label values of `truth.png`.
+pub mod label {
+    pub const NONE: u8 = 0;
+    pub const CORRIDOR: u8 = 1;
+    pub const JUNCTION: u8 = 2;
+    pub const PALLET_CELL: u8 = 3;
+    pub const OFFICE: u8 = 4;
+    pub const STRUCTURE: u8 = 5;
+    /// Names by value, as written to `truth.json`.
+    pub const NAMES: [&str; 6] = ["none", "corridor", "junction", "pallet_cell", "office", "structure"];
+}
+
+/// A segment in map metres.
+pub type Segment = [[f64; 2]; 2];
+/// A polygon in map metres, counter-clockwise.
+pub type Polygon = Vec<[f64; 2]>;
+
+/// A junction of the ground truth.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Junction {
+    pub polygon: Polygon,
+    /// "X" (four ways) or "T" (three ways).
+    #[serde(rename = "type")]
+    pub kind: &'static str,
+}
+
+/// One hall (or building) of a synthetic map and its true orientations.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Hall {
+    pub polygon: Polygon,
+    pub rotation_deg: f64,
+    /// The directions of its structure, degrees in [−90, 90).
+    pub orientations_deg: Vec<f64>,
+}
+
+/// What a synthetic map really contains.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct GroundTruth {
+    pub kind: String,
+    pub seed: u64,
+    pub labels: std::collections::BTreeMap<u8, &'static str>,
+    pub halls: Vec<Hall>,
+    pub pallet_cells: Vec<Polygon>,
+    pub rooms: Vec<Polygon>,
+    pub doors: Vec<Segment>,
+    pub junctions: Vec<Junction>,
+    /// Aisle-facing faces of racks.
+    pub rack_faces: Vec<Segment>,
+    /// Rack ends facing a cross aisle or a main corridor.
+    pub cross_aisle_boundaries: Vec<Segment>,
+}
+
+/// A synthetic map: the occupancy grid, the label raster (row-major, values of [`label`])
+/// and the ground truth.
+#[derive(Debug, Clone)]
+pub struct SynthMap {
+    pub grid: OccupancyGrid,
+    pub labels: Vec<u8>,
+    pub truth: GroundTruth,
+}
+
+/// A map as a PGM image in map_saver's trinary convention (254 free, 0 occupied, 205 unknown).
+pub fn pgm_bytes(grid: &OccupancyGrid) -> Vec<u8> {
+    let mut out = format!("P5\n{} {}\n255\n", grid.width(), grid.height()).into_bytes();
+    out.extend(grid.cells().iter().map(|&v| match v {
+        UNKNOWN => 205,
+        v if v >= 65 => 0,
+        v if v <= 19 => 254,
+        _ => 205,
+    }));
+    out
+}
+
+/// The map YAML for `image`, with map_saver's trinary thresholds.
+pub fn map_yaml(grid: &OccupancyGrid, image: &str) -> String {
+    let f = grid.frame();
+    format!(
+        "image: {image}\nmode: trinary\nresolution: {}\norigin: [{}, {}, {}]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
+        f.resolution, f.origin[0], f.origin[1], f.origin[2]
+    )
+}
+
+/// Writes `map.yaml`, `map.pgm`, `truth.png` (label raster) and `truth.json` into `dir`,
+/// all or nothing.
+pub fn write(map: &SynthMap, dir: &std::path::Path) -> std::io::Result<std::path::PathBuf> {
+    let out = OutputDir::create(dir)?;
+    out.write("map.pgm", pgm_bytes(&map.grid))?;
+    out.write("map.yaml", map_yaml(&map.grid, "map.pgm"))?;
+    let (w, h) = (map.grid.width() as u32, map.grid.height() as u32);
+    let img = image::GrayImage::from_raw(w, h, map.labels.clone()).expect("label raster has the map's size");
+    img.save_with_format(out.path("truth.png"), image::ImageFormat::Png).map_err(std::io::Error::other)?;
+    let json = serde_json::to_string_pretty(&map.truth).expect("ground truth serialises");
+    out.write("truth.json", json)?;
+    out.commit()
+}
+
+/// Whether a cell value is occupied in a synthetic map.
+pub fn is_occupied(v: u8) -> bool {
+    v != UNKNOWN && v >= OCCUPIED / 2
+}
