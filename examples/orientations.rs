@@ -3,14 +3,14 @@
 //!
 //! `cargo run --release --example orientations -- MAP.yaml > hog.tsv`
 
-use semmap::structure::{dominant_orientations, edge_field};
+use semmap::structure::{dominant_orientations, orientation_field};
 use semmap::{load_map, Params};
 
 fn main() -> anyhow::Result<()> {
     let path = std::env::args().nth(1).ok_or_else(|| anyhow::anyhow!("usage: orientations MAP.yaml"))?;
     let grid = load_map(std::path::Path::new(&path), None)?;
     let p = Params::default();
-    let field = edge_field(&grid, &p.gradient, p.gradient.orientation_sigma_px);
+    let field = orientation_field(&grid, &p.gradient);
     let o = dominant_orientations(&field, &p.orientations);
     let bins = o.histogram.len();
     println!("deg\thistogram\tmodel");

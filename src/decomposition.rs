@@ -6,9 +6,7 @@ mod abstraction;
 mod arrangement;
 mod stats;
 
-pub use abstraction::{
-    cogency, corridor_chains, effective_occupancy, match_templates, AbstractionParams, Place,
-};
+pub use abstraction::{cogency, corridor_chains, effective_occupancy, match_templates, AbstractionParams, Place};
 pub use arrangement::{build as build_subdivision, polygon_area, Carrier, Edge, Face, Subdivision};
 pub use stats::{edge_stats, face_raster, face_spans, face_stats, EdgeStats, FaceStats, Span};
 

@@ -19,7 +19,7 @@ pub fn convex_spans(edges: &[([f64; 2], [f64; 2])], height: usize, width: usize)
         .iter()
         .flat_map(|(a, b)| [a[1], b[1]])
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(y), hi.max(y)));
-    if !(ymin < ymax) {
+    if ymin.is_nan() || ymax.is_nan() || ymin >= ymax {
         return Vec::new();
     }
     let mut out = Vec::new();
@@ -71,7 +71,7 @@ mod tests {
         let diag = (a, c);
         let t1 = vec![(a, b), (b, c), diag];
         let t2 = vec![diag, (c, d), (d, a)];
-        let mut hits = vec![0u8; 8 * 8];
+        let mut hits = [0u8; 8 * 8];
         for t in [&t1, &t2] {
             for s in convex_spans(t, 8, 8) {
                 for c in s.cols.0..s.cols.1 {

@@ -13,7 +13,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "semmap", version, about = "Occupancy grid maps to semantic maps (adaptive cell decomposition, Paper B/C)")]
+#[command(
+    name = "semmap",
+    version,
+    about = "Occupancy grid maps to semantic maps (adaptive cell decomposition, Paper B/C)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -102,7 +106,7 @@ struct DecomposeArgs {
     #[arg(long)]
     params: Option<PathBuf>,
     /// Metres per pixel of a bare image.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     resolution: Option<f64>,
     /// Number of dominant orientations (found automatically when absent).
     #[arg(long)]
@@ -156,11 +160,16 @@ fn main() -> ExitCode {
 
 fn survey(a: &SynthArgs) -> Result<Survey, Failure> {
     if !(a.scan_step > 0.0 && a.range_noise >= 0.0) {
-        return Err(Failure { code: 2, error: anyhow::anyhow!("--scan-step must be positive and --range-noise not negative") });
+        return Err(Failure {
+            code: 2,
+            error: anyhow::anyhow!("--scan-step must be positive and --range-noise not negative"),
+        });
     }
     Ok(match a.sensor {
         SensorArg::Ideal => Survey::Ideal,
-        SensorArg::Lidar => Survey::Lidar(LidarParams { step_m: a.scan_step, range_noise_m: a.range_noise, ..LidarParams::default() }),
+        SensorArg::Lidar => {
+            Survey::Lidar(LidarParams { step_m: a.scan_step, range_noise_m: a.range_noise, ..LidarParams::default() })
+        }
     })
 }
 
@@ -267,7 +276,8 @@ fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
     }
     let grid = load_map(&a.map, bare.as_ref()).bad_input()?;
     let pb = spinner("loading");
-    let (structure, dec, timings) = semmap::decompose_map(&grid, &params, &mut |stage| pb.set_message(stage.to_string()));
+    let (structure, dec, timings) =
+        semmap::decompose_map(&grid, &params, &mut |stage| pb.set_message(stage.to_string()));
     pb.set_message("writing");
     let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let json = decomposition_json(&dec, &structure.orientations, &params);

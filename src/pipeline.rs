@@ -3,7 +3,9 @@
 use crate::decomposition::{decompose, Decomposition};
 use crate::grid::OccupancyGrid;
 use crate::params::Params;
-use crate::structure::{detect_lines, dominant_orientations, edge_field, select_lines, Line, Orientations};
+use crate::structure::{
+    detect_lines, dominant_orientations, edge_field, orientation_field, select_lines, Line, Orientations,
+};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -41,12 +43,11 @@ pub fn decompose_map(
 ) -> (Structure, Decomposition, Timings) {
     let mut t = Timings::default();
     let orientations = t.time("orientations", observer, || {
-        dominant_orientations(&edge_field(grid, &p.gradient, p.gradient.orientation_sigma_px), &p.orientations)
+        dominant_orientations(&orientation_field(grid, &p.gradient), &p.orientations)
     });
-    let field = t.time("gradients", observer, || edge_field(grid, &p.gradient, p.gradient.line_sigma_px));
-    let candidates = t.time("radiograms", observer, || {
-        detect_lines(&field, &orientations.angles, grid.frame().resolution, &p.lines)
-    });
+    let field = t.time("gradients", observer, || edge_field(grid, &p.gradient));
+    let candidates = t
+        .time("radiograms", observer, || detect_lines(&field, &orientations.angles, grid.frame().resolution, &p.lines));
     drop(field);
     let lines = select_lines(&candidates, &p.lines);
     let dec = t.time("decomposition", observer, || decompose(grid, &lines, &p.decomposition));

@@ -11,7 +11,7 @@ mod orientations;
 mod radiogram;
 
 pub use cwt::{find_peaks_cwt, CwtPeak, CwtPeakParams};
-pub use gradient::{edge_field, EdgeField, EdgePoint, GradientParams};
+pub use gradient::{edge_field, orientation_field, EdgeField, EdgePoint, GradientParams};
 pub use orientations::{dominant_orientations, OrientationParams, Orientations};
 pub use radiogram::{detect_lines, radiogram, select_lines, Level, LevelFilter, LineParams};
 

@@ -51,7 +51,8 @@ pub fn effective_occupancy(f: &FaceStats, unknown_as: f64) -> f64 {
 pub fn cogency(faces: &[Option<usize>; 2], stats: &[FaceStats], edge: &EdgeStats, p: &AbstractionParams) -> bool {
     match faces {
         [Some(a), Some(b)] => {
-            let d = (effective_occupancy(&stats[*a], p.unknown_as) - effective_occupancy(&stats[*b], p.unknown_as)).abs();
+            let d =
+                (effective_occupancy(&stats[*a], p.unknown_as) - effective_occupancy(&stats[*b], p.unknown_as)).abs();
             d > p.disparity_threshold || edge.occupancy > p.edge_occupancy_threshold
         }
         _ => true,

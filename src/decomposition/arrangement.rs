@@ -111,7 +111,7 @@ fn clip(line: &Line, w: f64, h: f64) -> Option<([f64; 2], [f64; 2], f64)> {
         }
     }
     let len = t1 - t0;
-    if !(len > 1e-9) {
+    if len.is_nan() || len <= 1e-9 {
         return None;
     }
     let p0 = [base[0] + d[0] * t0, base[1] + d[1] * t0];
@@ -266,7 +266,10 @@ pub fn build(lines: &[Line], w: f64, h: f64) -> Subdivision {
         }
         let poly: Vec<[f64; 2]> = cycle.iter().map(|&h| vertices[origin(h)]).collect();
         let id = if polygon_area(&poly) > 0.0 {
-            faces.push(Face { vertices: cycle.iter().map(|&h| origin(h)).collect(), edges: cycle.iter().map(|&h| h / 2).collect() });
+            faces.push(Face {
+                vertices: cycle.iter().map(|&h| origin(h)).collect(),
+                edges: cycle.iter().map(|&h| h / 2).collect(),
+            });
             faces.len() - 1
         } else {
             OUTER

@@ -5,12 +5,11 @@
 //! partition the pixels exactly.
 
 use super::arrangement::{polygon_area, Subdivision};
-pub use crate::geometry::Span;
 use crate::geometry::convex_spans;
+pub use crate::geometry::Span;
 use crate::grid::{occupancy_value, OccupancyGrid, UNKNOWN};
 use rayon::prelude::*;
 use serde::Serialize;
-
 
 /// Statistics of a face.
 #[derive(Debug, Clone, PartialEq, Serialize)]

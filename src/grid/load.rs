@@ -102,8 +102,8 @@ pub fn load_map(path: &Path, bare: Option<&LoadOptions>) -> Result<OccupancyGrid
         let opts = bare.cloned().unwrap_or_default();
         return load_image(path, &opts);
     }
-    let text = std::fs::read_to_string(path)
-        .map_err(|source| GridError::Io { path: path.display().to_string(), source })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|source| GridError::Io { path: path.display().to_string(), source })?;
     let yaml: MapYaml = serde_norway::from_str(&text).map_err(|e| {
         let at = e.location().map(|l| format!(":{}:{}", l.line(), l.column())).unwrap_or_default();
         GridError::Yaml { path: format!("{}{at}", path.display()), message: e.to_string() }
@@ -156,8 +156,7 @@ fn validate(path: &Path, o: &LoadOptions) -> Result<(), GridError> {
 /// p ≤ free → free, otherwise unknown.
 pub fn load_image(path: &Path, o: &LoadOptions) -> Result<OccupancyGrid, GridError> {
     validate(path, o)?;
-    let bytes = std::fs::read(path)
-        .map_err(|source| GridError::Io { path: path.display().to_string(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| GridError::Io { path: path.display().to_string(), source })?;
     let img = image::ImageReader::new(std::io::Cursor::new(&bytes))
         .with_guessed_format()
         .map_err(|e| GridError::Image { path: path.display().to_string(), message: e.to_string() })?

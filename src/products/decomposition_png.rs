@@ -29,7 +29,12 @@ pub fn render_decomposition(grid: &OccupancyGrid, d: &Decomposition, target: f64
         let (dir, n) = (l.direction(), l.normal());
         let base = [n[0] * l.rho, n[1] * l.rho];
         let big = s.width.hypot(s.height);
-        c.line([base[0] - dir[0] * big, base[1] - dir[1] * big], [base[0] + dir[0] * big, base[1] + dir[1] * big], LINE, thin);
+        c.line(
+            [base[0] - dir[0] * big, base[1] - dir[1] * big],
+            [base[0] + dir[0] * big, base[1] + dir[1] * big],
+            LINE,
+            thin,
+        );
     }
     for (e, edge) in s.edges.iter().enumerate() {
         let (a, b) = (s.vertices[edge.vertices[0]], s.vertices[edge.vertices[1]]);
@@ -67,11 +72,7 @@ pub fn render_decomposition(grid: &OccupancyGrid, d: &Decomposition, target: f64
     c.legend_entry("corridor", |c, x, y, z| c.swatch_fill(x, y, z, Rgba(160, 220, 165, 255)));
     c.legend_entry("T junction", |c, x, y, z| c.swatch_ring(x, y, z, T_JUNCTION));
     c.legend_entry("X junction", |c, x, y, z| c.swatch_ring(x, y, z, X_JUNCTION));
-    let counts = format!(
-        "{} lines {} faces",
-        d.lines.len(),
-        d.subdivision.faces.len()
-    );
+    let counts = format!("{} lines {} faces", d.lines.len(), d.subdivision.faces.len());
     c.legend_entry(&counts, |_, _, _, _| {});
     c.png()
 }

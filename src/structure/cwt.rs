@@ -18,7 +18,8 @@ pub struct CwtPeakParams {
     pub num_widths: usize,
     /// Minimum ratio of a ridge's CWT coefficient to the local noise.
     pub min_snr: f64,
-    /// Percentile of the finest-scale coefficients taken as the local noise floor.
+    /// Percentile of the magnitudes of the finest-scale coefficients taken as the local
+    /// noise (never below a thousandth of the largest coefficient).
     pub noise_percentile: f64,
     /// Window (in samples) for the noise estimate; 0 means a twentieth of the signal.
     pub noise_window: usize,
@@ -26,14 +27,7 @@ pub struct CwtPeakParams {
 
 impl Default for CwtPeakParams {
     fn default() -> Self {
-        Self {
-            min_width: 1.0,
-            max_width: 20.0,
-            num_widths: 20,
-            min_snr: 1.0,
-            noise_percentile: 10.0,
-            noise_window: 0,
-        }
+        Self { min_width: 1.0, max_width: 20.0, num_widths: 20, min_snr: 1.0, noise_percentile: 10.0, noise_window: 0 }
     }
 }
 
@@ -43,9 +37,7 @@ impl CwtPeakParams {
         if n == 1 || self.max_width <= self.min_width {
             return vec![self.min_width];
         }
-        (0..n)
-            .map(|i| self.min_width + (self.max_width - self.min_width) * i as f64 / (n - 1) as f64)
-            .collect()
+        (0..n).map(|i| self.min_width + (self.max_width - self.min_width) * i as f64 / (n - 1) as f64).collect()
     }
 }
 
@@ -126,10 +118,9 @@ pub fn find_peaks_cwt(signal: &[f64], p: &CwtPeakParams, periodic: bool) -> Vec<
     let cwt: Vec<Vec<f64>> = widths
         .iter()
         .map(|&w| {
-            let len = ((10.0 * w) as usize).clamp(1, n);
-            let mut k = ricker(len, w);
-            k.reverse();
-            convolve_same(signal, &k, periodic)
+            // an odd length keeps the wavelet centred on a sample, so peaks do not shift
+            let len = ((10.0 * w) as usize).clamp(1, n) | 1;
+            convolve_same(signal, &ricker(len, w), periodic)
         })
         .collect();
     let is_max = |row: &[f64], c: usize| -> bool {
@@ -143,8 +134,7 @@ pub fn find_peaks_cwt(signal: &[f64], p: &CwtPeakParams, periodic: bool) -> Vec<
         };
         row[c] > l && row[c] > r
     };
-    let maxima: Vec<Vec<usize>> =
-        cwt.iter().map(|row| (0..n).filter(|&c| is_max(row, c)).collect()).collect();
+    let maxima: Vec<Vec<usize>> = cwt.iter().map(|row| (0..n).filter(|&c| is_max(row, c)).collect()).collect();
 
     // Ridge lines, from the coarsest scale that has maxima down to the finest.
     let Some(start) = (0..widths.len()).rev().find(|&r| !maxima[r].is_empty()) else {
@@ -198,10 +188,12 @@ pub fn find_peaks_cwt(signal: &[f64], p: &CwtPeakParams, periodic: bool) -> Vec<
     let window = if p.noise_window > 0 { p.noise_window } else { n.div_ceil(20) };
     let (half, odd) = (window / 2, window % 2);
     let row0 = &cwt[0];
+    // a floor on the noise keeps numerical ripples in flat stretches from passing as peaks
+    let floor = 1e-3 * row0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let noise_at = |i: usize| -> f64 {
         let (a, b) = (i.saturating_sub(half), (i + half + odd).min(n));
-        let mut v: Vec<f64> = row0[a..b].to_vec();
-        percentile(&mut v, p.noise_percentile)
+        let mut v: Vec<f64> = row0[a..b].iter().map(|x| x.abs()).collect();
+        percentile(&mut v, p.noise_percentile).max(floor)
     };
     let min_length = (widths.len() as f64 / 4.0).ceil() as usize;
     let mut peaks: Vec<CwtPeak> = closed
@@ -212,19 +204,14 @@ pub fn find_peaks_cwt(signal: &[f64], p: &CwtPeakParams, periodic: bool) -> Vec<
             let k = (0..r.rows.len()).min_by_key(|&k| r.rows[k]).expect("non-empty ridge");
             let (row, col) = (r.rows[k], r.cols[k]);
             let noise = noise_at(col);
-            let snr = if noise != 0.0 { (cwt[row][col] / noise).abs() } else { f64::INFINITY };
+            let snr = if noise > 0.0 { cwt[row][col] / noise } else { 0.0 };
             if snr < p.min_snr {
                 return None;
             }
             let best = (0..r.rows.len())
                 .max_by(|&a, &b| cwt[r.rows[a]][r.cols[a]].total_cmp(&cwt[r.rows[b]][r.cols[b]]))
                 .expect("non-empty ridge");
-            Some(CwtPeak {
-                index: col,
-                width: widths[r.rows[best]],
-                strength: cwt[r.rows[best]][r.cols[best]],
-                snr,
-            })
+            Some(CwtPeak { index: col, width: widths[r.rows[best]], strength: cwt[r.rows[best]][r.cols[best]], snr })
         })
         .collect();
     peaks.sort_by_key(|p| p.index);

@@ -244,9 +244,17 @@ mod tests {
             for k in -3i32..=3 {
                 let off = f64::from(k) * 40.0;
                 for s in -300..300 {
-                    let p = [size as f64 / 2.0 + d[0] * f64::from(s) + n[0] * off, size as f64 / 2.0 + d[1] * f64::from(s) + n[1] * off];
+                    let p = [
+                        size as f64 / 2.0 + d[0] * f64::from(s) + n[0] * off,
+                        size as f64 / 2.0 + d[1] * f64::from(s) + n[1] * off,
+                    ];
                     let q = [p[0].floor() + 0.5, p[1].floor() + 0.5];
-                    points.push(EdgePoint { x: q[0] as f32, y: q[1] as f32, gx: (4.0 * n[0]) as f32, gy: (4.0 * n[1]) as f32 });
+                    points.push(EdgePoint {
+                        x: q[0] as f32,
+                        y: q[1] as f32,
+                        gx: (4.0 * n[0]) as f32,
+                        gy: (4.0 * n[1]) as f32,
+                    });
                 }
             }
         }

@@ -111,11 +111,8 @@ pub fn detect_lines(field: &EdgeField, angles: &[f64], resolution: f64, p: &Line
             .map(|pk| {
                 let (a, b) = (pk.index.saturating_sub(2), (pk.index + 3).min(sig.len()));
                 let mass: f64 = sig[a..b].iter().sum();
-                let centroid = if mass > 0.0 {
-                    (a..b).map(|i| i as f64 * sig[i]).sum::<f64>() / mass
-                } else {
-                    pk.index as f64
-                };
+                let centroid =
+                    if mass > 0.0 { (a..b).map(|i| i as f64 * sig[i]).sum::<f64>() / mass } else { pk.index as f64 };
                 Line {
                     theta,
                     rho: rho0 + centroid,

@@ -98,7 +98,8 @@ pub fn survey_lidar(world: &[u8], frame: &MapFrame, paths: &[Vec<[f64; 2]>], p: 
     let max_t = p.max_range_m / res;
     let sigma = (p.range_noise_m / res).max(1e-9);
     poses.par_iter().enumerate().for_each(|(i, &o)| {
-        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut rng =
+            rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
         let noise = Normal::new(0.0, sigma).expect("positive sigma");
         for b in 0..p.beams {
             let a = 2.0 * std::f64::consts::PI * b as f64 / p.beams as f64;

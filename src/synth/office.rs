@@ -92,7 +92,10 @@ pub fn office(p: &OfficeParams, seed: u64) -> SynthMap {
         }
         let cuts = split(x0, x1, p.room_min_width, p.room_max_width, &mut rng);
         for k in 0..cuts.len() - 1 {
-            let (a, b) = (cuts[k] + if k > 0 { ti / 2.0 } else { 0.0 }, cuts[k + 1] - if k + 2 < cuts.len() { ti / 2.0 } else { 0.0 });
+            let (a, b) = (
+                cuts[k] + if k > 0 { ti / 2.0 } else { 0.0 },
+                cuts[k + 1] - if k + 2 < cuts.len() { ti / 2.0 } else { 0.0 },
+            );
             if k > 0 {
                 let part = rect(cuts[k] - ti / 2.0, y0, cuts[k] + ti / 2.0, y1);
                 s.solids.push(part.clone());
@@ -102,13 +105,23 @@ pub fn office(p: &OfficeParams, seed: u64) -> SynthMap {
             s.labels.push((label::OFFICE, room.clone()));
             truth.rooms.push(room);
             // a door onto the main corridor
-            let dx = rng.gen_range(a + 0.4 + p.door_width / 2.0..(b - 0.4 - p.door_width / 2.0).max(a + 0.41 + p.door_width / 2.0));
+            let dx = rng.gen_range(
+                a + 0.4 + p.door_width / 2.0..(b - 0.4 - p.door_width / 2.0).max(a + 0.41 + p.door_width / 2.0),
+            );
             let (wy0, wy1) = if below { (y1, y1 + ti) } else { (y0 - ti, y0) };
             s.clear.push(rect(dx - p.door_width / 2.0, wy0, dx + p.door_width / 2.0, wy1));
             s.labels.push((label::OFFICE, rect(dx - p.door_width / 2.0, wy0, dx + p.door_width / 2.0, wy1)));
-            truth.doors.push([[dx - p.door_width / 2.0, (wy0 + wy1) / 2.0], [dx + p.door_width / 2.0, (wy0 + wy1) / 2.0]]);
+            truth
+                .doors
+                .push([[dx - p.door_width / 2.0, (wy0 + wy1) / 2.0], [dx + p.door_width / 2.0, (wy0 + wy1) / 2.0]]);
             let centre = [(a + b) / 2.0, (y0 + y1) / 2.0];
-            s.paths.push(vec![[dx, l / 2.0], [dx, (wy0 + wy1) / 2.0], centre, [a + 0.8, centre[1]], [b - 0.8, centre[1]]]);
+            s.paths.push(vec![
+                [dx, l / 2.0],
+                [dx, (wy0 + wy1) / 2.0],
+                centre,
+                [a + 0.8, centre[1]],
+                [b - 0.8, centre[1]],
+            ]);
             furnish(&mut s, &mut rng, (a, b), (y0, y1), below);
         }
     }

@@ -19,7 +19,14 @@ pub struct PolygonParams {
 
 impl Default for PolygonParams {
     fn default() -> Self {
-        Self { sides: 5, radius_m: 18.0, resolution: 0.05, rotation_deg: 0.0, wall_thickness: 0.3, survey: Survey::Ideal }
+        Self {
+            sides: 5,
+            radius_m: 18.0,
+            resolution: 0.05,
+            rotation_deg: 0.0,
+            wall_thickness: 0.3,
+            survey: Survey::Ideal,
+        }
     }
 }
 

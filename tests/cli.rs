@@ -1,0 +1,183 @@
+//! The command line end to end: synth → decompose, outputs and their contract, determinism,
+//! the public maps (skipped when ../shared/data is absent), and bad input.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn semmap(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_semmap")).args(args).output().expect("semmap runs")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+#[test]
+fn synth_then_decompose_writes_the_contract() {
+    let t = tempfile::tempdir().unwrap();
+    let map = t.path().join("map");
+    ok(&semmap(&["synth", "warehouse", "--seed", "3", "--out", p(&map), "--width", "40", "--length", "30"]));
+    for f in ["map.yaml", "map.pgm", "truth.png", "truth.json"] {
+        assert!(map.join(f).is_file(), "{f}");
+    }
+    let out = t.path().join("dec");
+    let stdout = ok(&semmap(&["decompose", p(&map.join("map.yaml")), "--out", p(&out)]));
+    assert!(stdout.contains("2 orientations"), "{stdout}");
+    let png = image::open(out.join("decomposition.png")).unwrap();
+    assert!(png.width() > 300 && png.height() > 200);
+    let j: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("decomposition.json")).unwrap()).unwrap();
+    let o = j["orientations_deg"].as_array().unwrap();
+    assert_eq!(o.len(), 2);
+    assert!(o.iter().all(|a| (-90.0..90.0).contains(&a.as_f64().unwrap())));
+    let yaml = std::fs::read_to_string(map.join("map.yaml")).unwrap();
+    assert!(yaml.contains("origin: [-"), "synthetic maps have their origin at the hall centre: {yaml}");
+    let (res, ox, oy) = (
+        j["map"]["resolution"].as_f64().unwrap(),
+        j["map"]["origin"][0].as_f64().unwrap(),
+        j["map"]["origin"][1].as_f64().unwrap(),
+    );
+    let (w, h) = (j["map"]["width"].as_f64().unwrap() * res, j["map"]["height"].as_f64().unwrap() * res);
+    let faces = j["faces"].as_array().unwrap();
+    let mut area = 0.0;
+    for f in faces {
+        area += f["area"].as_f64().unwrap();
+        for v in f["polygon"].as_array().unwrap() {
+            let (x, y) = (v[0].as_f64().unwrap(), v[1].as_f64().unwrap());
+            assert!(x >= ox - 1e-6 && x <= ox + w + 1e-6 && y >= oy - 1e-6 && y <= oy + h + 1e-6);
+        }
+        assert!((0.0..=1.0).contains(&f["occupancy"].as_f64().unwrap()));
+    }
+    assert!((area - w * h).abs() < 1e-3 * w * h, "face areas {area} cover the map {}", w * h);
+    let edges = j["edges"].as_array().unwrap();
+    assert!(edges.iter().any(|e| e["faces"][1].is_null() && e["cogent"] == true));
+    let links = j["links"].as_array().unwrap();
+    for l in links {
+        let e = &edges[l["edge"].as_u64().unwrap() as usize];
+        assert_eq!(l["connected"].as_bool().unwrap(), !e["cogent"].as_bool().unwrap());
+    }
+    assert!(!j["junctions"].as_array().unwrap().is_empty());
+    assert!(j["parameters"]["lines"]["coarse"]["min_importance_m"].is_number());
+    for l in j["lines"].as_array().unwrap() {
+        assert!(l["importance"].as_f64().unwrap() > 0.0 && l["p0"].is_array() && l["p1"].is_array());
+    }
+}
+
+#[test]
+fn same_input_gives_byte_identical_outputs() {
+    let t = tempfile::tempdir().unwrap();
+    let (a, b) = (t.path().join("a"), t.path().join("b"));
+    for d in [&a, &b] {
+        ok(&semmap(&[
+            "synth",
+            "warehouse",
+            "--seed",
+            "9",
+            "--rotation",
+            "12",
+            "--out",
+            p(d),
+            "--width",
+            "36",
+            "--length",
+            "30",
+        ]));
+    }
+    for f in ["map.pgm", "truth.json", "truth.png", "map.yaml"] {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f}");
+    }
+    let (da, db) = (t.path().join("da"), t.path().join("db"));
+    for (m, d) in [(&a, &da), (&a, &db)] {
+        ok(&semmap(&["decompose", p(&m.join("map.yaml")), "--out", p(d)]));
+    }
+    for f in ["decomposition.json", "decomposition.png"] {
+        assert_eq!(std::fs::read(da.join(f)).unwrap(), std::fs::read(db.join(f)).unwrap(), "{f}");
+    }
+    let c = t.path().join("c");
+    ok(&semmap(&[
+        "synth",
+        "warehouse",
+        "--seed",
+        "10",
+        "--rotation",
+        "12",
+        "--out",
+        p(&c),
+        "--width",
+        "36",
+        "--length",
+        "30",
+    ]));
+    assert_ne!(std::fs::read(a.join("map.pgm")).unwrap(), std::fs::read(c.join("map.pgm")).unwrap());
+}
+
+#[test]
+fn office_and_polygon_synth_and_fine_level() {
+    let t = tempfile::tempdir().unwrap();
+    let office = t.path().join("office");
+    ok(&semmap(&["synth", "office", "--seed", "4", "--out", p(&office)]));
+    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(office.join("truth.json")).unwrap()).unwrap();
+    assert!(truth["rooms"].as_array().unwrap().len() >= 8);
+    assert_eq!(truth["rooms"].as_array().unwrap().len(), truth["doors"].as_array().unwrap().len());
+    let (coarse, fine) = (t.path().join("c"), t.path().join("f"));
+    ok(&semmap(&["decompose", p(&office.join("map.yaml")), "--out", p(&coarse)]));
+    ok(&semmap(&["decompose", p(&office.join("map.yaml")), "--out", p(&fine), "--level", "fine"]));
+    let count = |d: &Path| -> usize {
+        let j: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join("decomposition.json")).unwrap()).unwrap();
+        j["lines"].as_array().unwrap().len()
+    };
+    assert!(count(&fine) > count(&coarse), "the fine level has more lines");
+    let poly = t.path().join("poly");
+    ok(&semmap(&["synth", "polygon", "--sides", "7", "--sensor", "ideal", "--out", p(&poly)]));
+    let pd = t.path().join("pd");
+    let stdout = ok(&semmap(&["decompose", p(&poly.join("map.yaml")), "--out", p(&pd)]));
+    assert!(stdout.contains("7 orientations"), "{stdout}");
+}
+
+#[test]
+fn params_prints_toml_that_reads_back() {
+    let out = ok(&semmap(&["params"]));
+    assert!(out.contains("[orientations]") && out.contains("[lines.coarse]"));
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("p.toml");
+    std::fs::write(&f, &out).unwrap();
+    let map = t.path().join("m");
+    ok(&semmap(&["synth", "warehouse", "--sensor", "ideal", "--out", p(&map), "--width", "30", "--length", "30"]));
+    ok(&semmap(&["decompose", p(&map.join("map.yaml")), "--out", p(&t.path().join("d")), "--params", p(&f)]));
+}
+
+#[test]
+fn every_public_map_decomposes() {
+    let Some(dir) = common::shared_maps() else {
+        eprintln!("skipped: ../shared/data/maps is absent");
+        return;
+    };
+    let t = tempfile::tempdir().unwrap();
+    let mut n = 0;
+    let mut yamls: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .flat_map(|e| std::fs::read_dir(e.path()).into_iter().flatten().flatten())
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "yaml"))
+        .collect();
+    yamls.sort();
+    for y in yamls {
+        let out = t.path().join(format!("d{n}"));
+        let stdout = ok(&semmap(&["decompose", p(&y), "--out", p(&out)]));
+        assert!(out.join("decomposition.png").is_file(), "{}", y.display());
+        let j: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("decomposition.json")).unwrap()).unwrap();
+        assert!(j["orientations_deg"].as_array().unwrap().len() >= 2, "{}: {stdout}", y.display());
+        assert!(j["faces"].as_array().unwrap().len() >= 8, "{}: {stdout}", y.display());
+        n += 1;
+    }
+    assert_eq!(n, 6);
+}
