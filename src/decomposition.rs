@@ -7,10 +7,10 @@ mod arrangement;
 mod stats;
 
 pub use abstraction::{cogency, corridor_chains, effective_occupancy, match_templates, AbstractionParams, Place};
-pub use arrangement::{build as build_subdivision, polygon_area, Carrier, Edge, Face, Subdivision};
+pub use arrangement::{build as build_subdivision, chord, polygon_area, Carrier, Edge, Face, Subdivision};
 pub use stats::{edge_stats, face_raster, face_spans, face_stats, EdgeStats, FaceStats, Span};
 
-use crate::grid::{MapFrame, OccupancyGrid};
+use crate::grid::{MapFrame, OccupancyGrid, UNKNOWN};
 use crate::structure::Line;
 use serde::{Deserialize, Serialize};
 
@@ -18,10 +18,47 @@ use serde::{Deserialize, Serialize};
 pub type AdjacencyGraph = petgraph::graph::UnGraph<usize, usize>;
 
 /// Parameters of the decomposition stage.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DecompositionParams {
+    /// Subdivide only the bounding box of the explored (known) cells, grown by
+    /// `clip_margin_px`, instead of the whole image: unexplored margins then add no faces.
+    pub clip_to_known: bool,
+    /// Pixels added around the explored cells' bounding box.
+    pub clip_margin_px: usize,
     pub abstraction: AbstractionParams,
+}
+
+impl Default for DecompositionParams {
+    fn default() -> Self {
+        Self { clip_to_known: true, clip_margin_px: 2, abstraction: AbstractionParams::default() }
+    }
+}
+
+/// The rectangle to subdivide, in the grid frame: the whole map, or the bounding box of its
+/// known cells grown by `margin` pixels.
+pub fn clip_bounds(grid: &OccupancyGrid, to_known: bool, margin: usize) -> [f64; 4] {
+    let (w, h) = (grid.width(), grid.height());
+    let full = [0.0, 0.0, w as f64, h as f64];
+    if !to_known {
+        return full;
+    }
+    let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
+    for (i, row) in grid.cells().chunks(w).enumerate() {
+        if let (Some(a), Some(b)) = (row.iter().position(|&v| v != UNKNOWN), row.iter().rposition(|&v| v != UNKNOWN)) {
+            r0 = r0.min(i);
+            r1 = r1.max(i);
+            c0 = c0.min(a);
+            c1 = c1.max(b);
+        }
+    }
+    if r0 == usize::MAX {
+        return full;
+    }
+    let (c0, c1) = (c0.saturating_sub(margin), (c1 + 1 + margin).min(w));
+    let (r0, r1) = (r0.saturating_sub(margin), (r1 + 1 + margin).min(h));
+    // image rows grow downwards; the grid frame's y grows upwards
+    [c0 as f64, (h - r1) as f64, c1 as f64, (h - r0) as f64]
 }
 
 /// The decomposition of a map and everything measured on it.
@@ -57,7 +94,7 @@ pub struct Decomposition {
 /// Complexity O(L² + V log V) for the arrangement and O(W·H) for the statistics.
 pub fn decompose(grid: &OccupancyGrid, lines: &[Line], p: &DecompositionParams) -> Decomposition {
     let (w, h) = (grid.width(), grid.height());
-    let subdivision = build_subdivision(lines, w as f64, h as f64);
+    let subdivision = build_subdivision(lines, clip_bounds(grid, p.clip_to_known, p.clip_margin_px));
     let spans = face_spans(&subdivision, h, w);
     let face_stats = face_stats(&subdivision, &spans, grid);
     let edge_stats = edge_stats(&subdivision, grid, p.abstraction.unknown_as);

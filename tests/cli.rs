@@ -44,6 +44,10 @@ fn synth_then_decompose_writes_the_contract() {
         j["map"]["origin"][1].as_f64().unwrap(),
     );
     let (w, h) = (j["map"]["width"].as_f64().unwrap() * res, j["map"]["height"].as_f64().unwrap() * res);
+    let clip = j["map"]["clip"].as_array().unwrap();
+    let corner = |i: usize, k: usize| clip[i][k].as_f64().unwrap();
+    let clip_area = (corner(2, 0) - corner(0, 0)) * (corner(2, 1) - corner(0, 1));
+    assert!(clip_area < w * h, "the unexplored margin is not subdivided");
     let faces = j["faces"].as_array().unwrap();
     let mut area = 0.0;
     for f in faces {
@@ -54,7 +58,7 @@ fn synth_then_decompose_writes_the_contract() {
         }
         assert!((0.0..=1.0).contains(&f["occupancy"].as_f64().unwrap()));
     }
-    assert!((area - w * h).abs() < 1e-3 * w * h, "face areas {area} cover the map {}", w * h);
+    assert!((area - clip_area).abs() < 1e-3 * clip_area, "face areas {area} cover the clipped map {clip_area}");
     let edges = j["edges"].as_array().unwrap();
     assert!(edges.iter().any(|e| e["faces"][1].is_null() && e["cogent"] == true));
     let links = j["links"].as_array().unwrap();

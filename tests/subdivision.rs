@@ -81,7 +81,7 @@ fn random_arrangements_keep_their_invariants() {
     for _ in 0..60 {
         let (w, h) = (rng.gen_range(20..300), rng.gen_range(20..300));
         let lines = random_lines(&mut rng, w as f64, h as f64);
-        let s = build_subdivision(&lines, w as f64, h as f64);
+        let s = build_subdivision(&lines, [0.0, 0.0, w as f64, h as f64]);
         check(&s, w, h);
     }
 }
@@ -91,7 +91,7 @@ fn lines_through_one_point_make_one_vertex() {
     let c = [40.0, 30.0];
     let lines: Vec<Line> =
         [0.0, 30.0, 60.0, 90.0 - 1e-9, -45.0].iter().enumerate().map(|(o, &a)| through(a, c, o)).collect();
-    let s = build_subdivision(&lines, 100.0, 70.0);
+    let s = build_subdivision(&lines, [0.0, 0.0, 100.0, 70.0]);
     let near: Vec<_> = s.vertices.iter().filter(|v| (v[0] - c[0]).hypot(v[1] - c[1]) < 1e-3).collect();
     assert_eq!(near.len(), 1, "{near:?}");
     let vi = s.vertices.iter().position(|v| (v[0] - c[0]).hypot(v[1] - c[1]) < 1e-3).unwrap();
@@ -105,10 +105,23 @@ fn axis_grid_has_the_expected_cells() {
     // 3 vertical and 2 horizontal lines cut a 100 × 60 map into 4 × 3 cells
     let mut lines: Vec<Line> = [20.0, 50.0, 75.0].iter().map(|&x| through(90.0, [x, 0.0], 0)).collect();
     lines.extend([15.0, 40.0].iter().map(|&y| through(0.0, [0.0, y], 1)));
-    let s = build_subdivision(&lines, 100.0, 60.0);
+    let s = build_subdivision(&lines, [0.0, 0.0, 100.0, 60.0]);
     assert_eq!(s.faces.len(), 12);
     assert_eq!(s.vertices.len(), 4 * 5);
     check(&s, 100, 60);
+}
+
+#[test]
+fn an_offset_rectangle_is_covered_exactly() {
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(99);
+    let lines = random_lines(&mut rng, 200.0, 150.0);
+    let s = build_subdivision(&lines, [30.0, 20.0, 170.0, 140.0]);
+    let area: f64 = (0..s.faces.len()).map(|f| s.area(f)).sum();
+    assert!((area - 140.0 * 120.0).abs() < 1e-6);
+    let (v, e, f) = (s.vertices.len() as i64, s.edges.len() as i64, s.faces.len() as i64);
+    assert_eq!(v - e + f, 1);
+    let covered: usize = face_spans(&s, 150, 200).iter().flatten().map(|sp| sp.cols.1 - sp.cols.0).sum();
+    assert_eq!(covered, 140 * 120);
 }
 
 #[test]

@@ -3,6 +3,7 @@
 
 use super::stats::{EdgeStats, FaceStats};
 use super::AdjacencyGraph;
+use petgraph::visit::EdgeRef;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 
@@ -103,8 +104,6 @@ pub fn match_templates(graph: &AdjacencyGraph, connected: &[bool], open: &[bool]
         .collect()
 }
 
-use petgraph::visit::EdgeRef;
-
 /// Corridors as chains: the connected components of corridor faces, each sorted.
 pub fn corridor_chains(graph: &AdjacencyGraph, connected: &[bool], places: &[Place]) -> Vec<Vec<usize>> {
     let n = places.len();
@@ -135,4 +134,86 @@ pub fn corridor_chains(graph: &AdjacencyGraph, connected: &[bool], places: &[Pla
         chains.push(members);
     }
     chains
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use petgraph::graph::NodeIndex;
+
+    fn face(occupancy: f64, unknown: f64) -> FaceStats {
+        FaceStats { pixels: 100, occupancy, unknown, area_m2: 1.0, centroid: [0.0, 0.0], elongation: 1.0 }
+    }
+
+    fn edge(occupancy: f64) -> EdgeStats {
+        EdgeStats { occupancy, length_m: 1.0 }
+    }
+
+    #[test]
+    fn cogency_by_disparity_edge_occupancy_and_boundary() {
+        let p = AbstractionParams::default();
+        let stats = [face(0.0, 0.0), face(1.0, 0.0), face(0.1, 0.0), face(0.0, 1.0)];
+        assert!(cogency(&[Some(0), Some(1)], &stats, &edge(0.0), &p), "free beside occupied: a separating wall");
+        assert!(!cogency(&[Some(0), Some(2)], &stats, &edge(0.1), &p), "open floor");
+        assert!(cogency(&[Some(0), Some(2)], &stats, &edge(0.9), &p), "a freestanding wall");
+        assert!(cogency(&[Some(0), None], &stats, &edge(0.0), &p), "the map's boundary");
+        assert!(cogency(&[Some(0), Some(3)], &stats, &edge(0.0), &p), "unexplored space blocks");
+        let lenient = AbstractionParams { unknown_as: 0.0, ..p };
+        assert!(!cogency(&[Some(0), Some(3)], &stats, &edge(0.0), &lenient));
+    }
+
+    /// A graph from undirected pairs; all links connected, all nodes open.
+    fn graph(n: usize, pairs: &[(usize, usize)]) -> AdjacencyGraph {
+        let mut g = AdjacencyGraph::default();
+        for i in 0..n {
+            g.add_node(i);
+        }
+        for (k, &(a, b)) in pairs.iter().enumerate() {
+            g.add_edge(NodeIndex::new(a), NodeIndex::new(b), k);
+        }
+        g
+    }
+
+    #[test]
+    fn algorithm_1_finds_x_and_t_junctions_and_corridors() {
+        // a plus: centre 0, arms 1..=4, each continued by 5..=8
+        let g = graph(9, &[(0, 1), (0, 2), (0, 3), (0, 4), (1, 5), (2, 6), (3, 7), (4, 8)]);
+        let places = match_templates(&g, &[true; 8], &[true; 9]);
+        assert_eq!(places[0], Place::XJunction);
+        assert!(places[1..].iter().all(|&p| p == Place::Corridor), "{places:?}");
+        // cutting one arm's link leaves a T
+        let mut connected = [true; 8];
+        connected[3] = false;
+        assert_eq!(match_templates(&g, &connected, &[true; 9])[0], Place::TJunction);
+        // an occupied arm does not count either
+        let mut open = [true; 9];
+        open[4] = false;
+        let places = match_templates(&g, &[true; 8], &open);
+        assert_eq!((places[0], places[4]), (Place::TJunction, Place::Blocked));
+        let chains = corridor_chains(&g, &[true; 8], &match_templates(&g, &[true; 8], &[true; 9]));
+        assert_eq!(chains, vec![vec![1, 5], vec![2, 6], vec![3, 7], vec![4, 8]]);
+    }
+
+    #[test]
+    fn open_areas_are_not_junctions() {
+        // a 3 × 3 grid of open faces: the centre's neighbours see each other through corners
+        let mut pairs = Vec::new();
+        for r in 0..3 {
+            for c in 0..3 {
+                let i = r * 3 + c;
+                if c < 2 {
+                    pairs.push((i, i + 1));
+                }
+                if r < 2 {
+                    pairs.push((i, i + 3));
+                }
+            }
+        }
+        let g = graph(9, &pairs);
+        let places = match_templates(&g, &vec![true; pairs.len()], &[true; 9]);
+        assert_eq!(places[4], Place::Open);
+        // a triangle is no corridor
+        let t = graph(3, &[(0, 1), (1, 2), (2, 0)]);
+        assert!(match_templates(&t, &[true; 3], &[true; 3]).iter().all(|&p| p == Place::Open));
+    }
 }

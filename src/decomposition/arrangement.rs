@@ -42,8 +42,8 @@ pub struct Face {
 /// The planar subdivision S = (V, E, F) of Paper B, in the grid frame (pixels, y up).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Subdivision {
-    pub width: f64,
-    pub height: f64,
+    /// The rectangle subdivided: [x0, y0, x1, y1].
+    pub bounds: [f64; 4],
     pub vertices: Vec<[f64; 2]>,
     pub edges: Vec<Edge>,
     pub faces: Vec<Face>,
@@ -93,13 +93,13 @@ impl Seg {
     }
 }
 
-/// Clips an infinite line to the rectangle [0, w] × [0, h] (Liang–Barsky).
-fn clip(line: &Line, w: f64, h: f64) -> Option<([f64; 2], [f64; 2], f64)> {
+/// Clips an infinite line to the rectangle `b` = [x0, y0, x1, y1] (Liang–Barsky).
+fn clip(line: &Line, b: [f64; 4]) -> Option<([f64; 2], [f64; 2], f64)> {
     let d = line.direction();
     let n = line.normal();
     let base = [n[0] * line.rho, n[1] * line.rho];
     let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
-    for (pd, pp, lo, hi) in [(d[0], base[0], 0.0, w), (d[1], base[1], 0.0, h)] {
+    for (pd, pp, lo, hi) in [(d[0], base[0], b[0], b[2]), (d[1], base[1], b[1], b[3])] {
         if pd.abs() < 1e-15 {
             if pp < lo || pp > hi {
                 return None;
@@ -118,26 +118,36 @@ fn clip(line: &Line, w: f64, h: f64) -> Option<([f64; 2], [f64; 2], f64)> {
     Some((p0, d, len))
 }
 
+/// The chord of a line across the rectangle `bounds`, if it crosses it.
+pub fn chord(line: &Line, bounds: [f64; 4]) -> Option<[[f64; 2]; 2]> {
+    clip(line, bounds).map(|(p0, d, len)| [p0, [p0[0] + d[0] * len, p0[1] + d[1] * len]])
+}
+
 /// A line within this distance (pixels) of a side of the rectangle and parallel to it is
 /// dropped: it would only cut a sliver off the map.
 const BORDER_SLIVER: f64 = 1.0;
 
-/// Builds the subdivision of the rectangle [0, w] × [0, h] by `lines`.
+/// Builds the subdivision of the rectangle `bounds` = [x0, y0, x1, y1] by `lines`.
 ///
 /// Complexity O(L² + V log V) for L lines and V vertices.
-pub fn build(lines: &[Line], w: f64, h: f64) -> Subdivision {
+pub fn build(lines: &[Line], bounds: [f64; 4]) -> Subdivision {
+    let [x0, y0, x1, y1] = bounds;
+    let (w, h) = (x1 - x0, y1 - y0);
     let mut segs: Vec<Seg> = vec![
-        Seg { p: [0.0, 0.0], d: [1.0, 0.0], len: w, carrier: Carrier::Boundary(0) },
-        Seg { p: [w, 0.0], d: [0.0, 1.0], len: h, carrier: Carrier::Boundary(1) },
-        Seg { p: [w, h], d: [-1.0, 0.0], len: w, carrier: Carrier::Boundary(2) },
-        Seg { p: [0.0, h], d: [0.0, -1.0], len: h, carrier: Carrier::Boundary(3) },
+        Seg { p: [x0, y0], d: [1.0, 0.0], len: w, carrier: Carrier::Boundary(0) },
+        Seg { p: [x1, y0], d: [0.0, 1.0], len: h, carrier: Carrier::Boundary(1) },
+        Seg { p: [x1, y1], d: [-1.0, 0.0], len: w, carrier: Carrier::Boundary(2) },
+        Seg { p: [x0, y1], d: [0.0, -1.0], len: h, carrier: Carrier::Boundary(3) },
     ];
     let mut used_lines = Vec::new();
     for (i, l) in lines.iter().enumerate() {
-        let Some((p0, d, len)) = clip(l, w, h) else { continue };
+        let Some((p0, d, len)) = clip(l, bounds) else { continue };
         let p1 = [p0[0] + d[0] * len, p0[1] + d[1] * len];
-        let near = |a: f64, b: f64, lim: f64| a.min(lim - a) < BORDER_SLIVER && b.min(lim - b) < BORDER_SLIVER;
-        let sliver = (d[0].abs() < 1e-9 && near(p0[0], p1[0], w)) || (d[1].abs() < 1e-9 && near(p0[1], p1[1], h));
+        let near = |a: f64, b: f64, lo: f64, hi: f64| {
+            (a - lo).min(hi - a) < BORDER_SLIVER && (b - lo).min(hi - b) < BORDER_SLIVER
+        };
+        let sliver =
+            (d[0].abs() < 1e-9 && near(p0[0], p1[0], x0, x1)) || (d[1].abs() < 1e-9 && near(p0[1], p1[1], y0, y1));
         if sliver {
             continue;
         }
@@ -148,7 +158,7 @@ pub fn build(lines: &[Line], w: f64, h: f64) -> Subdivision {
     // Incidence records: (point, (segment, t) twice).
     let mut points: Vec<[f64; 2]> = Vec::new();
     let mut on_seg: Vec<Vec<(f64, usize)>> = vec![Vec::new(); segs.len()];
-    let eps_t = 1e-9 * w.max(h).max(1.0);
+    let eps_t = 1e-9 * x1.abs().max(y1.abs()).max(w).max(h).max(1.0);
     for i in 0..segs.len() {
         for j in i + 1..segs.len() {
             let (a, b) = (&segs[i], &segs[j]);
@@ -282,5 +292,5 @@ pub fn build(lines: &[Line], w: f64, h: f64) -> Subdivision {
         let side = |h: usize| (face_of[h] != OUTER).then_some(face_of[h]);
         edge.faces = [side(2 * e), side(2 * e + 1)];
     }
-    Subdivision { width: w, height: h, vertices, edges, faces, used_lines }
+    Subdivision { bounds, vertices, edges, faces, used_lines }
 }

@@ -18,7 +18,7 @@ impl Rgba {
 }
 
 /// Width of the legend panel, in picture pixels.
-const LEGEND_WIDTH: u32 = 300;
+const LEGEND_WIDTH: u32 = 340;
 
 /// A picture of a map at a chosen scale with a legend panel on its right.
 pub struct Canvas {

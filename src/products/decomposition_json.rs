@@ -1,7 +1,7 @@
 //! `decomposition.json`, the contract of `semmap decompose` (DESIGN.md §3): coordinates in
 //! map-frame metres, orientations in degrees in [−90, 90).
 
-use crate::decomposition::{Carrier, Decomposition, Place};
+use crate::decomposition::{chord, Carrier, Decomposition, Place};
 use crate::params::Params;
 use crate::structure::Orientations;
 use serde::Serialize;
@@ -26,6 +26,8 @@ struct MapInfo {
     height: usize,
     resolution: f64,
     origin: [f64; 3],
+    /// The rectangle that was subdivided (map metres, counter-clockwise); the faces cover it.
+    clip: Vec<[f64; 2]>,
 }
 
 #[derive(Serialize)]
@@ -109,22 +111,11 @@ pub fn decomposition_json(d: &Decomposition, o: &Orientations, p: &Params) -> se
         .iter()
         .enumerate()
         .map(|(id, l)| {
-            let (dir, n) = (l.direction(), l.normal());
-            // chord of the line across the map: the extreme vertices of its edges
-            let on: Vec<[f64; 2]> = s
-                .edges
-                .iter()
-                .filter(|e| matches!(e.carrier, Carrier::Line(i) if line_index[i] == Some(id)))
-                .flat_map(|e| e.vertices.map(|v| s.vertices[v]))
-                .collect();
-            let t = |p: &[f64; 2]| p[0] * dir[0] + p[1] * dir[1];
-            let base = [n[0] * l.rho, n[1] * l.rho];
-            let lo = on.iter().min_by(|a, b| t(a).total_cmp(&t(b))).copied().unwrap_or(base);
-            let hi = on.iter().max_by(|a, b| t(a).total_cmp(&t(b))).copied().unwrap_or(base);
+            let [p0, p1] = chord(l, s.bounds).expect("the subdivision keeps only lines that cross it");
             LineOut {
                 id,
-                p0: w(lo),
-                p1: w(hi),
+                p0: w(p0),
+                p1: w(p1),
                 orientation_deg: deg(l.theta),
                 importance: round6(l.importance),
                 width_px: round6(l.width),
@@ -192,7 +183,16 @@ pub fn decomposition_json(d: &Decomposition, o: &Orientations, p: &Params) -> se
         })
         .collect();
     let out = DecompositionOut {
-        map: MapInfo { width: fr.width, height: fr.height, resolution: fr.resolution, origin: fr.origin },
+        map: MapInfo {
+            width: fr.width,
+            height: fr.height,
+            resolution: fr.resolution,
+            origin: fr.origin,
+            clip: {
+                let [x0, y0, x1, y1] = s.bounds;
+                [[x0, y0], [x1, y0], [x1, y1], [x0, y1]].into_iter().map(w).collect()
+            },
+        },
         orientations_deg: o.angles.iter().map(|&a| deg(a)).collect(),
         orientation_strengths: o.strengths.iter().map(|&v| round6(v)).collect(),
         lines,

@@ -2,7 +2,7 @@
 //! edges, junction and corridor marks, and a legend.
 
 use super::canvas::{Canvas, Rgba};
-use crate::decomposition::{Decomposition, Place};
+use crate::decomposition::{chord, Decomposition, Place};
 use crate::grid::OccupancyGrid;
 
 const LINE: Rgba = Rgba(255, 140, 0, 70);
@@ -25,16 +25,10 @@ pub fn render_decomposition(grid: &OccupancyGrid, d: &Decomposition, target: f64
         }
     }
     for l in &d.lines {
-        // the full line, faintly, beneath the subdivision
-        let (dir, n) = (l.direction(), l.normal());
-        let base = [n[0] * l.rho, n[1] * l.rho];
-        let big = s.width.hypot(s.height);
-        c.line(
-            [base[0] - dir[0] * big, base[1] - dir[1] * big],
-            [base[0] + dir[0] * big, base[1] + dir[1] * big],
-            LINE,
-            thin,
-        );
+        // the whole line, faintly, beneath the subdivision
+        if let Some([a, b]) = chord(l, s.bounds) {
+            c.line(a, b, LINE, thin);
+        }
     }
     for (e, edge) in s.edges.iter().enumerate() {
         let (a, b) = (s.vertices[edge.vertices[0]], s.vertices[edge.vertices[1]]);
