@@ -14,7 +14,8 @@ pub struct CwtPeakParams {
     pub min_width: f64,
     /// Largest wavelet width, in samples.
     pub max_width: f64,
-    /// Number of widths between the two, spaced evenly.
+    /// Number of widths between the two, spaced geometrically: fine scales get as many rows
+    /// as coarse ones, so the ridge of a narrow peak beside another is long enough to keep.
     pub num_widths: usize,
     /// Minimum ratio of a ridge's CWT coefficient to the local noise.
     pub min_snr: f64,
@@ -37,7 +38,8 @@ impl CwtPeakParams {
         if n == 1 || self.max_width <= self.min_width {
             return vec![self.min_width];
         }
-        (0..n).map(|i| self.min_width + (self.max_width - self.min_width) * i as f64 / (n - 1) as f64).collect()
+        let ratio = (self.max_width / self.min_width).powf(1.0 / (n - 1) as f64);
+        (0..n).map(|i| self.min_width * ratio.powi(i as i32)).collect()
     }
 }
 
@@ -158,7 +160,9 @@ pub fn find_peaks_cwt(signal: &[f64], p: &CwtPeakParams, periodic: bool) -> Vec<
         maxima[start].iter().map(|&c| Ridge { rows: vec![start], cols: vec![c], gap: 0 }).collect();
     let mut closed: Vec<Ridge> = Vec::new();
     for row in (0..start).rev() {
-        let max_distance = widths[row] / 4.0;
+        // SciPy's widths/4, but at least one sample: at fine scales a peak's maximum moves by
+        // a sample from one width to the next, which would otherwise cut its ridge apart
+        let max_distance = (widths[row] / 4.0).max(1.0);
         for r in &mut open {
             r.gap += 1;
         }
@@ -183,7 +187,6 @@ pub fn find_peaks_cwt(signal: &[f64], p: &CwtPeakParams, periodic: bool) -> Vec<
         }
     }
     closed.extend(open);
-
     // Noise floor: a low percentile of the finest-scale coefficients around each sample.
     let window = if p.noise_window > 0 { p.noise_window } else { n.div_ceil(20) };
     let (half, odd) = (window / 2, window % 2);
@@ -253,7 +256,9 @@ mod tests {
         let s = gauss(500, &[(100.0, 2.0, 1.0), (250.0, 4.0, 2.0), (400.0, 1.0, 0.5)]);
         let at: Vec<usize> = find_peaks_cwt(&s, &CwtPeakParams::default(), false).iter().map(|p| p.index).collect();
         assert_eq!(at, vec![100, 250, 400]);
-        assert!(find_peaks_cwt(&[1.0; 100], &CwtPeakParams::default(), false).is_empty());
+        assert!(find_peaks_cwt(&[0.0; 100], &CwtPeakParams::default(), false).is_empty());
+        // a constant cycle has no peak (without a cycle, zero padding makes it a plateau)
+        assert!(find_peaks_cwt(&[1.0; 100], &CwtPeakParams::default(), true).is_empty());
     }
 
     #[test]

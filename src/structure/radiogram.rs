@@ -60,7 +60,7 @@ impl Default for LineParams {
             alignment_tolerance_deg: 20.0,
             cwt: CwtPeakParams::default(),
             min_separation_px: 2.0,
-            coarse: LevelFilter { min_importance_m: 2.0, min_relative: 0.04, max_width_px: 20.0 },
+            coarse: LevelFilter { min_importance_m: 3.0, min_relative: 0.1, max_width_px: 20.0 },
             fine: LevelFilter { min_importance_m: 0.4, min_relative: 0.0, max_width_px: 20.0 },
             level: Level::Coarse,
         }
@@ -106,18 +106,18 @@ pub fn detect_lines(field: &EdgeField, angles: &[f64], resolution: f64, p: &Line
     let mut out = Vec::new();
     for (oi, &theta) in angles.iter().enumerate() {
         let (sig, rho0) = radiogram(field, theta, tol);
-        let mut lines: Vec<Line> = find_peaks_cwt(&sig, &p.cwt, false)
+        let mut lines: Vec<Line> = peak_candidates(&sig, &p.cwt)
             .into_iter()
-            .map(|pk| {
-                let (a, b) = (pk.index.saturating_sub(2), (pk.index + 3).min(sig.len()));
+            .map(|(index, width)| {
+                let (a, b) = (index.saturating_sub(2), (index + 3).min(sig.len()));
                 let mass: f64 = sig[a..b].iter().sum();
                 let centroid =
-                    if mass > 0.0 { (a..b).map(|i| i as f64 * sig[i]).sum::<f64>() / mass } else { pk.index as f64 };
+                    if mass > 0.0 { (a..b).map(|i| i as f64 * sig[i]).sum::<f64>() / mass } else { index as f64 };
                 Line {
                     theta,
                     rho: rho0 + centroid,
                     importance: mass / WEIGHT_PER_BOUNDARY_PX * resolution,
-                    width: pk.width,
+                    width,
                     orientation: oi,
                 }
             })
@@ -132,6 +132,27 @@ pub fn detect_lines(field: &EdgeField, angles: &[f64], resolution: f64, p: &Line
         }
         out.extend(kept);
     }
+    out
+}
+
+/// Peak positions (sample index, wavelet width) of a radiogram.
+///
+/// The CWT ridges of Du et al. give the peaks and their widths; each is moved to the
+/// radiogram's own maximum within half its width, because a ridge that spans two nearby
+/// structures at coarse scales can end between them.
+fn peak_candidates(sig: &[f64], cwt: &CwtPeakParams) -> Vec<(usize, f64)> {
+    let n = sig.len();
+    let mut out: Vec<(usize, f64)> = find_peaks_cwt(sig, cwt, false)
+        .into_iter()
+        .map(|pk| {
+            let r = ((pk.width / 2.0).ceil() as usize).max(2);
+            let (a, b) = (pk.index.saturating_sub(r), (pk.index + r + 1).min(n));
+            let at = (a..b).max_by(|&x, &y| sig[x].total_cmp(&sig[y]).then(y.cmp(&x))).unwrap_or(pk.index);
+            (at, pk.width)
+        })
+        .collect();
+    out.sort_unstable_by_key(|c| c.0);
+    out.dedup_by_key(|c| c.0);
     out
 }
 
