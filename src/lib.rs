@@ -5,11 +5,12 @@
 //! labelling of Paper C (see `README.md`).
 //!
 //! The stages run one way: [`grid`] (maps in) → [`structure`] (orientations, lines) →
-//! [`decomposition`] (subdivision, adjacency graph, cogency) → [`products`] (JSON,
-//! pictures). [`synth`] makes warehouses and offices with ground truth; [`pipeline`] chains
+//! [`decomposition`] (subdivision, adjacency graph, cogency) → [`facts`] (RDF in oxigraph)
+//! and [`products`] (JSON, pictures). [`synth`] makes warehouses and offices with ground truth; [`pipeline`] chains
 //! the stages; [`params`] holds every parameter.
 
 pub mod decomposition;
+pub mod facts;
 pub mod geometry;
 pub mod grid;
 pub mod output;

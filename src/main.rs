@@ -8,7 +8,7 @@ use semmap::output::OutputDir;
 use semmap::products::{decomposition_json, render_decomposition};
 use semmap::structure::Level;
 use semmap::synth::{self, LidarParams, ScannerHeight, Survey};
-use semmap::{load_map, LoadOptions, Params};
+use semmap::{facts, load_map, LoadOptions, Params};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -29,6 +29,8 @@ enum Command {
     Synth(SynthArgs),
     /// Decompose a map: decomposition.json and decomposition.png.
     Decompose(DecomposeArgs),
+    /// Decompose a map and write the decomposition as RDF facts (TriG, Turtle, N-Triples, N-Quads).
+    Facts(FactsArgs),
     /// Print every parameter with its default value, as TOML.
     Params,
     /// Generate a synthetic warehouse and decompose it, writing everything to a folder.
@@ -98,10 +100,30 @@ struct SynthArgs {
 
 #[derive(Args)]
 struct DecomposeArgs {
-    /// A map YAML (ROS map_server / nav2) or a bare image (PGM, PNG) with --resolution.
-    map: PathBuf,
+    #[command(flatten)]
+    input: MapArgs,
+    /// Folder to write decomposition.json and decomposition.png to.
     #[arg(long)]
     out: PathBuf,
+}
+
+#[derive(Args)]
+struct FactsArgs {
+    #[command(flatten)]
+    input: MapArgs,
+    /// File to write: .trig, .ttl, .nt or .nq.
+    #[arg(long)]
+    out: PathBuf,
+    /// Base IRI of the map's terms (default: https://w3id.org/semmap/map/<file stem>/).
+    #[arg(long)]
+    base: Option<String>,
+}
+
+/// A map and how to decompose it.
+#[derive(Args)]
+struct MapArgs {
+    /// A map YAML (ROS map_server / nav2) or a bare image (PGM, PNG) with --resolution.
+    map: PathBuf,
     /// Parameter file (TOML, any subset of `semmap params`).
     #[arg(long)]
     params: Option<PathBuf>,
@@ -143,6 +165,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Synth(a) => synth_cmd(&a),
         Command::Decompose(a) => decompose_cmd(&a).map(|_| ()),
+        Command::Facts(a) => facts_cmd(&a),
         Command::Params => {
             print!("{}", Params::default().to_toml());
             Ok(())
@@ -185,6 +208,10 @@ fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
     for v in [a.width, a.length].into_iter().flatten() {
         check(v > 2.0 && v <= 400.0, "--width and --length must be between 2 and 400 metres")?;
     }
+    let (w, l) = (a.width.unwrap_or(60.0), a.length.unwrap_or(45.0));
+    let halls = if a.second_hall.is_some() { 2.0 } else { 1.0 };
+    let pixels = halls * (w + 3.0) * (l + 3.0) * 2.0 / (a.resolution * a.resolution);
+    check(pixels <= 4e8, "the map would exceed 400 million pixels: use a coarser --resolution or a smaller size")?;
     let spinner = spinner("synthesising");
     let map = match a.kind {
         Kind::Warehouse => {
@@ -255,7 +282,10 @@ fn load_params(path: Option<&Path>) -> Result<Params, Failure> {
     }
 }
 
-fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
+/// Loads a map and decomposes it, with a spinner naming each stage.
+fn load_and_decompose(
+    a: &MapArgs,
+) -> Result<(semmap::OccupancyGrid, Params, semmap::Structure, semmap::Decomposition, semmap::Timings), Failure> {
     let mut params = load_params(a.params.as_deref())?;
     if let Some(n) = a.orientations {
         if n == 0 {
@@ -278,24 +308,28 @@ fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
     let pb = spinner("loading");
     let (structure, dec, timings) =
         semmap::decompose_map(&grid, &params, &mut |stage| pb.set_message(stage.to_string()));
-    pb.set_message("writing");
+    pb.finish_and_clear();
+    let stages: Vec<String> = timings.0.iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
+    eprintln!("timings: {}", stages.join(", "));
+    Ok((grid, params, structure, dec, timings))
+}
+
+fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
+    let (grid, params, structure, dec, _) = load_and_decompose(&a.input)?;
     let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let json = decomposition_json(&dec, &structure.orientations, &params);
     out.write("decomposition.json", serde_json::to_string_pretty(&json)? + "\n")?;
     out.write("decomposition.png", render_decomposition(&grid, &dec, 1600.0))?;
     let dir = out.commit().with_context(|| format!("writing {}", a.out.display()))?;
-    pb.finish_and_clear();
-    let stages: Vec<String> = timings.0.iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
-    eprintln!("timings: {}", stages.join(", "));
     let degs: Vec<String> = structure
         .orientations
         .angles
         .iter()
-        .map(|&t| format!("{:.2}", grid.frame().orientation_to_world(t).to_degrees() + 0.0))
+        .map(|&t| format!("{:.2}", (grid.frame().orientation_to_world(t).to_degrees() * 100.0).round() / 100.0 + 0.0))
         .collect();
     println!(
         "{}: {} orientations [{}], {} lines, {} faces, {} edges ({} cogent), {} junctions -> {}",
-        a.map.display(),
+        a.input.map.display(),
         degs.len(),
         degs.join(", "),
         dec.lines.len(),
@@ -306,6 +340,44 @@ fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
         dir.display()
     );
     Ok(dir)
+}
+
+fn facts_cmd(a: &FactsArgs) -> Result<(), Failure> {
+    let Some(format) = facts::format_for(&a.out) else {
+        return Err(Failure {
+            code: 2,
+            error: anyhow::anyhow!("{}: the extension must be .trig, .ttl, .nt or .nq", a.out.display()),
+        });
+    };
+    let base = match &a.base {
+        Some(b) => {
+            let ok = oxigraph::model::NamedNode::new(b.as_str()).is_ok() && (b.ends_with('/') || b.ends_with('#'));
+            if !ok {
+                return Err(Failure {
+                    code: 2,
+                    error: anyhow::anyhow!("--base {b:?}: an absolute IRI ending with '/' or '#' is needed"),
+                });
+            }
+            b.clone()
+        }
+        None => facts::default_base(&a.input.map),
+    };
+    let (_, _, structure, dec, _) = load_and_decompose(&a.input)?;
+    let quads = facts::decomposition_facts(&dec, &structure.orientations, &base);
+    let bytes = facts::serialize(&quads, format, &base)?;
+    write_atomically(&a.out, &bytes).with_context(|| format!("writing {}", a.out.display()))?;
+    println!("{}: {} triples -> {}", a.input.map.display(), quads.len(), a.out.display());
+    Ok(())
+}
+
+/// Writes a file through a temporary sibling, so that a failure leaves no partial file.
+fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
 }
 
 fn demo(out: &Path) -> Result<(), Failure> {
@@ -327,12 +399,14 @@ fn demo(out: &Path) -> Result<(), Failure> {
         sides: 5,
     })?;
     let dir = decompose_cmd(&DecomposeArgs {
-        map: map_dir.join("map.yaml"),
+        input: MapArgs {
+            map: map_dir.join("map.yaml"),
+            params: None,
+            resolution: None,
+            orientations: None,
+            level: None,
+        },
         out: out.join("decomposition"),
-        params: None,
-        resolution: None,
-        orientations: None,
-        level: None,
     })?;
     println!("demo: open {}", dir.join("decomposition.png").display());
     Ok(())

@@ -1,0 +1,265 @@
+//! The decomposition as RDF facts (DESIGN.md §4): deterministic IRIs under a base per map,
+//! the vocabulary of `ontologies/semmap.ttl`, geometry through GeoSPARQL WKT literals in
+//! map-frame metres, loaded into an in-memory oxigraph store or written as TriG, Turtle,
+//! N-Triples or N-Quads.
+
+use crate::decomposition::{Carrier, Decomposition, Place};
+use crate::products::round6;
+use crate::structure::Orientations;
+use oxigraph::io::{RdfFormat, RdfSerializer};
+use oxigraph::model::vocab::{rdf, xsd};
+use oxigraph::model::{GraphName, Literal, NamedNode, Quad, Term};
+use oxigraph::store::Store;
+use std::path::Path;
+
+/// The vocabulary's namespace.
+pub const SM: &str = "https://w3id.org/semmap#";
+/// GeoSPARQL's namespace.
+pub const GEO: &str = "http://www.opengis.net/ont/geosparql#";
+/// The namespace under which maps get their base IRI by default.
+pub const MAP_NAMESPACE: &str = "https://w3id.org/semmap/map/";
+
+/// A term of the semmap vocabulary.
+pub fn sm(local: &str) -> NamedNode {
+    NamedNode::new_unchecked(format!("{SM}{local}"))
+}
+
+fn geo(local: &str) -> NamedNode {
+    NamedNode::new_unchecked(format!("{GEO}{local}"))
+}
+
+/// The default base IRI of a map: the namespace, then the map file's stem — or its folder's
+/// name when the file is called `map.*`, as `semmap synth` writes it — with characters other
+/// than letters, digits, '-', '_' and '.' turned into '_', then '/'.
+pub fn default_base(map: &Path) -> String {
+    let stem = map.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "map".into());
+    let stem = if stem == "map" {
+        map.canonicalize()
+            .ok()
+            .and_then(|p| p.parent().and_then(|d| d.file_name()).map(|n| n.to_string_lossy().into_owned()))
+            .unwrap_or(stem)
+    } else {
+        stem
+    };
+    let clean: String =
+        stem.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
+    format!("{MAP_NAMESPACE}{clean}/")
+}
+
+fn double(v: f64) -> Term {
+    Literal::new_typed_literal(format!("{}", round6(v)), xsd::DOUBLE).into()
+}
+fn integer(v: usize) -> Term {
+    Literal::new_typed_literal(v.to_string(), xsd::INTEGER).into()
+}
+fn boolean(v: bool) -> Term {
+    Literal::new_typed_literal(if v { "true" } else { "false" }, xsd::BOOLEAN).into()
+}
+fn string(v: &str) -> Term {
+    Literal::new_simple_literal(v).into()
+}
+
+/// Collects quads in the default graph, in emission order.
+struct Emitter {
+    base: String,
+    quads: Vec<Quad>,
+    crs: String,
+}
+
+impl Emitter {
+    fn iri(&self, path: &str) -> NamedNode {
+        NamedNode::new_unchecked(format!("{}{path}", self.base))
+    }
+    fn add(&mut self, s: &NamedNode, p: NamedNode, o: impl Into<Term>) {
+        self.quads.push(Quad::new(s.clone(), p, o.into(), GraphName::DefaultGraph));
+    }
+    /// `s geo:hasGeometry <base>geometry/<kind>-<n>` (for `s` = `<base><kind>/<n>`), typed,
+    /// with its WKT.
+    fn geometry(&mut self, s: &NamedNode, wkt: String) {
+        let local = s.as_str()[self.base.len()..].replace('/', "-");
+        let g = NamedNode::new_unchecked(format!("{}geometry/{local}", self.base));
+        self.add(s, geo("hasGeometry"), g.clone());
+        self.add(&g, rdf::TYPE.into_owned(), geo("Geometry"));
+        let lit = Literal::new_typed_literal(format!("<{}> {wkt}", self.crs), geo("wktLiteral"));
+        self.add(&g, geo("asWKT"), lit);
+    }
+}
+
+fn coords(points: &[[f64; 2]]) -> String {
+    points.iter().map(|p| format!("{} {}", round6(p[0]), round6(p[1]))).collect::<Vec<_>>().join(", ")
+}
+
+/// The facts of a decomposition, in a deterministic order. `base` ends with '/' or '#'.
+///
+/// WKT literals name the map's own frame, `<base>crs` (map-frame metres), as their
+/// coordinate reference system, so that no GeoSPARQL engine reads them as longitude and
+/// latitude.
+pub fn decomposition_facts(d: &Decomposition, o: &Orientations, base: &str) -> Vec<Quad> {
+    let mut e = Emitter { base: base.to_string(), quads: Vec::new(), crs: format!("{base}crs") };
+    let fr = &d.frame;
+    let s = &d.subdivision;
+    let w = |p: [f64; 2]| fr.to_world(p);
+    let type_ = || rdf::TYPE.into_owned();
+    let map = e.iri("");
+    e.add(&map, type_(), sm("Map"));
+    e.add(&map, sm("resolution"), double(fr.resolution));
+    e.add(&map, sm("widthPx"), integer(fr.width));
+    e.add(&map, sm("heightPx"), integer(fr.height));
+    for &a in &o.angles {
+        e.add(&map, sm("dominantOrientation"), double(fr.orientation_to_world(a).to_degrees()));
+    }
+    let mut line_id = vec![None; s.used_lines.iter().max().map_or(0, |m| m + 1)];
+    for (k, &i) in s.used_lines.iter().enumerate() {
+        line_id[i] = Some(k);
+    }
+    for (k, l) in d.lines.iter().enumerate() {
+        let n = e.iri(&format!("line/{k}"));
+        e.add(&n, type_(), sm("Line"));
+        e.add(&n, sm("inMap"), map.clone());
+        let theta = fr.orientation_to_world(l.theta);
+        e.add(&n, sm("orientation"), double(theta.to_degrees()));
+        let [p0, p1] = crate::decomposition::chord(l, s.bounds).expect("used lines cross the map");
+        let (a, b) = (w(p0), w(p1));
+        e.add(&n, sm("offset"), double(-theta.sin() * a[0] + theta.cos() * a[1]));
+        e.add(&n, sm("importance"), double(l.importance));
+        e.add(&n, sm("waveletWidth"), double(l.width));
+        e.geometry(&n, format!("LINESTRING({})", coords(&[a, b])));
+    }
+    for (k, v) in s.vertices.iter().enumerate() {
+        let n = e.iri(&format!("vertex/{k}"));
+        e.add(&n, type_(), sm("Vertex"));
+        e.add(&n, sm("inMap"), map.clone());
+        e.geometry(&n, format!("POINT({})", coords(&[w(*v)])));
+    }
+    for f in 0..s.faces.len() {
+        let st = &d.face_stats[f];
+        let n = e.iri(&format!("face/{f}"));
+        e.add(&n, type_(), sm("Face"));
+        e.add(&n, sm("inMap"), map.clone());
+        e.add(&n, sm("occupancy"), double(st.occupancy));
+        e.add(&n, sm("unknownFraction"), double(st.unknown));
+        e.add(&n, sm("area"), double(st.area_m2));
+        e.add(&n, sm("pixelCount"), integer(st.pixels));
+        e.add(&n, sm("elongation"), double(st.elongation));
+        e.add(&n, sm("isOpen"), boolean(d.open[f]));
+        let place = match d.places[f] {
+            Place::TJunction => Some("T"),
+            Place::XJunction => Some("X"),
+            Place::Corridor => Some("corridor"),
+            Place::Open | Place::Blocked => None,
+        };
+        if let Some(p) = place {
+            e.add(&n, sm("templateMatch"), string(p));
+        }
+        e.add(&n, sm("dualNode"), e.iri(&format!("node/{f}")));
+        for &edge in &s.faces[f].edges {
+            e.add(&n, sm("boundedBy"), e.iri(&format!("edge/{edge}")));
+        }
+        let mut adjacent: Vec<usize> =
+            d.graph.neighbors(petgraph::graph::NodeIndex::new(f)).map(|x| x.index()).collect();
+        adjacent.sort_unstable();
+        adjacent.dedup();
+        for g in adjacent {
+            e.add(&n, sm("adjacentTo"), e.iri(&format!("face/{g}")));
+        }
+        let mut poly: Vec<[f64; 2]> = s.polygon(f).into_iter().map(w).collect();
+        poly.push(poly[0]);
+        e.geometry(&n, format!("POLYGON(({}))", coords(&poly)));
+        let node = e.iri(&format!("node/{f}"));
+        e.add(&node, type_(), sm("Node"));
+        e.add(&node, sm("inMap"), map.clone());
+        e.add(&node, sm("dualFace"), n.clone());
+        e.geometry(&node, format!("POINT({})", coords(&[w(st.centroid)])));
+    }
+    for (k, edge) in s.edges.iter().enumerate() {
+        let n = e.iri(&format!("edge/{k}"));
+        e.add(&n, type_(), sm("Edge"));
+        e.add(&n, sm("inMap"), map.clone());
+        match edge.carrier {
+            Carrier::Line(i) => {
+                let id = line_id[i].expect("edge on a used line");
+                e.add(&n, sm("onLine"), e.iri(&format!("line/{id}")));
+                e.add(&n, sm("onBoundary"), boolean(false));
+            }
+            Carrier::Boundary(_) => e.add(&n, sm("onBoundary"), boolean(true)),
+        }
+        for v in edge.vertices {
+            e.add(&n, sm("hasVertex"), e.iri(&format!("vertex/{v}")));
+        }
+        for f in edge.faces.iter().flatten() {
+            e.add(&n, sm("separates"), e.iri(&format!("face/{f}")));
+        }
+        e.add(&n, sm("occupancy"), double(d.edge_stats[k].occupancy));
+        e.add(&n, sm("length"), double(d.edge_stats[k].length_m));
+        e.add(&n, sm("occupancyCogent"), boolean(d.cogent[k]));
+        if let Some(l) = d.edge_link[k] {
+            e.add(&n, sm("dualLink"), e.iri(&format!("link/{l}")));
+        }
+        let (a, b) = (w(s.vertices[edge.vertices[0]]), w(s.vertices[edge.vertices[1]]));
+        e.geometry(&n, format!("LINESTRING({})", coords(&[a, b])));
+    }
+    for (l, &edge) in d.link_edge.iter().enumerate() {
+        let n = e.iri(&format!("link/{l}"));
+        let [Some(fa), Some(fb)] = s.edges[edge].faces else { unreachable!("links join two faces") };
+        e.add(&n, type_(), sm("Link"));
+        e.add(&n, sm("inMap"), map.clone());
+        e.add(&n, sm("dualEdge"), e.iri(&format!("edge/{edge}")));
+        for f in [fa, fb] {
+            e.add(&n, sm("linksNode"), e.iri(&format!("node/{f}")));
+        }
+        let (ca, cb) = (w(d.face_stats[fa].centroid), w(d.face_stats[fb].centroid));
+        e.geometry(&n, format!("LINESTRING({})", coords(&[ca, cb])));
+    }
+    e.quads
+}
+
+/// An in-memory store (no RocksDB) holding `quads`.
+pub fn store_of(quads: &[Quad]) -> Result<Store, oxigraph::store::StorageError> {
+    let store = Store::new()?;
+    store.extend(quads.iter().cloned())?;
+    Ok(store)
+}
+
+/// The RDF format for a file name's extension: .trig, .ttl, .nt, .nq.
+pub fn format_for(path: &Path) -> Option<RdfFormat> {
+    match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
+        "trig" => Some(RdfFormat::TriG),
+        "ttl" => Some(RdfFormat::Turtle),
+        "nt" => Some(RdfFormat::NTriples),
+        "nq" => Some(RdfFormat::NQuads),
+        _ => None,
+    }
+}
+
+/// The kinds of instance IRIs under a map's base, each written with its own prefix.
+const KINDS: [&str; 7] = ["line", "vertex", "face", "node", "edge", "link", "geometry"];
+
+/// Serialises quads in the given order with the usual prefixes, the map's base as `map:` and
+/// one prefix per kind of element (`face:17`). Triple formats (Turtle, N-Triples) take the
+/// default graph only.
+pub fn serialize(quads: &[Quad], format: RdfFormat, base: &str) -> std::io::Result<Vec<u8>> {
+    let mut ser = RdfSerializer::from_format(format);
+    let mut prefixes: Vec<(String, String)> = [
+        ("sm", SM),
+        ("geo", GEO),
+        ("rdf", "http://www.w3.org/1999/02/22-rdf-syntax-ns#"),
+        ("xsd", "http://www.w3.org/2001/XMLSchema#"),
+        ("map", base),
+    ]
+    .iter()
+    .map(|(p, i)| (p.to_string(), i.to_string()))
+    .collect();
+    prefixes.extend(KINDS.iter().map(|k| (k.to_string(), format!("{base}{k}/"))));
+    for (p, iri) in prefixes {
+        ser = ser.with_prefix(p, iri).map_err(std::io::Error::other)?;
+    }
+    let mut w = ser.for_writer(Vec::new());
+    for q in quads {
+        if format.supports_datasets() {
+            w.serialize_quad(q)?;
+        } else if q.graph_name.is_default_graph() {
+            w.serialize_triple(q.as_ref())?;
+        }
+    }
+    w.finish()
+}

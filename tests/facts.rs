@@ -1,0 +1,184 @@
+//! The decomposition as RDF: the vocabulary declares every term the code emits, the facts
+//! load into oxigraph and answer SPARQL, and `semmap facts` writes parseable, deterministic
+//! files.
+
+mod common;
+
+use oxigraph::io::{RdfFormat, RdfParser};
+use oxigraph::model::Term;
+use oxigraph::sparql::{QueryResults, SparqlEvaluator};
+use semmap::facts::{decomposition_facts, store_of, SM};
+use semmap::synth::Survey;
+use std::collections::BTreeSet;
+use std::process::Command;
+
+const OWL: &str = "http://www.w3.org/2002/07/owl#";
+const RDFS: &str = "http://www.w3.org/2000/01/rdf-schema#";
+const RDF_TYPE: &str = "http://www.w3.org/1999/02/22-rdf-syntax-ns#type";
+
+fn vocabulary() -> oxigraph::store::Store {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/ontologies/semmap.ttl");
+    let store = oxigraph::store::Store::new().unwrap();
+    store.load_from_reader(RdfParser::from_format(RdfFormat::Turtle), std::fs::read(path).unwrap().as_slice()).unwrap();
+    store
+}
+
+fn select(store: &oxigraph::store::Store, q: &str) -> Vec<Vec<Option<Term>>> {
+    let QueryResults::Solutions(sol) =
+        SparqlEvaluator::new().parse_query(q).unwrap().on_store(store).execute().unwrap()
+    else {
+        panic!("not a SELECT")
+    };
+    let vars: Vec<_> = sol.variables().to_vec();
+    sol.map(|s| {
+        let s = s.unwrap();
+        vars.iter().map(|v| s.get(v).cloned()).collect()
+    })
+    .collect()
+}
+
+fn declared() -> BTreeSet<String> {
+    let v = vocabulary();
+    let q = format!(
+        "SELECT ?t WHERE {{ ?t a ?k . VALUES ?k {{ <{OWL}Class> <{OWL}ObjectProperty> <{OWL}DatatypeProperty> }} FILTER(STRSTARTS(STR(?t), \"{SM}\")) }}"
+    );
+    select(&v, &q)
+        .into_iter()
+        .map(|r| r[0].as_ref().unwrap().to_string().trim_matches(['<', '>']).to_string())
+        .collect()
+}
+
+#[test]
+fn every_vocabulary_term_has_a_label_and_a_comment() {
+    let v = vocabulary();
+    let terms = declared();
+    assert!(terms.len() > 40, "{}", terms.len());
+    for t in &terms {
+        for p in ["label", "comment"] {
+            let q = format!("ASK {{ <{t}> <{RDFS}{p}> ?x }}");
+            let QueryResults::Boolean(b) =
+                SparqlEvaluator::new().parse_query(&q).unwrap().on_store(&v).execute().unwrap()
+            else {
+                panic!()
+            };
+            assert!(b, "{t} has no rdfs:{p}");
+        }
+    }
+}
+
+#[test]
+fn every_emitted_term_is_declared() {
+    let map = common::warehouse(61, 10.0, Survey::Ideal);
+    let (s, d) = common::run(&map);
+    let quads = decomposition_facts(&d, &s.orientations, "https://example.org/w61/");
+    let terms = declared();
+    let mut used = BTreeSet::new();
+    for q in &quads {
+        used.insert(q.predicate.as_str().to_string());
+        if q.predicate.as_str() == RDF_TYPE {
+            if let Term::NamedNode(n) = &q.object {
+                used.insert(n.as_str().to_string());
+            }
+        }
+    }
+    let missing: Vec<_> = used.iter().filter(|u| u.starts_with(SM) && !terms.contains(*u)).collect();
+    assert!(missing.is_empty(), "emitted but not declared: {missing:?}");
+    assert!(used.contains("http://www.opengis.net/ont/geosparql#asWKT"));
+}
+
+#[test]
+fn facts_answer_sparql() {
+    let map = common::warehouse(62, 0.0, Survey::Ideal);
+    let (s, d) = common::run(&map);
+    let store = store_of(&decomposition_facts(&d, &s.orientations, "https://example.org/w62/")).unwrap();
+    let count = |q: &str| -> usize {
+        let rows =
+            select(&store, &format!("PREFIX sm: <{SM}> PREFIX geo: <http://www.opengis.net/ont/geosparql#> {q}"));
+        rows[0][0].as_ref().map(|t| t.to_string().split('"').nth(1).unwrap().parse().unwrap()).unwrap()
+    };
+    assert_eq!(count("SELECT (COUNT(?f) AS ?n) WHERE { ?f a sm:Face }"), d.subdivision.faces.len());
+    assert_eq!(count("SELECT (COUNT(?e) AS ?n) WHERE { ?e a sm:Edge }"), d.subdivision.edges.len());
+    assert_eq!(count("SELECT (COUNT(?l) AS ?n) WHERE { ?l a sm:Link }"), d.link_edge.len());
+    // every face has a polygon, every edge one or two faces, duality is inverse
+    assert_eq!(count("SELECT (COUNT(?f) AS ?n) WHERE { ?f a sm:Face FILTER NOT EXISTS { ?f geo:hasGeometry/geo:asWKT ?w FILTER(CONTAINS(STR(?w), \"POLYGON\")) } }"), 0);
+    assert_eq!(count("SELECT (COUNT(?e) AS ?n) WHERE { { SELECT ?e (COUNT(?f) AS ?k) WHERE { ?e a sm:Edge ; sm:separates ?f } GROUP BY ?e } FILTER(?k < 1 || ?k > 2) }"), 0);
+    assert_eq!(count("SELECT (COUNT(?f) AS ?n) WHERE { ?f sm:dualNode ?x . ?x sm:dualFace ?g FILTER(?f != ?g) }"), 0);
+    assert_eq!(count("SELECT (COUNT(?e) AS ?n) WHERE { ?e sm:dualLink ?l . ?l sm:dualEdge ?g FILTER(?e != ?g) }"), 0);
+    // the baseline's junctions are queryable
+    let junctions =
+        d.places.iter().filter(|p| matches!(p, semmap::Place::TJunction | semmap::Place::XJunction)).count();
+    assert_eq!(
+        count("SELECT (COUNT(?f) AS ?n) WHERE { ?f sm:templateMatch ?t FILTER(?t IN (\"T\", \"X\")) }"),
+        junctions
+    );
+    let area: f64 = d.face_stats.iter().map(|f| f.area_m2).sum();
+    let rows = select(&store, &format!("PREFIX sm: <{SM}> SELECT (SUM(?a) AS ?s) WHERE {{ ?f sm:area ?a }}"));
+    let sparql_area: f64 = rows[0][0].as_ref().unwrap().to_string().split('"').nth(1).unwrap().parse().unwrap();
+    assert!((sparql_area - area).abs() < 1e-3, "{sparql_area} vs {area}");
+}
+
+#[test]
+fn facts_command_writes_parseable_deterministic_files() {
+    let t = tempfile::tempdir().unwrap();
+    let map = t.path().join("wh");
+    let exe = env!("CARGO_BIN_EXE_semmap");
+    let run = |args: &[&str]| Command::new(exe).args(args).output().unwrap();
+    assert!(run(&[
+        "synth",
+        "warehouse",
+        "--sensor",
+        "ideal",
+        "--width",
+        "30",
+        "--length",
+        "30",
+        "--out",
+        map.to_str().unwrap()
+    ])
+    .status
+    .success());
+    let yaml = map.join("map.yaml");
+    let mut sizes = Vec::new();
+    for (name, fmt) in [
+        ("a.trig", RdfFormat::TriG),
+        ("b.trig", RdfFormat::TriG),
+        ("c.ttl", RdfFormat::Turtle),
+        ("d.nq", RdfFormat::NQuads),
+    ] {
+        let out = t.path().join(name);
+        let o = run(&["facts", yaml.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let bytes = std::fs::read(&out).unwrap();
+        let n = RdfParser::from_format(fmt).for_slice(&bytes).collect::<Result<Vec<_>, _>>().unwrap().len();
+        sizes.push(n);
+        assert!(
+            String::from_utf8_lossy(&bytes).contains("https://w3id.org/semmap/map/wh/"),
+            "default base from the folder name"
+        );
+    }
+    assert!(sizes.iter().all(|&n| n == sizes[0] && n > 1000), "{sizes:?}");
+    assert_eq!(std::fs::read(t.path().join("a.trig")).unwrap(), std::fs::read(t.path().join("b.trig")).unwrap());
+    let o = run(&["facts", yaml.to_str().unwrap(), "--out", t.path().join("x.json").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = run(&[
+        "facts",
+        yaml.to_str().unwrap(),
+        "--out",
+        t.path().join("x.trig").to_str().unwrap(),
+        "--base",
+        "not an iri",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!t.path().join("x.trig").exists());
+    let custom = t.path().join("e.ttl");
+    let o = run(&[
+        "facts",
+        yaml.to_str().unwrap(),
+        "--out",
+        custom.to_str().unwrap(),
+        "--base",
+        "https://wms.example/site-7/",
+    ]);
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&std::fs::read(&custom).unwrap()).contains("<https://wms.example/site-7/face/>"));
+}
