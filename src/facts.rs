@@ -263,3 +263,16 @@ pub fn serialize(quads: &[Quad], format: RdfFormat, base: &str) -> std::io::Resu
     }
     w.finish()
 }
+
+/// Every quad of a store, sorted (default graph first, then named graphs, each by subject,
+/// predicate and object), so that the same store always serialises to the same bytes.
+pub fn sorted_quads(store: &Store) -> Result<Vec<Quad>, oxigraph::store::StorageError> {
+    let mut quads: Vec<Quad> = store.iter().collect::<Result<_, _>>()?;
+    let key = |q: &Quad| {
+        let g = if q.graph_name.is_default_graph() { String::new() } else { q.graph_name.to_string() };
+        (g, q.subject.to_string(), q.predicate.to_string(), q.object.to_string())
+    };
+    let mut keyed: Vec<_> = quads.drain(..).map(|q| (key(&q), q)).collect();
+    keyed.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(keyed.into_iter().map(|(_, q)| q).collect())
+}

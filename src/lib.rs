@@ -17,6 +17,7 @@ pub mod output;
 pub mod params;
 pub mod pipeline;
 pub mod products;
+pub mod rules;
 pub mod structure;
 pub mod synth;
 

@@ -8,7 +8,7 @@ use semmap::output::OutputDir;
 use semmap::products::{decomposition_json, render_decomposition};
 use semmap::structure::Level;
 use semmap::synth::{self, LidarParams, ScannerHeight, Survey};
-use semmap::{facts, load_map, LoadOptions, Params};
+use semmap::{facts, load_map, rules, LoadOptions, Params};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -31,6 +31,13 @@ enum Command {
     Decompose(DecomposeArgs),
     /// Decompose a map and write the decomposition as RDF facts (TriG, Turtle, N-Triples, N-Quads).
     Facts(FactsArgs),
+    /// Decompose a map, emit its facts, run a rule file on them and write the semantic map.
+    Run(RunArgs),
+    /// Check or compile a rule file.
+    Rules {
+        #[command(subcommand)]
+        action: RulesAction,
+    },
     /// Print every parameter with its default value, as TOML.
     Params,
     /// Generate a synthetic warehouse and decompose it, writing everything to a folder.
@@ -39,6 +46,29 @@ enum Command {
         #[arg(long, default_value = "semmap-demo")]
         out: PathBuf,
     },
+}
+
+#[derive(Subcommand)]
+enum RulesAction {
+    /// Report every error of a rule file with file:line:column, the line and a caret.
+    Check { file: PathBuf },
+    /// Print the SPARQL updates a rule file compiles to, each with where it comes from.
+    Compile { file: PathBuf },
+}
+
+#[derive(Args)]
+struct RunArgs {
+    #[command(flatten)]
+    input: MapArgs,
+    /// The rule file (for example rules/warehouse.rules or rules/office.rules).
+    #[arg(long)]
+    rules: PathBuf,
+    /// Folder to write the semantic map to.
+    #[arg(long)]
+    out: PathBuf,
+    /// Base IRI of the map's terms (default: https://w3id.org/semmap/map/<file stem>/).
+    #[arg(long)]
+    base: Option<String>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -160,12 +190,17 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
     }
 }
 
+/// The warehouse rule file, built in so that the demo runs from any folder.
+const WAREHOUSE_RULES: &str = include_str!("../rules/warehouse.rules");
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Synth(a) => synth_cmd(&a),
         Command::Decompose(a) => decompose_cmd(&a).map(|_| ()),
         Command::Facts(a) => facts_cmd(&a),
+        Command::Run(a) => run_cmd(&a, None).map(|_| ()),
+        Command::Rules { action } => rules_cmd(&action),
         Command::Params => {
             print!("{}", Params::default().to_toml());
             Ok(())
@@ -349,25 +384,133 @@ fn facts_cmd(a: &FactsArgs) -> Result<(), Failure> {
             error: anyhow::anyhow!("{}: the extension must be .trig, .ttl, .nt or .nq", a.out.display()),
         });
     };
-    let base = match &a.base {
-        Some(b) => {
-            let ok = oxigraph::model::NamedNode::new(b.as_str()).is_ok() && (b.ends_with('/') || b.ends_with('#'));
-            if !ok {
-                return Err(Failure {
-                    code: 2,
-                    error: anyhow::anyhow!("--base {b:?}: an absolute IRI ending with '/' or '#' is needed"),
-                });
-            }
-            b.clone()
-        }
-        None => facts::default_base(&a.input.map),
-    };
+    let base = base_iri(a.base.as_deref(), &a.input.map)?;
     let (_, _, structure, dec, _) = load_and_decompose(&a.input)?;
     let quads = facts::decomposition_facts(&dec, &structure.orientations, &base);
     let bytes = facts::serialize(&quads, format, &base)?;
     write_atomically(&a.out, &bytes).with_context(|| format!("writing {}", a.out.display()))?;
     println!("{}: {} triples -> {}", a.input.map.display(), quads.len(), a.out.display());
     Ok(())
+}
+
+fn base_iri(given: Option<&str>, map: &Path) -> Result<String, Failure> {
+    match given {
+        Some(b) => {
+            let ok = oxigraph::model::NamedNode::new(b).is_ok() && (b.ends_with('/') || b.ends_with('#'));
+            if !ok {
+                return Err(Failure {
+                    code: 2,
+                    error: anyhow::anyhow!("--base {b:?}: an absolute IRI ending with '/' or '#' is needed"),
+                });
+            }
+            Ok(b.to_string())
+        }
+        None => Ok(facts::default_base(map)),
+    }
+}
+
+fn rules_cmd(action: &RulesAction) -> Result<(), Failure> {
+    match action {
+        RulesAction::Check { file } => {
+            let p = rules::load(file).map_err(|d| Failure { code: 2, error: anyhow::anyhow!("{d}") })?;
+            println!(
+                "{}: ok — {} labels, {} rules ({} files)",
+                file.display(),
+                p.labels.len(),
+                p.rules.len(),
+                p.files.len()
+            );
+        }
+        RulesAction::Compile { file } => {
+            let p = rules::load(file).map_err(|d| Failure { code: 2, error: anyhow::anyhow!("{d}") })?;
+            println!("# label table -> <{}>\n{}", p.table_graph, p.table_update);
+            for (i, r) in p.rules.iter().enumerate() {
+                let from = r.origin.as_ref().map_or("derived from the label table".to_string(), |s| s.location());
+                println!(
+                    "# rule {i}: {} ({from}) -> <{}>{}\n{}",
+                    r.title,
+                    r.graph,
+                    if r.recursive { ", to a fixpoint" } else { "" },
+                    r.sparql
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failure> {
+    let program = match builtin {
+        Some((name, text)) => rules::load_str(name, text),
+        None => rules::load(&a.rules),
+    }
+    .map_err(|d| Failure { code: 2, error: anyhow::anyhow!("{d}") })?;
+    let base = base_iri(a.base.as_deref(), &a.input.map)?;
+    let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input)?;
+    let t = std::time::Instant::now();
+    let quads = facts::decomposition_facts(&dec, &structure.orientations, &base);
+    let store = facts::store_of(&quads)?;
+    timings.0.push(("facts".into(), t.elapsed().as_secs_f64()));
+    let report = rules::run(&program, &store)?;
+    timings.0.push(("rules".into(), report.seconds));
+    let t = std::time::Instant::now();
+    let inferred = semmap::products::read_inferred(&store, &dec, &program, &base).map_err(|e| anyhow::anyhow!(e))?;
+    let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let all = facts::sorted_quads(&store)?;
+    out.write("semantic-map.trig", facts::serialize(&all, oxigraph::io::RdfFormat::TriG, &base)?)?;
+    let raster = semmap::products::labels_raster(&dec, &inferred.face_label);
+    let img = image::GrayImage::from_raw(grid.width() as u32, grid.height() as u32, raster).expect("raster size");
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+    out.write("labels.png", png)?;
+    out.write("labels.json", serde_json::to_string_pretty(&semmap::products::labels_json(&program))? + "\n")?;
+    out.write("semantic-map.png", semmap::products::render_semantic(&grid, &dec, &program, &inferred, 1600.0))?;
+    let json = decomposition_json(&dec, &structure.orientations, &params);
+    out.write("decomposition.json", serde_json::to_string_pretty(&json)? + "\n")?;
+    timings.0.push(("products".into(), t.elapsed().as_secs_f64()));
+    let cell = grid.frame().cell_area();
+    let counts: serde_json::Map<String, serde_json::Value> = program
+        .labels
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            let faces: Vec<usize> =
+                (0..dec.subdivision.faces.len()).filter(|&f| inferred.face_label[f] == Some(k)).collect();
+            let area: f64 = faces.iter().map(|&f| dec.face_stats[f].pixels as f64 * cell).sum();
+            (l.name.clone(), serde_json::json!({ "faces": faces.len(), "area_m2": semmap::products::round6(area) }))
+        })
+        .collect();
+    let summary = serde_json::json!({
+        "map": a.input.map.display().to_string(),
+        "base": base,
+        "rules": { "file": program.files.first(), "files": program.files, "namespace": program.namespace },
+        "labels": counts,
+        "facts": quads.len(),
+        "inferred": report.inferred,
+        "rule_runs": report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "origin": r.origin, "graph": r.graph, "triples": r.triples, "iterations": r.iterations })).collect::<Vec<_>>(),
+        "parameters": params,
+    });
+    out.write("summary.json", serde_json::to_string_pretty(&summary)? + "\n")?;
+    let timing_json: serde_json::Map<String, serde_json::Value> =
+        timings.0.iter().map(|(n, s)| (n.clone(), serde_json::json!(semmap::products::round6(*s)))).collect();
+    out.write("timings.json", serde_json::to_string_pretty(&timing_json)? + "\n")?;
+    let dir = out.commit().with_context(|| format!("writing {}", a.out.display()))?;
+    let parts: Vec<String> = program
+        .labels
+        .iter()
+        .enumerate()
+        .map(|(k, l)| format!("{} {}", inferred.face_label.iter().filter(|x| **x == Some(k)).count(), l.name))
+        .collect();
+    println!(
+        "{}: {} facts, {} inferred ({:.2}s); faces: {} -> {}",
+        a.input.map.display(),
+        quads.len(),
+        report.inferred,
+        report.seconds,
+        parts.join(", "),
+        dir.display()
+    );
+    Ok(dir)
 }
 
 /// Writes a file through a temporary sibling, so that a failure leaves no partial file.
@@ -398,16 +541,15 @@ fn demo(out: &Path) -> Result<(), Failure> {
         cells_per_block: None,
         sides: 5,
     })?;
-    let dir = decompose_cmd(&DecomposeArgs {
-        input: MapArgs {
-            map: map_dir.join("map.yaml"),
-            params: None,
-            resolution: None,
-            orientations: None,
-            level: None,
-        },
-        out: out.join("decomposition"),
-    })?;
-    println!("demo: open {}", dir.join("decomposition.png").display());
+    let input =
+        || MapArgs { map: map_dir.join("map.yaml"), params: None, resolution: None, orientations: None, level: None };
+    let dir = decompose_cmd(&DecomposeArgs { input: input(), out: out.join("decomposition") })?;
+    let rules_path = out.join("warehouse.rules");
+    std::fs::write(&rules_path, WAREHOUSE_RULES).with_context(|| format!("writing {}", rules_path.display()))?;
+    let sem = run_cmd(
+        &RunArgs { input: input(), rules: rules_path.clone(), out: out.join("semantic"), base: None },
+        Some((rules_path.to_str().unwrap_or("warehouse.rules"), WAREHOUSE_RULES)),
+    )?;
+    println!("demo: open {} and {}", dir.join("decomposition.png").display(), sem.join("semantic-map.png").display());
     Ok(())
 }

@@ -1,9 +1,11 @@
-//! What leaves the pipeline: the decomposition as JSON and pictures for people.
+//! What leaves the pipeline: the decomposition as JSON, labels rasters and pictures.
 
 mod canvas;
 mod decomposition_json;
 mod decomposition_png;
+mod semantic;
 
 pub use canvas::{Canvas, Rgba};
 pub use decomposition_json::{decomposition_json, round6};
 pub use decomposition_png::render_decomposition;
+pub use semantic::{labels_json, labels_raster, read_inferred, render_semantic, Inferred};

@@ -1,0 +1,151 @@
+//! What `semmap run` derives from the inferred triples: each face's label (read back by
+//! SPARQL, so that a rule file alone decides it), the labels raster, and the semantic-map
+//! picture in the rule file's colours.
+
+use super::canvas::{Canvas, Rgba};
+use crate::decomposition::Decomposition;
+use crate::grid::OccupancyGrid;
+use crate::rules::Program;
+use oxigraph::model::Term;
+use oxigraph::sparql::{QueryResults, SparqlEvaluator};
+use oxigraph::store::Store;
+
+/// Inferred facts read back from the store, per face, edge and link.
+#[derive(Debug, Clone)]
+pub struct Inferred {
+    /// Index into the program's labels of each face's label.
+    pub face_label: Vec<Option<usize>>,
+    /// Cogency value name (`cogent`, `storage_access`, `invalid`) of each edge.
+    pub edge_cogency: Vec<Option<String>>,
+    /// Connectivity value name of each link.
+    pub link_connectivity: Vec<Option<String>>,
+}
+
+fn select(store: &Store, q: &str) -> Result<Vec<(String, String)>, String> {
+    let res = SparqlEvaluator::new()
+        .parse_query(q)
+        .map_err(|e| e.to_string())?
+        .on_store(store)
+        .execute()
+        .map_err(|e| e.to_string())?;
+    let QueryResults::Solutions(sol) = res else { return Err("not a SELECT".into()) };
+    let mut out = Vec::new();
+    for s in sol {
+        let s = s.map_err(|e| e.to_string())?;
+        let get = |k: &str| match s.get(k) {
+            Some(Term::NamedNode(n)) => n.as_str().to_string(),
+            Some(t) => t.to_string(),
+            None => String::new(),
+        };
+        out.push((get("x"), get("v")));
+    }
+    Ok(out)
+}
+
+/// The index `n` of an IRI `<base><kind>/<n>`.
+fn index(iri: &str, base: &str, kind: &str) -> Option<usize> {
+    iri.strip_prefix(base)?.strip_prefix(kind)?.strip_prefix('/')?.parse().ok()
+}
+
+/// Reads the inferred labels, cogency and connectivity of the map `base` from the store.
+pub fn read_inferred(store: &Store, d: &Decomposition, program: &Program, base: &str) -> Result<Inferred, String> {
+    let sm = crate::facts::SM;
+    let mut face_label = vec![None; d.subdivision.faces.len()];
+    for (f, l) in select(store, &format!("SELECT ?x ?v WHERE {{ GRAPH ?g {{ ?x <{sm}hasLabel> ?v }} }}"))? {
+        if let (Some(i), Some(k)) = (index(&f, base, "face"), program.labels.iter().position(|x| x.iri == l)) {
+            if i < face_label.len() {
+                face_label[i] = Some(k);
+            }
+        }
+    }
+    let value = |iri: &str| iri.strip_prefix(&program.namespace).map(str::to_string);
+    let mut edge_cogency = vec![None; d.subdivision.edges.len()];
+    for (e, v) in select(store, &format!("SELECT ?x ?v WHERE {{ GRAPH ?g {{ ?x <{sm}hasCogency> ?v }} }}"))? {
+        if let Some(i) = index(&e, base, "edge").filter(|&i| i < edge_cogency.len()) {
+            edge_cogency[i] = value(&v);
+        }
+    }
+    let mut link_connectivity = vec![None; d.link_edge.len()];
+    for (l, v) in select(store, &format!("SELECT ?x ?v WHERE {{ GRAPH ?g {{ ?x <{sm}hasConnectivity> ?v }} }}"))? {
+        if let Some(i) = index(&l, base, "link").filter(|&i| i < link_connectivity.len()) {
+            link_connectivity[i] = value(&v);
+        }
+    }
+    Ok(Inferred { face_label, edge_cogency, link_connectivity })
+}
+
+/// The labels raster (row-major, the map's size): label k of the table is pixel value k + 1,
+/// 0 where no face or no label.
+pub fn labels_raster(d: &Decomposition, labels: &[Option<usize>]) -> Vec<u8> {
+    let w = d.frame.width;
+    let mut r = vec![0u8; w * d.frame.height];
+    for (f, spans) in d.spans.iter().enumerate() {
+        let Some(k) = labels[f] else { continue };
+        let v = (k + 1).min(255) as u8;
+        for s in spans {
+            r[s.row * w + s.cols.0..s.row * w + s.cols.1].fill(v);
+        }
+    }
+    r
+}
+
+/// `labels.json`: pixel values to label names and IRIs.
+pub fn labels_json(program: &Program) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    m.insert("0".into(), serde_json::json!({ "name": "none" }));
+    for (k, l) in program.labels.iter().enumerate() {
+        m.insert((k + 1).to_string(), serde_json::json!({ "name": l.name, "iri": l.iri, "code": l.code, "colour": format!("#{:02x}{:02x}{:02x}", l.colour[0], l.colour[1], l.colour[2]) }));
+    }
+    serde_json::Value::Object(m)
+}
+
+/// The semantic map: faces in their labels' colours over the map, cogent edges as walls,
+/// storage-access edges, the connectivity graph, and a legend with counts.
+pub fn render_semantic(
+    grid: &OccupancyGrid,
+    d: &Decomposition,
+    program: &Program,
+    inf: &Inferred,
+    target: f64,
+) -> Vec<u8> {
+    let mut c = Canvas::with_map(grid, target);
+    let s = &d.subdivision;
+    for (f, l) in inf.face_label.iter().enumerate() {
+        if let Some(k) = l {
+            let [r, g, b] = program.labels[*k].colour;
+            c.fill_polygon(&s.polygon(f), Rgba(r, g, b, 140));
+        }
+    }
+    let k = c.scale() as f32;
+    for (e, edge) in s.edges.iter().enumerate() {
+        let (a, b) = (s.vertices[edge.vertices[0]], s.vertices[edge.vertices[1]]);
+        match inf.edge_cogency[e].as_deref() {
+            Some("cogent") => c.line(a, b, Rgba(120, 0, 0, 255), (1.4 * k).clamp(1.0, 2.5)),
+            Some("storage_access") => c.line(a, b, Rgba(255, 200, 0, 255), (1.4 * k).clamp(1.0, 2.5)),
+            _ => {}
+        }
+    }
+    for (l, &e) in d.link_edge.iter().enumerate() {
+        if inf.link_connectivity[l].as_deref() == Some("connected") {
+            let [Some(fa), Some(fb)] = s.edges[e].faces else { continue };
+            c.line(
+                d.face_stats[fa].centroid,
+                d.face_stats[fb].centroid,
+                Rgba(20, 60, 200, 180),
+                (0.6 * k).clamp(0.5, 1.5),
+            );
+        }
+    }
+    c.legend_title("semantic map");
+    for (i, l) in program.labels.iter().enumerate() {
+        let n = inf.face_label.iter().filter(|x| **x == Some(i)).count();
+        let [r, g, b] = l.colour;
+        c.legend_entry(&format!("{} ({}) {n}", l.name, l.code), |c, x, y, z| {
+            c.swatch_fill(x, y, z, Rgba(r, g, b, 255))
+        });
+    }
+    c.legend_entry("cogent edge", |c, x, y, z| c.swatch_line(x, y, z, Rgba(120, 0, 0, 255), 4.0));
+    c.legend_entry("storage access", |c, x, y, z| c.swatch_line(x, y, z, Rgba(255, 200, 0, 255), 4.0));
+    c.legend_entry("connected link", |c, x, y, z| c.swatch_line(x, y, z, Rgba(20, 60, 200, 255), 2.0));
+    c.png()
+}

@@ -1,0 +1,132 @@
+//! The parsed rule file, every element with its source span.
+
+use super::diagnostic::Span;
+
+/// A name as written, with where it was written.
+#[derive(Debug, Clone)]
+pub struct Name {
+    pub text: String,
+    pub span: Span,
+}
+
+/// One row of Paper C's label table.
+#[derive(Debug, Clone)]
+pub struct LabelDecl {
+    pub name: Name,
+    pub code: Option<Name>,
+    pub colour: Option<(String, Span)>,
+    pub functions: Vec<Name>,
+    /// `None`: `connects none`; otherwise the connectable labels.
+    pub connects: Vec<Name>,
+    pub span: Span,
+}
+
+/// A face attribute usable in conditions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Attr {
+    Occupancy,
+    Unknown,
+    Blocked,
+    Area,
+    Elongation,
+    Pixels,
+    Template,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CmpOp {
+    Ge,
+    Le,
+    Ne,
+    Eq,
+    Gt,
+    Lt,
+}
+
+#[derive(Debug, Clone)]
+pub enum Value {
+    Number(f64),
+    Str(String),
+    Param(Name),
+}
+
+/// A condition on a face.
+#[derive(Debug, Clone)]
+pub enum Expr {
+    Or(Vec<Expr>),
+    And(Vec<Expr>),
+    Not(Box<Expr>),
+    /// The face is open floor (the geometric baseline).
+    Open,
+    /// `any|no [open] neighbour [is LABEL]`.
+    Neighbour {
+        any: bool,
+        open: bool,
+        label: Option<Name>,
+        span: Span,
+    },
+    Cmp {
+        attr: Attr,
+        op: CmpOp,
+        value: Value,
+        span: Span,
+    },
+}
+
+/// `LABEL when CONDITION;`
+#[derive(Debug, Clone)]
+pub struct Clause {
+    pub label: Name,
+    pub condition: Expr,
+    pub span: Span,
+}
+
+/// A condition on the two sides of an edge, in a cogency clause.
+#[derive(Debug, Clone)]
+pub enum PairCond {
+    SidesAre(Name, Name),
+    AnySideIs(Name),
+    NotConnectable,
+}
+
+/// `VALUE when PAIR-CONDITION;` (cogency) or `VALUE when COGENCY;` (connectivity).
+#[derive(Debug, Clone)]
+pub struct PairClause {
+    pub value: Name,
+    pub condition: PairCond,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone)]
+pub struct ConnClause {
+    pub value: Name,
+    pub cogency: Name,
+    pub span: Span,
+}
+
+/// A raw SPARQL update.
+#[derive(Debug, Clone)]
+pub struct SparqlRule {
+    pub name: Name,
+    pub text: String,
+    /// Span of the text inside the triple quotes.
+    pub span: Span,
+}
+
+/// A whole rule set: the main file with its includes merged in order.
+#[derive(Debug, Clone, Default)]
+pub struct RuleFile {
+    pub namespace: Option<(String, Span)>,
+    pub prefixes: Vec<(String, String)>,
+    pub params: Vec<(Name, f64)>,
+    pub labels: Vec<LabelDecl>,
+    pub classify: Vec<Clause>,
+    pub otherwise: Option<Name>,
+    pub cogency: Vec<PairClause>,
+    pub cogency_otherwise: Option<Name>,
+    pub connectivity: Vec<ConnClause>,
+    pub connectivity_otherwise: Option<Name>,
+    pub sparql: Vec<SparqlRule>,
+    /// Paths of every file read, the main one first.
+    pub files: Vec<String>,
+}

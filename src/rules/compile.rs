@@ -1,0 +1,590 @@
+//! From the AST to a program of SPARQL updates, with every semantic check (unknown labels,
+//! parameters and values, attribute types, forward references and cycles through negation,
+//! SPARQL syntax and unbound variables), all reported at once.
+
+use super::ast::*;
+use super::diagnostic::{Diagnostic, Span};
+use crate::facts::{GEO, SM};
+use std::collections::{BTreeMap, BTreeSet};
+
+const RDF: &str = "http://www.w3.org/1999/02/22-rdf-syntax-ns#";
+const RDFS: &str = "http://www.w3.org/2000/01/rdf-schema#";
+const XSD: &str = "http://www.w3.org/2001/XMLSchema#";
+
+/// The cogency values of Paper C, and its connectivity values.
+pub const COGENCY_VALUES: [&str; 3] = ["cogent", "storage_access", "invalid"];
+pub const CONNECTIVITY_VALUES: [&str; 3] = ["disconnected", "storage_access", "connected"];
+
+/// One compiled rule: a SPARQL update writing into its own named graph.
+#[derive(Debug, Clone)]
+pub struct CompiledRule {
+    /// What the rule does, for people (`corridor when open`).
+    pub title: String,
+    /// The named graph its conclusions go to.
+    pub graph: String,
+    pub sparql: String,
+    /// Where it comes from; `None` for rules derived from the label table.
+    pub origin: Option<Span>,
+    /// Whether it reads what it writes, so that it must run to a fixpoint.
+    pub recursive: bool,
+}
+
+/// A label of the table, resolved.
+#[derive(Debug, Clone)]
+pub struct LabelInfo {
+    pub name: String,
+    pub iri: String,
+    pub code: String,
+    pub colour: [u8; 3],
+}
+
+/// A rule set ready to run: the label table as facts and the rules in strata order.
+#[derive(Debug, Clone)]
+pub struct Program {
+    pub namespace: String,
+    pub labels: Vec<LabelInfo>,
+    /// The label table, the rules' provenance: a SPARQL `INSERT DATA` run first.
+    pub table_update: String,
+    pub table_graph: String,
+    pub rules: Vec<CompiledRule>,
+    pub files: Vec<String>,
+}
+
+fn prologue(ns: &str, extra: &[(String, String)]) -> String {
+    let mut s = format!(
+        "PREFIX sm: <{SM}>\nPREFIX geo: <{GEO}>\nPREFIX rdf: <{RDF}>\nPREFIX rdfs: <{RDFS}>\nPREFIX xsd: <{XSD}>\nPREFIX rules: <{ns}>\n"
+    );
+    for (p, i) in extra {
+        s.push_str(&format!("PREFIX {p}: <{i}>\n"));
+    }
+    s
+}
+
+fn num(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{v:.1}")
+    } else {
+        format!("{v}")
+    }
+}
+
+fn parse_colour(s: &str) -> Option<[u8; 3]> {
+    let h = s.strip_prefix('#')?;
+    if h.len() != 6 {
+        return None;
+    }
+    let v = u32::from_str_radix(h, 16).ok()?;
+    Some([(v >> 16) as u8, (v >> 8) as u8, v as u8])
+}
+
+/// A default palette for labels without a colour.
+const PALETTE: [[u8; 3]; 8] = [
+    [44, 160, 44],
+    [31, 119, 180],
+    [255, 127, 14],
+    [148, 103, 189],
+    [127, 127, 127],
+    [214, 39, 40],
+    [23, 190, 207],
+    [188, 189, 34],
+];
+
+struct Compiler<'a> {
+    f: &'a RuleFile,
+    ns: String,
+    diags: Vec<Diagnostic>,
+    labels: BTreeMap<String, usize>,
+    params: BTreeMap<String, f64>,
+    fresh: usize,
+}
+
+impl Compiler<'_> {
+    fn label_iri(&self, name: &str) -> String {
+        format!("<{}{name}>", self.ns)
+    }
+
+    fn check_label(&mut self, n: &Name) -> bool {
+        if self.labels.contains_key(&n.text) {
+            return true;
+        }
+        let known: Vec<&str> = self.labels.keys().map(String::as_str).collect();
+        self.diags.push(Diagnostic::new(
+            &n.span,
+            format!("unknown label `{}` (the table declares: {})", n.text, known.join(", ")),
+        ));
+        false
+    }
+
+    fn var(&mut self, stem: &str) -> String {
+        self.fresh += 1;
+        format!("?{stem}{}", self.fresh)
+    }
+
+    fn value(&mut self, v: &Value, attr: Attr, span: &Span) -> Option<String> {
+        let numeric = attr != Attr::Template;
+        match (v, numeric) {
+            (Value::Number(x), true) => Some(num(*x)),
+            (Value::Param(p), true) => match self.params.get(&p.text) {
+                Some(x) => Some(num(*x)),
+                None => {
+                    let known: Vec<&str> = self.params.keys().map(String::as_str).collect();
+                    self.diags.push(Diagnostic::new(
+                        &p.span,
+                        format!(
+                            "unknown parameter `{}` (declared: {})",
+                            p.text,
+                            if known.is_empty() { "none".into() } else { known.join(", ") }
+                        ),
+                    ));
+                    None
+                }
+            },
+            (Value::Str(s), false) => Some(format!("\"{}\"", s.replace('"', "\\\""))),
+            (_, true) => {
+                self.diags
+                    .push(Diagnostic::new(span, "this attribute is a number: compare it with a number or a parameter"));
+                None
+            }
+            (_, false) => {
+                self.diags
+                    .push(Diagnostic::new(span, "`template` is text: compare it with a quoted string such as \"X\""));
+                None
+            }
+        }
+    }
+
+    /// The condition as a SPARQL expression on ?f; `uses` collects (label, positive?, span).
+    fn expr(&mut self, e: &Expr, positive: bool, uses: &mut Vec<(String, bool, Span)>) -> String {
+        match e {
+            Expr::Or(v) | Expr::And(v) => {
+                let op = if matches!(e, Expr::Or(_)) { " || " } else { " && " };
+                let parts: Vec<String> = v.iter().map(|x| self.expr(x, positive, uses)).collect();
+                format!("({})", parts.join(op))
+            }
+            Expr::Not(x) => format!("!({})", self.expr(x, !positive, uses)),
+            Expr::Open => "EXISTS { ?f sm:isOpen true }".into(),
+            Expr::Neighbour { any, open, label, .. } => {
+                let n = self.var("n");
+                let mut p = format!("?f sm:adjacentTo {n} .");
+                if *open {
+                    p.push_str(&format!(" {n} sm:isOpen true ."));
+                }
+                if let Some(l) = label {
+                    if self.check_label(l) {
+                        uses.push((l.text.clone(), positive == *any, l.span.clone()));
+                    }
+                    let g = self.var("g");
+                    p.push_str(&format!(" GRAPH {g} {{ {n} sm:hasLabel {} }}", self.label_iri(&l.text)));
+                }
+                format!("{}EXISTS {{ {p} }}", if *any { "" } else { "NOT " })
+            }
+            Expr::Cmp { attr, op, value, span } => {
+                let Some(v) = self.value(value, *attr, span) else { return "false".into() };
+                let o = match op {
+                    CmpOp::Ge => ">=",
+                    CmpOp::Le => "<=",
+                    CmpOp::Ne => "!=",
+                    CmpOp::Eq => "=",
+                    CmpOp::Gt => ">",
+                    CmpOp::Lt => "<",
+                };
+                let x = self.var("v");
+                match attr {
+                    Attr::Template if *op == CmpOp::Ne => format!("NOT EXISTS {{ ?f sm:templateMatch {v} }}"),
+                    Attr::Template => format!("EXISTS {{ ?f sm:templateMatch {x} FILTER({x} {o} {v}) }}"),
+                    Attr::Blocked => {
+                        let u = self.var("u");
+                        format!("EXISTS {{ ?f sm:occupancy {x} ; sm:unknownFraction {u} FILTER(({x} * (1 - {u}) + {u}) {o} {v}) }}")
+                    }
+                    a => {
+                        let p = match a {
+                            Attr::Occupancy => "occupancy",
+                            Attr::Unknown => "unknownFraction",
+                            Attr::Area => "area",
+                            Attr::Elongation => "elongation",
+                            _ => "pixelCount",
+                        };
+                        format!("EXISTS {{ ?f sm:{p} {x} FILTER({x} {o} {v}) }}")
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Compiles a parsed rule set; every error found is returned.
+pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Diagnostic>> {
+    let ns = f.namespace.as_ref().map_or(default_namespace.to_string(), |n| n.0.clone());
+    let mut c =
+        Compiler { f, ns: ns.clone(), diags: Vec::new(), labels: BTreeMap::new(), params: BTreeMap::new(), fresh: 0 };
+    if let Some((iri, span)) = &f.namespace {
+        if oxigraph::model::NamedNode::new(iri.as_str()).is_err() || !(iri.ends_with('#') || iri.ends_with('/')) {
+            c.diags.push(Diagnostic::new(span, "the namespace must be an absolute IRI ending with '#' or '/'"));
+        }
+    }
+    for (n, v) in &f.params {
+        if c.params.insert(n.text.clone(), *v).is_some() {
+            c.diags.push(Diagnostic::new(&n.span, format!("parameter `{}` is declared twice", n.text)));
+        }
+        if !v.is_finite() {
+            c.diags.push(Diagnostic::new(&n.span, "the parameter's value is not a finite number"));
+        }
+    }
+    let mut labels = Vec::new();
+    for (i, l) in f.labels.iter().enumerate() {
+        if c.labels.insert(l.name.text.clone(), i).is_some() {
+            c.diags.push(Diagnostic::new(&l.name.span, format!("label `{}` is declared twice", l.name.text)));
+        }
+        let colour = match &l.colour {
+            Some((s, span)) => parse_colour(s).unwrap_or_else(|| {
+                c.diags.push(Diagnostic::new(span, format!("colour {s:?} is not of the form \"#rrggbb\"")));
+                PALETTE[i % PALETTE.len()]
+            }),
+            None => PALETTE[i % PALETTE.len()],
+        };
+        let code = l.code.as_ref().map_or_else(|| l.name.text.chars().take(2).collect(), |n| n.text.clone());
+        labels.push(LabelInfo { name: l.name.text.clone(), iri: format!("{ns}{}", l.name.text), code, colour });
+    }
+    if f.labels.is_empty() {
+        let span = f.classify.first().map(|c| c.span.clone());
+        if let Some(s) = span {
+            c.diags.push(Diagnostic::new(&s, "the rule file declares no label"));
+        }
+    }
+    for l in &f.labels {
+        for n in &l.connects {
+            c.check_label(n);
+        }
+    }
+
+    // the label table as facts
+    let table_graph = format!("{ns}table");
+    let mut table = format!("{}INSERT DATA {{ GRAPH <{table_graph}> {{\n", prologue(&ns, &f.prefixes));
+    let mut functions = BTreeSet::new();
+    for (l, info) in f.labels.iter().zip(&labels) {
+        table.push_str(&format!(
+            "  <{}> a sm:Label ; rdfs:label \"{}\" ; sm:shortCode \"{}\" ; sm:colour \"#{:02x}{:02x}{:02x}\" .\n",
+            info.iri, info.name, info.code, info.colour[0], info.colour[1], info.colour[2]
+        ));
+        for func in &l.functions {
+            functions.insert(func.text.clone());
+            table.push_str(&format!("  <{}> sm:hasFunctionality <{ns}{}> .\n", info.iri, func.text));
+        }
+        for other in &l.connects {
+            table.push_str(&format!("  <{}> sm:connectableWith <{ns}{}> .\n", info.iri, other.text));
+        }
+    }
+    for func in &functions {
+        table.push_str(&format!("  <{ns}{func}> a sm:Functionality ; rdfs:label \"{func}\" .\n"));
+    }
+    for v in COGENCY_VALUES {
+        table.push_str(&format!("  <{ns}{v}> a sm:CogencyValue ; rdfs:label \"{v}\" .\n"));
+    }
+    for v in CONNECTIVITY_VALUES {
+        table.push_str(&format!("  <{ns}{v}> a sm:ConnectivityValue ; rdfs:label \"{v}\" .\n"));
+    }
+    table.push_str("} }\n");
+
+    let pro = prologue(&ns, &f.prefixes);
+    let mut rules: Vec<CompiledRule> = Vec::new();
+    let graph = |k: usize| format!("{ns}rule-{k}");
+
+    // classification: first match wins, each clause its own stratum
+    let mut producers: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    for (i, cl) in f.classify.iter().enumerate() {
+        producers.entry(cl.label.text.clone()).or_default().push(i);
+    }
+    let last = f.classify.len();
+    if let Some(o) = &f.otherwise {
+        producers.entry(o.text.clone()).or_default().push(last);
+    }
+    for (i, cl) in f.classify.iter().enumerate() {
+        c.check_label(&cl.label);
+        let mut uses = Vec::new();
+        let cond = c.expr(&cl.condition, true, &mut uses);
+        let mut recursive = false;
+        for (l, positive, span) in uses {
+            let prod = producers.get(&l).cloned().unwrap_or_default();
+            let later: Vec<usize> = prod.iter().copied().filter(|&j| j > i).collect();
+            let here = prod.contains(&i);
+            if !positive && (here || !later.is_empty()) {
+                c.diags.push(Diagnostic::new(
+                    &span,
+                    format!("cycle through negation: this clause negates label `{l}`, which this clause or a later one assigns; move the clause after every clause assigning `{l}`"),
+                ));
+            } else if positive && !later.is_empty() {
+                c.diags.push(Diagnostic::new(
+                    &span,
+                    format!("cycle through negation: label `{l}` is assigned by a later clause, which applies only where this one does not (first match wins); move this clause after it"),
+                ));
+            } else if positive && here {
+                recursive = true;
+            } else if positive && prod.is_empty() {
+                c.diags.push(Diagnostic::new(&span, format!("no clause assigns label `{l}`, so this never holds")));
+            }
+        }
+        let update = format!(
+            "{pro}# {}\nINSERT {{ GRAPH <{g}> {{ ?f sm:hasLabel {} }} }}\nWHERE {{\n  ?f a sm:Face .\n  FILTER NOT EXISTS {{ GRAPH ?assigned {{ ?f sm:hasLabel ?any }} }}\n  FILTER({cond})\n}}\n",
+            cl.span.location(),
+            c.label_iri(&cl.label.text),
+            g = graph(rules.len()),
+        );
+        rules.push(CompiledRule {
+            title: one_line(cl.span.text()),
+            graph: graph(rules.len()),
+            sparql: update,
+            origin: Some(cl.span.clone()),
+            recursive,
+        });
+    }
+    if let Some(o) = &f.otherwise {
+        if c.check_label(o) {
+            let update = format!(
+                "{pro}# {}\nINSERT {{ GRAPH <{g}> {{ ?f sm:hasLabel {} }} }}\nWHERE {{\n  ?f a sm:Face .\n  FILTER NOT EXISTS {{ GRAPH ?assigned {{ ?f sm:hasLabel ?any }} }}\n}}\n",
+                o.span.location(),
+                c.label_iri(&o.text),
+                g = graph(rules.len()),
+            );
+            rules.push(CompiledRule {
+                title: format!("otherwise {}", o.text),
+                graph: graph(rules.len()),
+                sparql: update,
+                origin: Some(o.span.clone()),
+                recursive: false,
+            });
+        }
+    }
+
+    // cogency C(e): the map's boundary, the file's clauses, then the table's defaults
+    let edge_head = |g: &str, v: &str| {
+        format!(
+            "INSERT {{ GRAPH <{g}> {{ ?e sm:hasCogency <{ns}{v}> }} }}\nWHERE {{\n  ?e a sm:Edge ; sm:separates ?a , ?b . FILTER(STR(?a) < STR(?b))\n  GRAPH ?ga {{ ?a sm:hasLabel ?la }} GRAPH ?gb {{ ?b sm:hasLabel ?lb }}\n  FILTER NOT EXISTS {{ GRAPH ?gc {{ ?e sm:hasCogency ?c }} }}\n"
+        )
+    };
+    let boundary = format!(
+        "{pro}# the map's boundary is cogent\nINSERT {{ GRAPH <{g}> {{ ?e sm:hasCogency <{ns}cogent> }} }}\nWHERE {{\n  ?e a sm:Edge .\n  FILTER(EXISTS {{ ?e sm:onBoundary true }} || NOT EXISTS {{ ?e sm:separates ?a , ?b FILTER(?a != ?b) }})\n  FILTER NOT EXISTS {{ GRAPH ?gc {{ ?e sm:hasCogency ?c }} }}\n}}\n",
+        g = graph(rules.len())
+    );
+    rules.push(CompiledRule {
+        title: "cogent on the map's boundary".into(),
+        graph: graph(rules.len()),
+        sparql: boundary,
+        origin: None,
+        recursive: false,
+    });
+    let check_value = |c: &mut Compiler, n: &Name, allowed: &[&str]| {
+        if !allowed.contains(&n.text.as_str()) {
+            c.diags
+                .push(Diagnostic::new(&n.span, format!("unknown value `{}` (one of: {})", n.text, allowed.join(", "))));
+        }
+    };
+    for cl in &f.cogency {
+        check_value(&mut c, &cl.value, &COGENCY_VALUES);
+        let cond = match &cl.condition {
+            PairCond::SidesAre(a, b) => {
+                let (ok_a, ok_b) = (c.check_label(a), c.check_label(b));
+                if !(ok_a && ok_b) {
+                    continue;
+                }
+                let (a, b) = (c.label_iri(&a.text), c.label_iri(&b.text));
+                format!("  FILTER((?la = {a} && ?lb = {b}) || (?la = {b} && ?lb = {a}))\n")
+            }
+            PairCond::AnySideIs(a) => {
+                if !c.check_label(a) {
+                    continue;
+                }
+                let a = c.label_iri(&a.text);
+                format!("  FILTER(?la = {a} || ?lb = {a})\n")
+            }
+            PairCond::NotConnectable => not_connectable(),
+        };
+        let g = graph(rules.len());
+        let sparql = format!("{pro}# {}\n{}{cond}}}\n", cl.span.location(), edge_head(&g, &cl.value.text));
+        rules.push(CompiledRule {
+            title: one_line(cl.span.text()),
+            graph: g,
+            sparql,
+            origin: Some(cl.span.clone()),
+            recursive: false,
+        });
+    }
+    let mut defaults: Vec<(String, &str, String)> = vec![
+        (
+            "cogent when a side's label connects to nothing (unidentified)".into(),
+            "cogent",
+            "  FILTER(NOT EXISTS { GRAPH ?t1 { ?la sm:connectableWith ?x } } || NOT EXISTS { GRAPH ?t2 { ?lb sm:connectableWith ?y } })\n".into(),
+        ),
+        ("cogent when the two sides' labels are not connectable".into(), "cogent", not_connectable()),
+        (
+            "storage_access when one side is for storage and the other gives storage access".into(),
+            "storage_access",
+            format!("  FILTER((EXISTS {{ GRAPH ?t3 {{ ?la sm:hasFunctionality <{ns}storage> }} }} && EXISTS {{ GRAPH ?t4 {{ ?lb sm:hasFunctionality <{ns}storage_access> }} }}) || (EXISTS {{ GRAPH ?t5 {{ ?lb sm:hasFunctionality <{ns}storage> }} }} && EXISTS {{ GRAPH ?t6 {{ ?la sm:hasFunctionality <{ns}storage_access> }} }}))\n"),
+        ),
+    ];
+    let fallback = f.cogency_otherwise.as_ref().map_or("invalid".to_string(), |n| {
+        check_value(&mut c, n, &COGENCY_VALUES);
+        n.text.clone()
+    });
+    if f.cogency_otherwise.is_none() {
+        defaults.push(("invalid otherwise (open between the two faces)".into(), "invalid", String::new()));
+    } else {
+        defaults.clear();
+        defaults.push((format!("{fallback} otherwise"), "", String::new()));
+    }
+    for (title, v, cond) in defaults {
+        let v = if v.is_empty() { fallback.as_str() } else { v };
+        let g = graph(rules.len());
+        let sparql = format!("{pro}# {title}\n{}{cond}}}\n", edge_head(&g, v));
+        let origin = f
+            .cogency_otherwise
+            .as_ref()
+            .filter(|_| title.ends_with("otherwise") && !title.starts_with("invalid otherwise"))
+            .map(|n| n.span.clone());
+        rules.push(CompiledRule { title, graph: g, sparql, origin, recursive: false });
+    }
+
+    // connectivity C(l) from the dual edge's cogency
+    let mut conn: Vec<(String, String, String, Option<Span>)> = Vec::new();
+    for cl in &f.connectivity {
+        check_value(&mut c, &cl.value, &CONNECTIVITY_VALUES);
+        check_value(&mut c, &cl.cogency, &COGENCY_VALUES);
+        conn.push((one_line(cl.span.text()), cl.value.text.clone(), cl.cogency.text.clone(), Some(cl.span.clone())));
+    }
+    match &f.connectivity_otherwise {
+        Some(o) => {
+            check_value(&mut c, o, &CONNECTIVITY_VALUES);
+            conn.push((format!("otherwise {}", o.text), o.text.clone(), String::new(), Some(o.span.clone())));
+        }
+        None => {
+            for (v, cg) in [("disconnected", "cogent"), ("storage_access", "storage_access"), ("connected", "invalid")]
+            {
+                conn.push((format!("{v} when {cg} (Paper C)"), v.into(), cg.into(), None));
+            }
+        }
+    }
+    for (title, v, cg, origin) in conn {
+        let g = graph(rules.len());
+        let cond =
+            if cg.is_empty() { String::new() } else { format!("  GRAPH ?gc {{ ?e sm:hasCogency <{ns}{cg}> }}\n") };
+        let sparql = format!(
+            "{pro}# {title}\nINSERT {{ GRAPH <{g}> {{ ?l sm:hasConnectivity <{ns}{v}> }} }}\nWHERE {{\n  ?l a sm:Link ; sm:dualEdge ?e .\n{cond}  FILTER NOT EXISTS {{ GRAPH ?gx {{ ?l sm:hasConnectivity ?x }} }}\n}}\n"
+        );
+        rules.push(CompiledRule { title, graph: g, sparql, origin, recursive: false });
+    }
+
+    // raw SPARQL rules, in file order, each to a fixpoint, their default-graph conclusions
+    // moved into their own graph
+    for r in &f.sparql {
+        let g = graph(rules.len());
+        match raw_rule(&pro, &r.text, &g) {
+            Ok(sparql) => rules.push(CompiledRule {
+                title: format!("sparql {}", r.name.text),
+                graph: g,
+                sparql,
+                origin: Some(r.span.clone()),
+                recursive: true,
+            }),
+            Err((offset, msg)) => {
+                let start = (r.span.start + offset).min(r.span.end);
+                c.diags.push(Diagnostic::new(
+                    &Span::new(&r.span.source, start, (start + 1).min(r.span.end.max(start + 1))),
+                    msg,
+                ));
+            }
+        }
+    }
+    let _ = c.f;
+    if c.diags.is_empty() {
+        Ok(Program { namespace: ns, labels, table_update: table, table_graph, rules, files: f.files.clone() })
+    } else {
+        Err(c.diags)
+    }
+}
+
+fn not_connectable() -> String {
+    "  FILTER(NOT EXISTS { GRAPH ?t7 { ?la sm:connectableWith ?lb } } && NOT EXISTS { GRAPH ?t8 { ?lb sm:connectableWith ?la } })\n".into()
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ").trim_end_matches(';').to_string()
+}
+
+/// Parses a raw SPARQL update (with the file's prefixes), checks that every variable of its
+/// templates is bound by its WHERE clause, moves default-graph conclusions into `graph`, and
+/// returns the rewritten update. Errors carry a byte offset into `text`.
+fn raw_rule(prologue: &str, text: &str, graph: &str) -> Result<String, (usize, String)> {
+    use spargebra::term::{GraphNamePattern, NamedNodePattern, TermPattern};
+    use spargebra::GraphUpdateOperation;
+    let full = format!("{prologue}{text}");
+    let skip = prologue.lines().count();
+    let mut update = spargebra::SparqlParser::new().parse_update(&full).map_err(|e| {
+        let msg = e.to_string();
+        let offset = sparql_error_offset(&msg, text, skip);
+        (offset, format!("SPARQL syntax error: {}", strip_position(&msg)))
+    })?;
+    for op in &mut update.operations {
+        match op {
+            GraphUpdateOperation::DeleteInsert { insert, delete, pattern, .. } => {
+                let mut bound = BTreeSet::new();
+                pattern.on_in_scope_variable(|v| {
+                    bound.insert(v.as_str().to_string());
+                });
+                let mut vars = Vec::new();
+                for q in insert.iter() {
+                    for t in [&q.subject, &q.object] {
+                        if let TermPattern::Variable(v) = t {
+                            vars.push(v.as_str().to_string());
+                        }
+                    }
+                    if let NamedNodePattern::Variable(v) = &q.predicate {
+                        vars.push(v.as_str().to_string());
+                    }
+                }
+                if !delete.is_empty() {
+                    return Err((0, "a rule may only add triples: DELETE is not allowed in a SPARQL rule".into()));
+                }
+                if let Some(v) = vars.iter().find(|v| !bound.contains(*v)) {
+                    let offset = text.find(&format!("?{v}")).or_else(|| text.find(&format!("${v}"))).unwrap_or(0);
+                    return Err((
+                        offset,
+                        format!("variable ?{v} of the INSERT template is not bound by the WHERE clause"),
+                    ));
+                }
+                for q in insert.iter_mut() {
+                    if q.graph_name == GraphNamePattern::DefaultGraph {
+                        q.graph_name = GraphNamePattern::NamedNode(oxigraph::model::NamedNode::new_unchecked(graph));
+                    }
+                }
+            }
+            _ => return Err((0, "a SPARQL rule must be INSERT … WHERE …".into())),
+        }
+    }
+    Ok(format!("{update}\n"))
+}
+
+/// The offset in `text` of the "line:col" position in a SPARQL parser message, given the
+/// number of prologue lines that were prepended.
+fn sparql_error_offset(msg: &str, text: &str, skip: usize) -> usize {
+    let pos = msg.split_whitespace().find_map(|w| {
+        let w = w.trim_end_matches(':');
+        let (l, c) = w.split_once(':')?;
+        Some((l.parse::<usize>().ok()?, c.parse::<usize>().ok()?))
+    });
+    let Some((line, col)) = pos else { return 0 };
+    let line = line.saturating_sub(skip + 1);
+    let mut offset = 0;
+    for (i, l) in text.split_inclusive('\n').enumerate() {
+        if i == line {
+            return offset + l.char_indices().nth(col.saturating_sub(1)).map_or(l.len(), |(b, _)| b);
+        }
+        offset += l.len();
+    }
+    text.len().saturating_sub(1)
+}
+
+fn strip_position(msg: &str) -> String {
+    match msg.find(": expected") {
+        Some(i) => msg[i + 2..].to_string(),
+        None => msg.to_string(),
+    }
+}

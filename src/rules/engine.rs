@@ -1,0 +1,102 @@
+//! Runs a compiled program on a store: the label table first, then each rule in strata
+//! order, a recursive rule repeated until it adds nothing (the store's size is the fixpoint
+//! test, as oxigraph updates return no change count). Rules are parsed once and reused.
+
+use super::compile::Program;
+use oxigraph::sparql::SparqlEvaluator;
+use oxigraph::store::Store;
+use std::time::Instant;
+
+/// What one rule did.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RuleRun {
+    pub title: String,
+    pub graph: String,
+    pub origin: Option<String>,
+    pub triples: usize,
+    pub iterations: usize,
+    pub seconds: f64,
+}
+
+/// What a run did, rule by rule.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunReport {
+    pub rules: Vec<RuleRun>,
+    pub inferred: usize,
+    pub seconds: f64,
+}
+
+/// A rule that oxigraph refused or failed on: an internal error, since the compiler checked it.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EngineError {
+    #[error("rule {title}: {message}")]
+    Rule { title: String, message: String },
+    #[error("rule {title} did not reach a fixpoint in {iterations} iterations")]
+    NoFixpoint { title: String, iterations: usize },
+}
+
+/// Most rounds a recursive rule may take; a chain of faces needs one round per face.
+const MAX_ROUNDS: usize = 100_000;
+
+/// Runs `program` on `store`, which holds the facts in its default graph.
+pub fn run(program: &Program, store: &Store) -> Result<RunReport, EngineError> {
+    let t0 = Instant::now();
+    let fail =
+        |title: &str, e: &dyn std::fmt::Display| EngineError::Rule { title: title.to_string(), message: e.to_string() };
+    let before_all = store.len().map_err(|e| fail("label table", &e))?;
+    SparqlEvaluator::new()
+        .parse_update(&program.table_update)
+        .map_err(|e| fail("label table", &e))?
+        .on_store(store)
+        .execute()
+        .map_err(|e| fail("label table", &e))?;
+    let mut provenance = String::from("PREFIX sm: <https://w3id.org/semmap#>\nPREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>\nINSERT DATA { GRAPH <");
+    provenance.push_str(&format!("{}rules> {{\n", program.namespace));
+    let mut runs = Vec::new();
+    let after_table = store.len().map_err(|e| fail("label table", &e))?;
+    for r in &program.rules {
+        let t = Instant::now();
+        let prepared = SparqlEvaluator::new().parse_update(&r.sparql).map_err(|e| fail(&r.title, &e))?;
+        let start = store.len().map_err(|e| fail(&r.title, &e))?;
+        let mut size = start;
+        let mut rounds = 0;
+        loop {
+            prepared.clone().on_store(store).execute().map_err(|e| fail(&r.title, &e))?;
+            rounds += 1;
+            let now = store.len().map_err(|e| fail(&r.title, &e))?;
+            if !r.recursive || now == size {
+                size = now;
+                break;
+            }
+            size = now;
+            if rounds >= MAX_ROUNDS {
+                return Err(EngineError::NoFixpoint { title: r.title.clone(), iterations: rounds });
+            }
+        }
+        let origin = r.origin.as_ref().map(|s| s.location());
+        provenance.push_str(&format!("  <{}> a sm:Rule ; rdfs:label {:?}", r.graph, r.title));
+        if let Some(s) = &r.origin {
+            let (line, _) = s.line_col();
+            provenance.push_str(&format!(" ; sm:sourceFile {:?} ; sm:sourceLine {line}", s.source.path));
+        }
+        provenance.push_str(" .\n");
+        runs.push(RuleRun {
+            title: r.title.clone(),
+            graph: r.graph.clone(),
+            origin,
+            triples: size - start,
+            iterations: rounds,
+            seconds: t.elapsed().as_secs_f64(),
+        });
+    }
+    provenance.push_str("} }\n");
+    SparqlEvaluator::new()
+        .parse_update(&provenance)
+        .map_err(|e| fail("provenance", &e))?
+        .on_store(store)
+        .execute()
+        .map_err(|e| fail("provenance", &e))?;
+    let inferred = runs.iter().map(|r| r.triples).sum::<usize>() + (after_table - before_all);
+    Ok(RunReport { rules: runs, inferred, seconds: t0.elapsed().as_secs_f64() })
+}

@@ -1,0 +1,371 @@
+//! From rule-file text to the AST (pest grammar `grammar.pest`), with includes.
+
+use super::ast::*;
+use super::diagnostic::{Diagnostic, Source, Span};
+use pest::iterators::Pair;
+use pest::Parser as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "rules/grammar.pest"]
+struct RuleParser;
+
+/// A human name for every grammar rule, for syntax errors.
+fn human(rule: &Rule) -> String {
+    match rule {
+        Rule::EOI => "end of file",
+        Rule::file => "a rule file",
+        Rule::namespace_decl => "a namespace declaration",
+        Rule::prefix_decl => "a prefix declaration",
+        Rule::include_decl => "an include",
+        Rule::param_decl => "a parameter",
+        Rule::label_decl => "a label declaration",
+        Rule::code_field => "`code`",
+        Rule::colour_field => "`colour`",
+        Rule::functions_field => "`functions`",
+        Rule::connects_field => "`connects`",
+        Rule::none_kw => "`none`",
+        Rule::ident_list => "a list of names",
+        Rule::classify_block => "a `classify` block",
+        Rule::clause => "a clause `LABEL when CONDITION;`",
+        Rule::otherwise => "`otherwise LABEL;`",
+        Rule::expr | Rule::or_expr | Rule::and_expr | Rule::not_expr => "a condition",
+        Rule::negation => "`not`",
+        Rule::neighbour => "a neighbour condition",
+        Rule::quantifier => "`any` or `no`",
+        Rule::open_kw | Rule::open_flag => "`open`",
+        Rule::is_label => "`is LABEL`",
+        Rule::comparison => "a comparison",
+        Rule::attribute => "an attribute (occupancy, unknown, blocked, area, elongation, pixels, template)",
+        Rule::cmp_op => "a comparison operator",
+        Rule::cogency_block => "a `cogency` block",
+        Rule::connectivity_block => "a `connectivity` block",
+        Rule::pair_clause => "a cogency clause",
+        Rule::sides_are => "`sides are A and B`",
+        Rule::side_is => "`any side is A`",
+        Rule::not_connectable => "`not connectable`",
+        Rule::conn_clause => "a connectivity clause",
+        Rule::sparql_rule => "a SPARQL rule",
+        Rule::ident => "a name",
+        Rule::pname => "a prefix name",
+        Rule::keyword => "a keyword",
+        Rule::iri => "an IRI in angle brackets",
+        Rule::string => "a quoted string",
+        Rule::long_string => "a SPARQL update in triple quotes",
+        Rule::number => "a number",
+        Rule::WHITESPACE | Rule::COMMENT => "white space",
+        Rule::item => {
+            "a declaration (namespace, prefix, include, param, label, classify, cogency, connectivity, sparql)"
+        }
+        Rule::label_field => "a label field (code, colour, functions, connects) or `;`",
+        Rule::atom => "a condition",
+        Rule::value => "a number, a quoted string or a parameter",
+        Rule::pair_cond => "`sides are A and B`, `any side is A` or `not connectable`",
+    }
+    .to_string()
+}
+
+struct Ctx {
+    source: Arc<Source>,
+    diags: Vec<Diagnostic>,
+}
+
+impl Ctx {
+    fn span(&self, p: &Pair<Rule>) -> Span {
+        let s = p.as_span();
+        Span::new(&self.source, s.start(), s.end())
+    }
+    fn name(&self, p: &Pair<Rule>) -> Name {
+        Name { text: p.as_str().to_string(), span: self.span(p) }
+    }
+}
+
+fn unquote(s: &str) -> String {
+    s[1..s.len() - 1].to_string()
+}
+
+/// Reads a rule file and its includes; every error found is returned.
+pub fn parse_file(path: &Path) -> Result<RuleFile, Vec<Diagnostic>> {
+    let mut out = RuleFile::default();
+    let mut diags = Vec::new();
+    let mut stack = Vec::new();
+    read_into(path, None, &mut out, &mut diags, &mut stack);
+    if diags.is_empty() {
+        Ok(out)
+    } else {
+        Err(diags)
+    }
+}
+
+/// Parses rule text as if read from `path` (for tests and tools).
+pub fn parse_str(path: &str, text: &str) -> Result<RuleFile, Vec<Diagnostic>> {
+    let mut out = RuleFile::default();
+    let mut diags = Vec::new();
+    let source = Arc::new(Source { path: path.to_string(), text: text.to_string() });
+    parse_source(source, Path::new(path).parent(), &mut out, &mut diags, &mut Vec::new());
+    if diags.is_empty() {
+        Ok(out)
+    } else {
+        Err(diags)
+    }
+}
+
+fn read_into(
+    path: &Path,
+    from: Option<&Span>,
+    out: &mut RuleFile,
+    diags: &mut Vec<Diagnostic>,
+    stack: &mut Vec<PathBuf>,
+) {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) => {
+            match from {
+                Some(span) => diags.push(Diagnostic::new(span, format!("cannot read include {}: {e}", path.display()))),
+                None => {
+                    let source = Arc::new(Source { path: path.display().to_string(), text: String::new() });
+                    diags.push(Diagnostic::new(&Span::new(&source, 0, 0), format!("cannot read the rule file: {e}")));
+                }
+            }
+            return;
+        }
+    };
+    let canonical = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    if stack.contains(&canonical) {
+        if let Some(span) = from {
+            diags.push(Diagnostic::new(span, format!("include cycle: {} includes itself", path.display())));
+        }
+        return;
+    }
+    stack.push(canonical);
+    let source = Arc::new(Source { path: path.display().to_string(), text });
+    parse_source(source, path.parent(), out, diags, stack);
+    stack.pop();
+}
+
+fn parse_source(
+    source: Arc<Source>,
+    dir: Option<&Path>,
+    out: &mut RuleFile,
+    diags: &mut Vec<Diagnostic>,
+    stack: &mut Vec<PathBuf>,
+) {
+    out.files.push(source.path.clone());
+    let pairs = match RuleParser::parse(Rule::file, &source.text) {
+        Ok(p) => p,
+        Err(e) => {
+            let (start, end) = match e.location {
+                pest::error::InputLocation::Pos(p) => (p, (p + 1).min(source.text.len())),
+                pest::error::InputLocation::Span((a, b)) => (a, b),
+            };
+            let message = match &e.variant {
+                pest::error::ErrorVariant::ParsingError { positives, negatives } => {
+                    let list = |v: &[Rule]| {
+                        let mut names: Vec<String> = v.iter().map(human).collect();
+                        names.dedup();
+                        names.join(", ")
+                    };
+                    if !positives.is_empty() {
+                        format!("syntax error: expected {}", list(positives))
+                    } else {
+                        format!("syntax error: unexpected {}", list(negatives))
+                    }
+                }
+                pest::error::ErrorVariant::CustomError { message } => message.clone(),
+            };
+            diags.push(Diagnostic::new(&Span::new(&source, start, end), message));
+            return;
+        }
+    };
+    let mut cx = Ctx { source: Arc::clone(&source), diags: Vec::new() };
+    let file = pairs.into_iter().next().expect("file rule");
+    for item in file.into_inner() {
+        match item.as_rule() {
+            Rule::namespace_decl => {
+                let iri = item.into_inner().next().expect("iri");
+                out.namespace = Some((unquote(iri.as_str()), cx.span(&iri)));
+            }
+            Rule::prefix_decl => {
+                let mut it = item.into_inner();
+                let (p, i) = (it.next().expect("pname"), it.next().expect("iri"));
+                out.prefixes.push((p.as_str().to_string(), unquote(i.as_str())));
+            }
+            Rule::include_decl => {
+                let s = item.into_inner().next().expect("string");
+                let span = cx.span(&s);
+                let rel = unquote(s.as_str());
+                let path = dir.unwrap_or(Path::new(".")).join(rel);
+                read_into(&path, Some(&span), out, diags, stack);
+            }
+            Rule::param_decl => {
+                let mut it = item.into_inner();
+                let (n, v) = (it.next().expect("ident"), it.next().expect("number"));
+                out.params.push((cx.name(&n), v.as_str().parse().unwrap_or(f64::NAN)));
+            }
+            Rule::label_decl => out.labels.push(label(&cx, item)),
+            Rule::classify_block => {
+                for c in item.into_inner() {
+                    match c.as_rule() {
+                        Rule::clause => {
+                            let span = cx.span(&c);
+                            let mut it = c.into_inner();
+                            let l = cx.name(&it.next().expect("label"));
+                            let condition = expr(&mut cx, it.next().expect("expr"));
+                            out.classify.push(Clause { label: l, condition, span });
+                        }
+                        Rule::otherwise => out.otherwise = Some(cx.name(&c.into_inner().next().expect("label"))),
+                        _ => {}
+                    }
+                }
+            }
+            Rule::cogency_block => {
+                for c in item.into_inner() {
+                    match c.as_rule() {
+                        Rule::pair_clause => {
+                            let span = cx.span(&c);
+                            let mut it = c.into_inner();
+                            let value = cx.name(&it.next().expect("value"));
+                            let cond = it.next().expect("condition");
+                            let condition = match cond.as_rule() {
+                                Rule::sides_are => {
+                                    let mut n = cond.into_inner();
+                                    PairCond::SidesAre(cx.name(&n.next().expect("a")), cx.name(&n.next().expect("b")))
+                                }
+                                Rule::side_is => PairCond::AnySideIs(cx.name(&cond.into_inner().next().expect("a"))),
+                                _ => PairCond::NotConnectable,
+                            };
+                            out.cogency.push(PairClause { value, condition, span });
+                        }
+                        Rule::otherwise => {
+                            out.cogency_otherwise = Some(cx.name(&c.into_inner().next().expect("value")))
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            Rule::connectivity_block => {
+                for c in item.into_inner() {
+                    match c.as_rule() {
+                        Rule::conn_clause => {
+                            let span = cx.span(&c);
+                            let mut it = c.into_inner();
+                            let value = cx.name(&it.next().expect("value"));
+                            let cogency = cx.name(&it.next().expect("cogency"));
+                            out.connectivity.push(ConnClause { value, cogency, span });
+                        }
+                        Rule::otherwise => {
+                            out.connectivity_otherwise = Some(cx.name(&c.into_inner().next().expect("value")))
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            Rule::sparql_rule => {
+                let mut it = item.into_inner();
+                let name = cx.name(&it.next().expect("name"));
+                let body = it.next().expect("body");
+                let s = body.as_span();
+                let span = Span::new(&source, s.start() + 3, s.end() - 3);
+                out.sparql.push(SparqlRule { name, text: body.as_str()[3..body.as_str().len() - 3].to_string(), span });
+            }
+            _ => {}
+        }
+    }
+    diags.append(&mut cx.diags);
+}
+
+fn label(cx: &Ctx, item: Pair<Rule>) -> LabelDecl {
+    let span = cx.span(&item);
+    let mut it = item.into_inner();
+    let name = cx.name(&it.next().expect("name"));
+    let mut d = LabelDecl { name, code: None, colour: None, functions: Vec::new(), connects: Vec::new(), span };
+    for f in it {
+        match f.as_rule() {
+            Rule::code_field => d.code = Some(cx.name(&f.into_inner().next().expect("code"))),
+            Rule::colour_field => {
+                let s = f.into_inner().next().expect("colour");
+                d.colour = Some((unquote(s.as_str()), cx.span(&s)));
+            }
+            Rule::functions_field => {
+                d.functions = f.into_inner().next().expect("list").into_inner().map(|n| cx.name(&n)).collect()
+            }
+            Rule::connects_field => {
+                let v = f.into_inner().next().expect("list");
+                if v.as_rule() == Rule::ident_list {
+                    d.connects = v.into_inner().map(|n| cx.name(&n)).collect();
+                }
+            }
+            _ => {}
+        }
+    }
+    d
+}
+
+fn expr(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
+    match p.as_rule() {
+        Rule::expr => expr(cx, p.into_inner().next().expect("or")),
+        Rule::or_expr | Rule::and_expr => {
+            let or = p.as_rule() == Rule::or_expr;
+            let mut parts: Vec<Expr> = p.into_inner().map(|q| expr(cx, q)).collect();
+            if parts.len() == 1 {
+                parts.pop().expect("one")
+            } else if or {
+                Expr::Or(parts)
+            } else {
+                Expr::And(parts)
+            }
+        }
+        Rule::not_expr => expr(cx, p.into_inner().next().expect("inner")),
+        Rule::negation => Expr::Not(Box::new(expr(cx, p.into_inner().next().expect("inner")))),
+        Rule::open_flag => Expr::Open,
+        Rule::neighbour => {
+            let span = cx.span(&p);
+            let mut any = true;
+            let mut open = false;
+            let mut label = None;
+            for q in p.into_inner() {
+                match q.as_rule() {
+                    Rule::quantifier => any = q.as_str() == "any",
+                    Rule::open_kw => open = true,
+                    Rule::is_label => label = Some(cx.name(&q.into_inner().next().expect("label"))),
+                    _ => {}
+                }
+            }
+            Expr::Neighbour { any, open, label, span }
+        }
+        Rule::comparison => {
+            let span = cx.span(&p);
+            let mut it = p.into_inner();
+            let attr = match it.next().expect("attr").as_str() {
+                "occupancy" => Attr::Occupancy,
+                "unknown" => Attr::Unknown,
+                "blocked" => Attr::Blocked,
+                "area" => Attr::Area,
+                "elongation" => Attr::Elongation,
+                "pixels" => Attr::Pixels,
+                _ => Attr::Template,
+            };
+            let op = match it.next().expect("op").as_str() {
+                ">=" => CmpOp::Ge,
+                "<=" => CmpOp::Le,
+                "!=" => CmpOp::Ne,
+                "=" => CmpOp::Eq,
+                ">" => CmpOp::Gt,
+                _ => CmpOp::Lt,
+            };
+            let v = it.next().expect("value");
+            let value = match v.as_rule() {
+                Rule::number => Value::Number(v.as_str().parse().unwrap_or(f64::NAN)),
+                Rule::string => Value::Str(unquote(v.as_str())),
+                _ => Value::Param(cx.name(&v)),
+            };
+            Expr::Cmp { attr, op, value, span }
+        }
+        other => {
+            let span = cx.span(&p);
+            cx.diags.push(Diagnostic::new(&span, format!("unexpected {}", human(&other))));
+            Expr::Open
+        }
+    }
+}
