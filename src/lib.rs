@@ -10,6 +10,7 @@
 //! the stages; [`params`] holds every parameter.
 
 pub mod decomposition;
+pub mod evaluation;
 pub mod facts;
 pub mod geometry;
 pub mod grid;

@@ -210,7 +210,13 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("semmap: error: {:#}", f.error);
+            let text = format!("{:#}", f.error);
+            // rule-file diagnostics come formatted, each with its own `error:` heading
+            if text.starts_with("error: ") {
+                eprintln!("{text}");
+            } else {
+                eprintln!("semmap: error: {text}");
+            }
             ExitCode::from(f.code)
         }
     }

@@ -1,0 +1,48 @@
+//! Scores `rules/warehouse.rules` and `rules/office.rules` on synthetic maps with ground
+//! truth: pallet-cell detection and drivable IoU on warehouses (goods and foot height,
+//! rotated, two halls), the share of rooms labelled office on offices.
+//!
+//! `cargo run --release --example evaluate`
+
+use semmap::facts::{decomposition_facts, store_of};
+use semmap::synth::{self, OfficeParams, ScannerHeight, SynthMap, WarehouseParams};
+use semmap::{decompose_map, Params};
+
+fn labelled(map: &SynthMap, rules: &str) -> anyhow::Result<semmap::evaluation::Score> {
+    let (s, d, _) = decompose_map(&map.grid, &Params::default(), &mut |_| {});
+    let base = "https://example.org/eval/";
+    let store = store_of(&decomposition_facts(&d, &s.orientations, base))?;
+    let program = semmap::rules::load(std::path::Path::new(rules)).map_err(|e| anyhow::anyhow!("{e}"))?;
+    semmap::rules::run(&program, &store)?;
+    let inf = semmap::products::read_inferred(&store, &d, &program, base).map_err(|e| anyhow::anyhow!(e))?;
+    let raster = semmap::products::labels_raster(&d, &inf.face_label);
+    let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
+    Ok(semmap::evaluation::score(map.grid.frame(), &map.truth, &map.labels, &raster, &names, &["corridor", "junction"]))
+}
+
+fn main() -> anyhow::Result<()> {
+    println!("case\tpallet cells\tdetected\tdrivable IoU\trooms as office");
+    let cases: Vec<(String, WarehouseParams)> = vec![
+        ("warehouse goods 0deg".into(), WarehouseParams::default()),
+        ("warehouse goods 17deg".into(), WarehouseParams { rotation_deg: 17.0, ..Default::default() }),
+        ("warehouse foot 0deg".into(), WarehouseParams { scanner: ScannerHeight::Foot, ..Default::default() }),
+        (
+            "warehouse goods two halls 0/30".into(),
+            WarehouseParams { second_hall_deg: Some(30.0), ..Default::default() },
+        ),
+    ];
+    for (name, p) in cases {
+        for seed in [1, 2] {
+            let s = labelled(&synth::warehouse(&p, seed), "rules/warehouse.rules")?;
+            println!("{name} seed {seed}\t{}\t{:.3}\t{:.3}\t-", s.pallet_cells, s.pallet_detection, s.drivable_iou);
+        }
+    }
+    for seed in [1, 2, 3] {
+        let s = labelled(&synth::office(&OfficeParams::default(), seed), "rules/office.rules")?;
+        println!(
+            "office seed {seed}\t-\t-\t{:.3}\t{:.3} ({} of {})",
+            s.drivable_iou, s.office_rate, s.rooms_as_office, s.rooms
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,116 @@
+//! Bad rule files: every error with file:line:column, the source line and a caret; exit 2;
+//! several errors at once; nothing panics.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn semmap(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_semmap")).args(args).output().expect("semmap runs")
+}
+
+fn check(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    let out = semmap(&["rules", "check", p.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+const TABLE: &str = "label corridor code co connects corridor;\nlabel unidentified connects none;\n";
+
+#[test]
+fn syntax_error_points_at_the_spot() {
+    let t = tempfile::tempdir().unwrap();
+    let err = check(t.path(), "s.rules", &format!("{TABLE}classify {{\n  corridor when open and;\n}}\n"));
+    assert!(err.contains("s.rules:4:"), "{err}");
+    assert!(err.contains("corridor when open and;"), "shows the source line: {err}");
+    assert!(err.contains('^'), "{err}");
+    assert!(err.contains("expected"), "{err}");
+}
+
+#[test]
+fn unknown_names_are_named_all_at_once() {
+    let t = tempfile::tempdir().unwrap();
+    let text = format!(
+        "{TABLE}classify {{\n  coridor when open;\n  corridor when area > big;\n  corridor when template = 3;\n  otherwise nowhere;\n}}\ncogency {{ wall when any side is corridor; }}\n"
+    );
+    let err = check(t.path(), "u.rules", &text);
+    assert!(err.contains("unknown label `coridor`") && err.contains("u.rules:4:3"), "{err}");
+    assert!(err.contains("unknown parameter `big`") && err.contains("u.rules:5:"), "{err}");
+    assert!(err.contains("`template` is text"), "{err}");
+    assert!(err.contains("unknown label `nowhere`"), "{err}");
+    assert!(err.contains("unknown value `wall`"), "{err}");
+    assert!(err.contains("5 errors"), "{err}");
+}
+
+#[test]
+fn cycles_through_negation_are_rejected() {
+    let t = tempfile::tempdir().unwrap();
+    let err = check(
+        t.path(),
+        "n.rules",
+        &format!("{TABLE}classify {{\n  corridor when open and no neighbour is corridor;\n}}\n"),
+    );
+    assert!(err.contains("cycle through negation") && err.contains("n.rules:4:"), "{err}");
+    let err = check(
+        t.path(),
+        "f.rules",
+        &format!("{TABLE}classify {{\n  unidentified when any neighbour is corridor;\n  corridor when open;\n}}\n"),
+    );
+    assert!(err.contains("cycle through negation") && err.contains("later clause"), "{err}");
+}
+
+#[test]
+fn sparql_rules_are_checked() {
+    let t = tempfile::tempdir().unwrap();
+    let err = check(
+        t.path(),
+        "q.rules",
+        &format!("{TABLE}sparql tag \"\"\"\nINSERT {{ ?f sm:tag ?x }}\nWHERE {{ ?f a sm:Face }}\n\"\"\"\n"),
+    );
+    assert!(err.contains("?x") && err.contains("not bound") && err.contains("q.rules:4:"), "{err}");
+    let err = check(
+        t.path(),
+        "r.rules",
+        &format!("{TABLE}sparql bad \"\"\"\nINSERT {{ ?f sm:tag 1 }}\nWHERE {{ ?f a }}\n\"\"\"\n"),
+    );
+    assert!(err.contains("SPARQL syntax error") && err.contains("r.rules:5:"), "{err}");
+}
+
+#[test]
+fn missing_include_and_missing_file() {
+    let t = tempfile::tempdir().unwrap();
+    let err = check(t.path(), "i.rules", &format!("include \"nothere.rules\"\n{TABLE}"));
+    assert!(err.contains("i.rules:1:9") && err.contains("nothere.rules"), "{err}");
+    let out = semmap(&["rules", "check", t.path().join("absent.rules").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("absent.rules"));
+    // an include that works, and one that includes itself
+    std::fs::write(t.path().join("table.rules"), TABLE).unwrap();
+    let p = t.path().join("main.rules");
+    std::fs::write(&p, "include \"table.rules\"\nclassify { corridor when open; otherwise unidentified; }\n").unwrap();
+    let out = semmap(&["rules", "check", p.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = check(t.path(), "self.rules", "include \"self.rules\"\n");
+    assert!(err.contains("include cycle"), "{err}");
+}
+
+#[test]
+fn compile_points_back_to_the_source() {
+    let out = semmap(&["rules", "compile", concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules")]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("warehouse.rules:") && text.contains("INSERT"), "{text}");
+    assert!(text.contains("derived from the label table"), "{text}");
+    // what compile prints is real SPARQL
+    let mut n = 0;
+    for block in text.split("\n# rule ").skip(1) {
+        let sparql: String = block.lines().skip(1).collect::<Vec<_>>().join("\n");
+        let parsed = oxigraph::sparql::SparqlEvaluator::new().parse_update(&sparql);
+        assert!(parsed.is_ok(), "{:?}\n{sparql}", parsed.err());
+        n += 1;
+    }
+    assert!(n >= 8, "{n}");
+}

@@ -1,0 +1,102 @@
+//! `semmap run` end to end: the outputs of DESIGN.md §3, determinism, and labels that hold up
+//! on synthetic warehouses (occupancy, shape and templates only).
+
+mod common;
+
+use std::process::Command;
+
+#[test]
+fn run_writes_the_semantic_map() {
+    let t = tempfile::tempdir().unwrap();
+    let exe = env!("CARGO_BIN_EXE_semmap");
+    let map = t.path().join("w");
+    let ok = |args: &[&str]| {
+        let o = Command::new(exe).args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    ok(&["synth", "warehouse", "--seed", "5", "--width", "40", "--length", "30", "--out", map.to_str().unwrap()]);
+    let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules");
+    let (a, b) = (t.path().join("a"), t.path().join("b"));
+    for d in [&a, &b] {
+        ok(&["run", map.join("map.yaml").to_str().unwrap(), "--rules", rules, "--out", d.to_str().unwrap()]);
+    }
+    for f in
+        ["semantic-map.trig", "labels.png", "labels.json", "semantic-map.png", "summary.json", "decomposition.json"]
+    {
+        assert!(a.join(f).is_file(), "{f}");
+    }
+    for f in ["semantic-map.trig", "labels.png", "labels.json", "summary.json"] {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f} is deterministic");
+    }
+    let labels = image::open(a.join("labels.png")).unwrap().to_luma8();
+    let pgm = image::open(map.join("map.pgm")).unwrap();
+    assert_eq!((labels.width(), labels.height()), (pgm.width(), pgm.height()));
+    let legend: serde_json::Value = serde_json::from_slice(&std::fs::read(a.join("labels.json")).unwrap()).unwrap();
+    assert_eq!(legend["0"]["name"], "none");
+    let names: Vec<String> = (1..=4).map(|k| legend[k.to_string()]["name"].as_str().unwrap().to_string()).collect();
+    assert_eq!(names, ["corridor", "junction", "pallet_cell", "unidentified"]);
+    assert!(labels.pixels().all(|p| p.0[0] <= 4));
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(a.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["labels"]["pallet_cell"]["faces"].as_u64().unwrap() > 20);
+    assert!(summary["inferred"].as_u64().unwrap() > 100);
+    // every rule's conclusions sit in its own named graph, with provenance
+    let trig = std::fs::read(a.join("semantic-map.trig")).unwrap();
+    let quads: Vec<_> = oxigraph::io::RdfParser::from_format(oxigraph::io::RdfFormat::TriG)
+        .for_slice(&trig)
+        .collect::<Result<_, _>>()
+        .unwrap();
+    let label_graphs: std::collections::BTreeSet<String> = quads
+        .iter()
+        .filter(|q| q.predicate.as_str().ends_with("#hasLabel"))
+        .map(|q| q.graph_name.to_string())
+        .collect();
+    assert!(
+        label_graphs.len() >= 3 && label_graphs.iter().all(|g| g.contains("rules/warehouse#rule-")),
+        "{label_graphs:?}"
+    );
+    assert!(quads.iter().any(|q| q.predicate.as_str().ends_with("#sourceLine")));
+    // a bad rule file fails before anything is written
+    let bad = t.path().join("bad.rules");
+    std::fs::write(&bad, "label x connects y;\n").unwrap();
+    let o = Command::new(exe)
+        .args([
+            "run",
+            map.join("map.yaml").to_str().unwrap(),
+            "--rules",
+            bad.to_str().unwrap(),
+            "--out",
+            t.path().join("c").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!t.path().join("c").exists());
+}
+
+#[test]
+fn labels_hold_up_on_synthetic_warehouses() {
+    use semmap::facts::{decomposition_facts, store_of};
+    let rules = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"));
+    let program = semmap::rules::load(rules).unwrap();
+    for (seed, rot) in [(71, 0.0), (72, 21.0)] {
+        let map = common::warehouse(seed, rot, semmap::synth::Survey::Lidar(Default::default()));
+        let (s, d) = common::run(&map);
+        let base = "https://example.org/eval/";
+        let store = store_of(&decomposition_facts(&d, &s.orientations, base)).unwrap();
+        semmap::rules::run(&program, &store).unwrap();
+        let inf = semmap::products::read_inferred(&store, &d, &program, base).unwrap();
+        let raster = semmap::products::labels_raster(&d, &inf.face_label);
+        let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
+        let score = semmap::evaluation::score(
+            map.grid.frame(),
+            &map.truth,
+            &map.labels,
+            &raster,
+            &names,
+            &["corridor", "junction"],
+        );
+        assert!(score.pallet_detection >= 0.85, "seed {seed}: {score:?}");
+        assert!(score.drivable_iou >= 0.9, "seed {seed}: {score:?}");
+    }
+}
