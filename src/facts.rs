@@ -264,15 +264,21 @@ pub fn serialize(quads: &[Quad], format: RdfFormat, base: &str) -> std::io::Resu
     w.finish()
 }
 
-/// Every quad of a store, sorted (default graph first, then named graphs, each by subject,
-/// predicate and object), so that the same store always serialises to the same bytes.
-pub fn sorted_quads(store: &Store) -> Result<Vec<Quad>, oxigraph::store::StorageError> {
-    let mut quads: Vec<Quad> = store.iter().collect::<Result<_, _>>()?;
-    let key = |q: &Quad| {
-        let g = if q.graph_name.is_default_graph() { String::new() } else { q.graph_name.to_string() };
-        (g, q.subject.to_string(), q.predicate.to_string(), q.object.to_string())
-    };
-    let mut keyed: Vec<_> = quads.drain(..).map(|q| (key(&q), q)).collect();
-    keyed.sort_by(|a, b| a.0.cmp(&b.0));
-    Ok(keyed.into_iter().map(|(_, q)| q).collect())
+/// The quads of a run in a deterministic order without sorting the facts: the facts as
+/// emitted (default graph), then each named graph of `graphs` in the given order, its quads
+/// sorted (they are few). Only the named graphs are read back from the store.
+pub fn ordered_quads(
+    facts: Vec<Quad>,
+    store: &Store,
+    graphs: &[String],
+) -> Result<Vec<Quad>, oxigraph::store::StorageError> {
+    let mut out = facts;
+    for g in graphs {
+        let name = NamedNode::new_unchecked(g.as_str());
+        let mut part: Vec<Quad> =
+            store.quads_for_pattern(None, None, None, Some(name.as_ref().into())).collect::<Result<_, _>>()?;
+        part.sort_by_cached_key(|q| (q.subject.to_string(), q.predicate.to_string(), q.object.to_string()));
+        out.extend(part);
+    }
+    Ok(out)
 }

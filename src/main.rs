@@ -462,7 +462,11 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let t = std::time::Instant::now();
     let inferred = semmap::products::read_inferred(&store, &dec, &program, &base).map_err(|e| anyhow::anyhow!(e))?;
     let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let all = facts::sorted_quads(&store)?;
+    let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];
+    graphs.extend(program.rules.iter().map(|r| r.graph.clone()));
+    let fact_count = quads.len();
+    let all = facts::ordered_quads(quads, &store, &graphs)?;
+    drop(store);
     out.write("semantic-map.trig", facts::serialize(&all, oxigraph::io::RdfFormat::TriG, &base)?)?;
     let raster = semmap::products::labels_raster(&dec, &inferred.face_label);
     let img = image::GrayImage::from_raw(grid.width() as u32, grid.height() as u32, raster).expect("raster size");
@@ -491,14 +495,18 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         "base": base,
         "rules": { "file": program.files.first(), "files": program.files, "namespace": program.namespace },
         "labels": counts,
-        "facts": quads.len(),
+        "facts": fact_count,
         "inferred": report.inferred,
         "rule_runs": report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "origin": r.origin, "graph": r.graph, "triples": r.triples, "iterations": r.iterations })).collect::<Vec<_>>(),
         "parameters": params,
     });
     out.write("summary.json", serde_json::to_string_pretty(&summary)? + "\n")?;
-    let timing_json: serde_json::Map<String, serde_json::Value> =
+    let mut timing_json: serde_json::Map<String, serde_json::Value> =
         timings.0.iter().map(|(n, s)| (n.clone(), serde_json::json!(semmap::products::round6(*s)))).collect();
+    timing_json.insert(
+        "rule_runs".into(),
+        serde_json::json!(report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "seconds": semmap::products::round6(r.seconds), "iterations": r.iterations })).collect::<Vec<_>>()),
+    );
     out.write("timings.json", serde_json::to_string_pretty(&timing_json)? + "\n")?;
     let dir = out.commit().with_context(|| format!("writing {}", a.out.display()))?;
     let parts: Vec<String> = program
@@ -510,7 +518,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     println!(
         "{}: {} facts, {} inferred ({:.2}s); faces: {} -> {}",
         a.input.map.display(),
-        quads.len(),
+        fact_count,
         report.inferred,
         report.seconds,
         parts.join(", "),

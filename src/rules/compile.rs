@@ -180,14 +180,7 @@ impl Compiler<'_> {
             }
             Expr::Cmp { attr, op, value, span } => {
                 let Some(v) = self.value(value, *attr, span) else { return "false".into() };
-                let o = match op {
-                    CmpOp::Ge => ">=",
-                    CmpOp::Le => "<=",
-                    CmpOp::Ne => "!=",
-                    CmpOp::Eq => "=",
-                    CmpOp::Gt => ">",
-                    CmpOp::Lt => "<",
-                };
+                let o = op_str(*op);
                 let x = self.var("v");
                 match attr {
                     Attr::Template if *op == CmpOp::Ne => format!("NOT EXISTS {{ ?f sm:templateMatch {v} }}"),
@@ -196,19 +189,90 @@ impl Compiler<'_> {
                         let u = self.var("u");
                         format!("EXISTS {{ ?f sm:occupancy {x} ; sm:unknownFraction {u} FILTER(({x} * (1 - {u}) + {u}) {o} {v}) }}")
                     }
-                    a => {
-                        let p = match a {
-                            Attr::Occupancy => "occupancy",
-                            Attr::Unknown => "unknownFraction",
-                            Attr::Area => "area",
-                            Attr::Elongation => "elongation",
-                            _ => "pixelCount",
-                        };
-                        format!("EXISTS {{ ?f sm:{p} {x} FILTER({x} {o} {v}) }}")
-                    }
+                    a => format!("EXISTS {{ ?f sm:{} {x} FILTER({x} {o} {v}) }}", attr_property(*a)),
                 }
             }
         }
+    }
+}
+
+impl Compiler<'_> {
+    /// The condition as a graph pattern on ?f where it is positive (conjunctions, unions,
+    /// comparisons, neighbours that exist), so that oxigraph joins on the bound face instead
+    /// of re-evaluating an `EXISTS` per face (25 times slower on a two-hop neighbour test);
+    /// what cannot be a pattern becomes a `FILTER` expression.
+    fn pattern(&mut self, e: &Expr, uses: &mut Vec<(String, bool, Span)>) -> String {
+        match e {
+            Expr::And(v) => v.iter().map(|x| self.pattern(x, uses)).collect::<Vec<_>>().join(" "),
+            Expr::Or(v) if v.iter().all(positive) => {
+                let parts: Vec<String> = v.iter().map(|x| format!("{{ {} }}", self.pattern(x, uses))).collect();
+                parts.join(" UNION ")
+            }
+            Expr::Open => "?f sm:isOpen true .".into(),
+            Expr::Neighbour { any: true, open, label, .. } => {
+                let n = self.var("n");
+                let mut p = format!("?f sm:adjacentTo {n} .");
+                if *open {
+                    p.push_str(&format!(" {n} sm:isOpen true ."));
+                }
+                if let Some(l) = label {
+                    if self.check_label(l) {
+                        uses.push((l.text.clone(), true, l.span.clone()));
+                    }
+                    let g = self.var("g");
+                    p.push_str(&format!(" GRAPH {g} {{ {n} sm:hasLabel {} }}", self.label_iri(&l.text)));
+                }
+                p
+            }
+            Expr::Cmp { attr, op, value, span } if *attr != Attr::Template || *op == CmpOp::Eq => {
+                let Some(v) = self.value(value, *attr, span) else { return "FILTER(false)".into() };
+                let o = op_str(*op);
+                let x = self.var("v");
+                match attr {
+                    Attr::Template => format!("?f sm:templateMatch {v} ."),
+                    Attr::Blocked => {
+                        let u = self.var("u");
+                        format!(
+                            "?f sm:occupancy {x} ; sm:unknownFraction {u} . FILTER(({x} * (1 - {u}) + {u}) {o} {v})"
+                        )
+                    }
+                    a => format!("?f sm:{} {x} . FILTER({x} {o} {v})", attr_property(*a)),
+                }
+            }
+            other => format!("FILTER({})", self.expr(other, true, uses)),
+        }
+    }
+}
+
+/// Whether a condition can be a graph pattern (no negation inside).
+fn positive(e: &Expr) -> bool {
+    match e {
+        Expr::And(v) | Expr::Or(v) => v.iter().all(positive),
+        Expr::Not(_) => false,
+        Expr::Neighbour { any, .. } => *any,
+        Expr::Cmp { attr, op, .. } => *attr != Attr::Template || *op == CmpOp::Eq,
+        Expr::Open => true,
+    }
+}
+
+fn op_str(op: CmpOp) -> &'static str {
+    match op {
+        CmpOp::Ge => ">=",
+        CmpOp::Le => "<=",
+        CmpOp::Ne => "!=",
+        CmpOp::Eq => "=",
+        CmpOp::Gt => ">",
+        CmpOp::Lt => "<",
+    }
+}
+
+fn attr_property(a: Attr) -> &'static str {
+    match a {
+        Attr::Occupancy => "occupancy",
+        Attr::Unknown => "unknownFraction",
+        Attr::Area => "area",
+        Attr::Elongation => "elongation",
+        _ => "pixelCount",
     }
 }
 
@@ -301,7 +365,7 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
     for (i, cl) in f.classify.iter().enumerate() {
         c.check_label(&cl.label);
         let mut uses = Vec::new();
-        let cond = c.expr(&cl.condition, true, &mut uses);
+        let cond = c.pattern(&cl.condition, &mut uses);
         let mut recursive = false;
         for (l, positive, span) in uses {
             let prod = producers.get(&l).cloned().unwrap_or_default();
@@ -324,7 +388,7 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
             }
         }
         let update = format!(
-            "{pro}# {}\nINSERT {{ GRAPH <{g}> {{ ?f sm:hasLabel {} }} }}\nWHERE {{\n  ?f a sm:Face .\n  FILTER NOT EXISTS {{ GRAPH ?assigned {{ ?f sm:hasLabel ?any }} }}\n  FILTER({cond})\n}}\n",
+            "{pro}# {}\nINSERT {{ GRAPH <{g}> {{ ?f sm:hasLabel {} }} }}\nWHERE {{\n  ?f a sm:Face .\n  {cond}\n  FILTER NOT EXISTS {{ GRAPH ?assigned {{ ?f sm:hasLabel ?any }} }}\n}}\n",
             cl.span.location(),
             c.label_iri(&cl.label.text),
             g = graph(rules.len()),

@@ -1,6 +1,7 @@
 //! Runs a compiled program on a store: the label table first, then each rule in strata
-//! order, a recursive rule repeated until it adds nothing (the store's size is the fixpoint
-//! test, as oxigraph updates return no change count). Rules are parsed once and reused.
+//! order, a recursive rule repeated until it adds nothing. oxigraph updates return no change
+//! count and `Store::len` counts every quad, so the fixpoint test counts the quads of the
+//! rule's own graph, which only that rule writes. Rules are parsed once and reused.
 
 use super::compile::Program;
 use oxigraph::sparql::SparqlEvaluator;
@@ -44,7 +45,6 @@ pub fn run(program: &Program, store: &Store) -> Result<RunReport, EngineError> {
     let t0 = Instant::now();
     let fail =
         |title: &str, e: &dyn std::fmt::Display| EngineError::Rule { title: title.to_string(), message: e.to_string() };
-    let before_all = store.len().map_err(|e| fail("label table", &e))?;
     SparqlEvaluator::new()
         .parse_update(&program.table_update)
         .map_err(|e| fail("label table", &e))?
@@ -54,17 +54,21 @@ pub fn run(program: &Program, store: &Store) -> Result<RunReport, EngineError> {
     let mut provenance = String::from("PREFIX sm: <https://w3id.org/semmap#>\nPREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>\nINSERT DATA { GRAPH <");
     provenance.push_str(&format!("{}rules> {{\n", program.namespace));
     let mut runs = Vec::new();
-    let after_table = store.len().map_err(|e| fail("label table", &e))?;
+    let graph_len = |g: &str| -> usize {
+        let g = oxigraph::model::NamedNode::new_unchecked(g);
+        store.quads_for_pattern(None, None, None, Some(g.as_ref().into())).count()
+    };
+    let table = graph_len(&program.table_graph);
     for r in &program.rules {
         let t = Instant::now();
         let prepared = SparqlEvaluator::new().parse_update(&r.sparql).map_err(|e| fail(&r.title, &e))?;
-        let start = store.len().map_err(|e| fail(&r.title, &e))?;
+        let start = graph_len(&r.graph);
         let mut size = start;
         let mut rounds = 0;
         loop {
             prepared.clone().on_store(store).execute().map_err(|e| fail(&r.title, &e))?;
             rounds += 1;
-            let now = store.len().map_err(|e| fail(&r.title, &e))?;
+            let now = graph_len(&r.graph);
             if !r.recursive || now == size {
                 size = now;
                 break;
@@ -97,6 +101,6 @@ pub fn run(program: &Program, store: &Store) -> Result<RunReport, EngineError> {
         .on_store(store)
         .execute()
         .map_err(|e| fail("provenance", &e))?;
-    let inferred = runs.iter().map(|r| r.triples).sum::<usize>() + (after_table - before_all);
+    let inferred = runs.iter().map(|r| r.triples).sum::<usize>() + table;
     Ok(RunReport { rules: runs, inferred, seconds: t0.elapsed().as_secs_f64() })
 }

@@ -1,0 +1,55 @@
+//! Inference benchmark (issue #3): all rules of `rules/warehouse.rules` to their fixpoint on
+//! the 190 m × 270 m synthetic warehouse (3860 × 5460 px). Prints the median over several
+//! runs of loading the facts and of running the rules, and inferred triples per second.
+//!
+//! `cargo bench --bench inference` (`SEMMAP_BENCH_RUNS`, `SEMMAP_BENCH_SIZE=WxL` as for the
+//! decomposition bench).
+
+use semmap::facts::{decomposition_facts, store_of};
+use semmap::synth::{self, WarehouseParams};
+use semmap::{decompose_map, Params};
+use std::time::Instant;
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let runs: usize = std::env::var("SEMMAP_BENCH_RUNS").ok().and_then(|v| v.parse().ok()).unwrap_or(3);
+    let (w, l) = std::env::var("SEMMAP_BENCH_SIZE")
+        .ok()
+        .and_then(|v| v.split_once('x').and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?))))
+        .unwrap_or((190.0, 270.0));
+    let map = synth::warehouse(&WarehouseParams { width_m: w, length_m: l, ..WarehouseParams::default() }, 1);
+    let (s, d, _) = decompose_map(&map.grid, &Params::default(), &mut |_| {});
+    let rules = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"));
+    let program = semmap::rules::load(rules).expect("warehouse.rules compiles");
+    let base = "https://example.org/bench/";
+    let quads = decomposition_facts(&d, &s.orientations, base);
+    println!(
+        "map {} x {} px, {} faces, {} edges, {} facts; {} rules",
+        map.grid.width(),
+        map.grid.height(),
+        d.subdivision.faces.len(),
+        d.subdivision.edges.len(),
+        quads.len(),
+        program.rules.len()
+    );
+    let (mut load, mut infer) = (Vec::new(), Vec::new());
+    let mut inferred = 0;
+    for _ in 0..runs {
+        let t = Instant::now();
+        let store = store_of(&quads).expect("store");
+        load.push(t.elapsed().as_secs_f64());
+        let report = semmap::rules::run(&program, &store).expect("rules run");
+        infer.push(report.seconds);
+        inferred = report.inferred;
+    }
+    let m = median(&mut infer);
+    println!("load facts: median {:.3} s ({:.0} quads/s)", median(&mut load), quads.len() as f64 / median(&mut load));
+    println!(
+        "rules to fixpoint: median {m:.3} s, {inferred} inferred triples ({:.0} inferred triples/s)",
+        inferred as f64 / m
+    );
+}
