@@ -11,6 +11,7 @@
 
 pub mod decomposition;
 pub mod evaluation;
+pub mod explain;
 pub mod facts;
 pub mod geometry;
 pub mod grid;

@@ -33,6 +33,13 @@ enum Command {
     Facts(FactsArgs),
     /// Decompose a map, emit its facts, run a rule file on them and write the semantic map.
     Run(RunArgs),
+    /// Explain what was inferred about a face, edge or link of a `semmap run` output.
+    Explain {
+        /// The folder `semmap run` wrote.
+        dir: PathBuf,
+        /// `face/17`, `edge/3`, `link/5` or a full IRI.
+        term: String,
+    },
     /// Check or compile a rule file.
     Rules {
         #[command(subcommand)]
@@ -201,6 +208,7 @@ fn main() -> ExitCode {
         Command::Facts(a) => facts_cmd(&a),
         Command::Run(a) => run_cmd(&a, None).map(|_| ()),
         Command::Rules { action } => rules_cmd(&action),
+        Command::Explain { dir, term } => explain_cmd(&dir, &term),
         Command::Params => {
             print!("{}", Params::default().to_toml());
             Ok(())
@@ -413,6 +421,30 @@ fn base_iri(given: Option<&str>, map: &Path) -> Result<String, Failure> {
         }
         None => Ok(facts::default_base(map)),
     }
+}
+
+fn explain_cmd(dir: &Path, term: &str) -> Result<(), Failure> {
+    let summary_path = dir.join("summary.json");
+    let summary: serde_json::Value = std::fs::read(&summary_path)
+        .map_err(anyhow::Error::from)
+        .and_then(|b| serde_json::from_slice(&b).map_err(anyhow::Error::from))
+        .map_err(|e| Failure {
+            code: 2,
+            error: anyhow::anyhow!("{}: not a `semmap run` output: {e}", summary_path.display()),
+        })?;
+    let base = summary["base"].as_str().unwrap_or_default().to_string();
+    let trig = dir.join("semantic-map.trig");
+    let bytes =
+        std::fs::read(&trig).map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: {e}", trig.display()) })?;
+    let store = oxigraph::store::Store::new()?;
+    store
+        .load_from_reader(oxigraph::io::RdfParser::from_format(oxigraph::io::RdfFormat::TriG), bytes.as_slice())
+        .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: {e}", trig.display()) })?;
+    let iri = semmap::explain::resolve(term, &base);
+    let text =
+        semmap::explain::explain(&store, &iri, &base).map_err(|e| Failure { code: 2, error: anyhow::anyhow!(e) })?;
+    print!("{text}");
+    Ok(())
 }
 
 fn rules_cmd(action: &RulesAction) -> Result<(), Failure> {

@@ -56,6 +56,23 @@ fn run_writes_the_semantic_map() {
         "{label_graphs:?}"
     );
     assert!(quads.iter().any(|q| q.predicate.as_str().ends_with("#sourceLine")));
+    // explain names the rule, its line and what it matched
+    let face = (0..200).find(|f| {
+        let o = Command::new(exe).args(["explain", a.to_str().unwrap(), &format!("face/{f}")]).output().unwrap();
+        String::from_utf8_lossy(&o.stdout).contains("sm:hasLabel pallet_cell")
+    });
+    let face = face.expect("some face is a pallet cell");
+    let text = ok(&["explain", a.to_str().unwrap(), &format!("face/{face}")]);
+    assert!(
+        text.contains("sm:hasLabel pallet_cell")
+            && text.contains("warehouse.rules:")
+            && text.contains("matched: neighbour face/"),
+        "{text}"
+    );
+    let text = ok(&["explain", a.to_str().unwrap(), "link:0"]);
+    assert!(text.contains("sm:hasConnectivity") && text.contains("dual edge edge/"), "{text}");
+    let o = Command::new(exe).args(["explain", a.to_str().unwrap(), "face/999999"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
     // a bad rule file fails before anything is written
     let bad = t.path().join("bad.rules");
     std::fs::write(&bad, "label x connects y;\n").unwrap();
