@@ -507,6 +507,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     out.write("labels.png", png)?;
     out.write("labels.json", serde_json::to_string_pretty(&semmap::products::labels_json(&program))? + "\n")?;
     out.write("semantic-map.png", semmap::products::render_semantic(&grid, &dec, &program, &inferred, 1600.0))?;
+    out.write("semantic-map.svg", semmap::products::semantic_svg(&dec, &program, &inferred))?;
     let json = decomposition_json(&dec, &structure.orientations, &params);
     out.write("decomposition.json", serde_json::to_string_pretty(&json)? + "\n")?;
     timings.0.push(("products".into(), t.elapsed().as_secs_f64()));

@@ -29,6 +29,8 @@ fn run_writes_the_semantic_map() {
     for f in ["semantic-map.trig", "labels.png", "labels.json", "summary.json"] {
         assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f} is deterministic");
     }
+    let svg = std::fs::read_to_string(a.join("semantic-map.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("<polygon") && svg.contains("pallet_cell (pc)"));
     let labels = image::open(a.join("labels.png")).unwrap().to_luma8();
     let pgm = image::open(map.join("map.pgm")).unwrap();
     assert_eq!((labels.width(), labels.height()), (pgm.width(), pgm.height()));

@@ -149,3 +149,92 @@ pub fn render_semantic(
     c.legend_entry("connected link", |c, x, y, z| c.swatch_line(x, y, z, Rgba(20, 60, 200, 255), 2.0));
     c.png()
 }
+
+/// The semantic map as SVG in map-frame metres (y up, flipped for the viewer): faces in their
+/// labels' colours with the label as a tooltip, cogent and storage-access edges, a legend.
+pub fn semantic_svg(d: &Decomposition, program: &Program, inf: &Inferred) -> String {
+    use std::fmt::Write as _;
+    let fr = &d.frame;
+    let s = &d.subdivision;
+    let w = |p: [f64; 2]| fr.to_world(p);
+    let corners = [
+        [s.bounds[0], s.bounds[1]],
+        [s.bounds[2], s.bounds[3]],
+        [s.bounds[0], s.bounds[3]],
+        [s.bounds[2], s.bounds[1]],
+    ]
+    .map(w);
+    let (x0, x1) = corners.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
+    let (y0, y1) = corners.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
+    let r6 = super::round6;
+    let mut o = String::new();
+    let legend_w = 0.4 * (x1 - x0);
+    let _ = writeln!(
+        o,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="{} {} {} {}" width="1200">"#,
+        r6(x0),
+        r6(-y1),
+        r6(x1 - x0 + legend_w),
+        r6(y1 - y0)
+    );
+    let _ = writeln!(o, r#"<g transform="scale(1,-1)" stroke-linejoin="round">"#);
+    for (f, l) in inf.face_label.iter().enumerate() {
+        let pts: Vec<String> = s
+            .polygon(f)
+            .into_iter()
+            .map(|p| {
+                let q = w(p);
+                format!("{},{}", r6(q[0]), r6(q[1]))
+            })
+            .collect();
+        let (fill, name) = match l {
+            Some(k) => {
+                let [r, g, b] = program.labels[*k].colour;
+                (format!("#{r:02x}{g:02x}{b:02x}"), program.labels[*k].name.as_str())
+            }
+            None => ("#ffffff".into(), "none"),
+        };
+        let _ = writeln!(
+            o,
+            r#"<polygon points="{}" fill="{fill}" fill-opacity="0.75"><title>face/{f}: {name}</title></polygon>"#,
+            pts.join(" ")
+        );
+    }
+    let sw = r6((x1 - x0).max(y1 - y0) / 600.0);
+    for (e, edge) in s.edges.iter().enumerate() {
+        let colour = match inf.edge_cogency[e].as_deref() {
+            Some("cogent") => "#780000",
+            Some("storage_access") => "#ffc800",
+            _ => continue,
+        };
+        let (a, b) = (w(s.vertices[edge.vertices[0]]), w(s.vertices[edge.vertices[1]]));
+        let _ = writeln!(
+            o,
+            r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{colour}" stroke-width="{sw}"/>"#,
+            r6(a[0]),
+            r6(a[1]),
+            r6(b[0]),
+            r6(b[1])
+        );
+    }
+    let _ = writeln!(o, "</g>");
+    let size = r6((y1 - y0) / 30.0);
+    for (i, l) in program.labels.iter().enumerate() {
+        let [r, g, b] = l.colour;
+        let (x, y) = (r6(x1 + legend_w * 0.08), r6(-y1 + (i as f64 + 1.0) * size * 1.6));
+        let _ = writeln!(
+            o,
+            r##"<rect x="{x}" y="{}" width="{size}" height="{size}" fill="#{r:02x}{g:02x}{b:02x}"/>"##,
+            r6(y - size * 0.85)
+        );
+        let _ = writeln!(
+            o,
+            r#"<text x="{}" y="{y}" font-family="sans-serif" font-size="{size}">{} ({})</text>"#,
+            r6(x + size * 1.4),
+            l.name,
+            l.code
+        );
+    }
+    o.push_str("</svg>\n");
+    o
+}
