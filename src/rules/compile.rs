@@ -387,18 +387,47 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
                 c.diags.push(Diagnostic::new(&span, format!("no clause assigns label `{l}`, so this never holds")));
             }
         }
-        let update = format!(
-            "{pro}# {}\nINSERT {{ GRAPH <{g}> {{ ?f sm:hasLabel {} }} }}\nWHERE {{\n  ?f a sm:Face .\n  {cond}\n  FILTER NOT EXISTS {{ GRAPH ?assigned {{ ?f sm:hasLabel ?any }} }}\n}}\n",
-            cl.span.location(),
-            c.label_iri(&cl.label.text),
-            g = graph(rules.len()),
-        );
+        let g = graph(rules.len());
+        let lbl = c.label_iri(&cl.label.text);
+        let unlabelled = |v: &str| format!("FILTER NOT EXISTS {{ GRAPH ?assigned {{ {v} sm:hasLabel ?any }} }}");
+        // A clause that spreads its own label to neighbours (`L when LOCAL and any neighbour is
+        // L`) runs in one pass instead of one round per step: the unlabelled faces that satisfy
+        // LOCAL are joined into a temporary graph of steps; the label goes to every face a
+        // property path reaches from one that touches a face labelled L (the path starts bound,
+        // so oxigraph walks it once per seed), then to those touching faces themselves.
+        let spread = if recursive { self_spreading(&cl.condition, &cl.label.text) } else { None };
+        let one_pass = spread.is_some();
+        let update = match spread {
+            Some((local, open)) => {
+                let tmp = format!("{g}-steps");
+                let mut local_for = |v: &str| {
+                    let mut ignored = Vec::new();
+                    let p = if local.is_empty() { String::new() } else { c.pattern(&Expr::And(local.clone()), &mut ignored) };
+                    p.replace("?f ", &format!("{v} "))
+                };
+                let (la, lb, lc, lc2) = (local_for("?a"), local_for("?b"), local_for("?c"), local_for("?c"));
+                let open_s = if open { " ?s sm:isOpen true ." } else { "" };
+                let open_b = if open { " ?b sm:isOpen true ." } else { "" };
+                format!(
+                    "{pro}# {loc}, spreading in one pass\nINSERT {{ GRAPH <{tmp}> {{ ?a rules:step ?b }} }}\nWHERE {{\n  ?a a sm:Face .\n  {la}\n  {ua}\n  ?a sm:adjacentTo ?b .{open_b}\n  {lb}\n  {ub}\n}} ;\nINSERT {{ GRAPH <{g}> {{ ?f sm:hasLabel {lbl} }} }}\nWHERE {{\n  GRAPH ?gs {{ ?s sm:hasLabel {lbl} }}{open_s} ?s sm:adjacentTo ?c .\n  ?c a sm:Face .\n  {lc}\n  {uc}\n  GRAPH <{tmp}> {{ ?c rules:step+ ?f }}\n}} ;\nINSERT {{ GRAPH <{g}> {{ ?c sm:hasLabel {lbl} }} }}\nWHERE {{\n  GRAPH ?gs {{ ?s sm:hasLabel {lbl} }}{open_s} ?s sm:adjacentTo ?c .\n  ?c a sm:Face .\n  {lc2}\n  {uc}\n}} ;\nDROP SILENT GRAPH <{tmp}>\n",
+                    loc = cl.span.location(),
+                    ua = unlabelled("?a"),
+                    ub = unlabelled("?b"),
+                    uc = unlabelled("?c"),
+                )
+            }
+            None => format!(
+                "{pro}# {}\nINSERT {{ GRAPH <{g}> {{ ?f sm:hasLabel {lbl} }} }}\nWHERE {{\n  ?f a sm:Face .\n  {cond}\n  {}\n}}\n",
+                cl.span.location(),
+                unlabelled("?f"),
+            ),
+        };
         rules.push(CompiledRule {
             title: one_line(cl.span.text()),
-            graph: graph(rules.len()),
+            graph: g,
             sparql: update,
             origin: Some(cl.span.clone()),
-            recursive,
+            recursive: recursive && !one_pass,
         });
     }
     if let Some(o) = &f.otherwise {
@@ -563,6 +592,31 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
     } else {
         Err(c.diags)
     }
+}
+
+/// For a condition `LOCAL and any [open] neighbour is LABEL` whose only use of `label` is
+/// that one conjunct: the other conjuncts and whether the neighbour must be open.
+fn self_spreading(e: &Expr, label: &str) -> Option<(Vec<Expr>, bool)> {
+    fn mentions(e: &Expr, label: &str) -> bool {
+        match e {
+            Expr::And(v) | Expr::Or(v) => v.iter().any(|x| mentions(x, label)),
+            Expr::Not(x) => mentions(x, label),
+            Expr::Neighbour { label: Some(l), .. } => l.text == label,
+            _ => false,
+        }
+    }
+    let parts: Vec<Expr> = match e {
+        Expr::And(v) => v.clone(),
+        other => vec![other.clone()],
+    };
+    let is_self = |x: &Expr| matches!(x, Expr::Neighbour { any: true, label: Some(l), .. } if l.text == label);
+    let selves: Vec<&Expr> = parts.iter().filter(|x| is_self(x)).collect();
+    let [Expr::Neighbour { open, .. }] = selves.as_slice() else { return None };
+    let local: Vec<Expr> = parts.iter().filter(|x| !is_self(x)).cloned().collect();
+    if local.iter().any(|x| mentions(x, label)) {
+        return None;
+    }
+    Some((local, *open))
 }
 
 fn not_connectable() -> String {

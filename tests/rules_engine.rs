@@ -1,0 +1,64 @@
+//! The engine on chains: a label that spreads from face to face reaches the end of a
+//! 400-face corridor in one pass (a property path over a temporary graph of steps, not one
+//! round per face), with the same result as the round-by-round fixpoint.
+
+use semmap::facts::{decomposition_facts, store_of};
+use semmap::grid::{MapFrame, OccupancyGrid, FREE, OCCUPIED};
+use semmap::{decompose, DecompositionParams, Line, Orientations};
+
+fn chain(n: usize) -> (OccupancyGrid, Vec<Line>) {
+    // a corridor 5 px high, cut into n cells 4 px wide (the first one 2 px), walls above
+    let (w, h) = (2 + 4 * (n - 1), 9);
+    let frame = MapFrame { resolution: 0.1, origin: [0.0; 3], width: w, height: h };
+    let mut cells = vec![FREE; w * h];
+    for c in 0..w {
+        for r in 0..2 {
+            cells[r * w + c] = OCCUPIED;
+            cells[(h - 1 - r) * w + c] = OCCUPIED;
+        }
+    }
+    let mut lines = vec![Line { theta: 0.0, rho: 2.0, importance: 1.0, width: 1.0, orientation: 0 }];
+    lines.push(Line { theta: 0.0, rho: 7.0, importance: 1.0, width: 1.0, orientation: 0 });
+    for k in 0..n - 1 {
+        let x = 2.0 + 4.0 * k as f64;
+        lines.push(Line { theta: -std::f64::consts::FRAC_PI_2, rho: x, importance: 1.0, width: 1.0, orientation: 1 });
+    }
+    (OccupancyGrid::new(frame, cells), lines)
+}
+
+fn labelled(rules: &str, n: usize) -> (usize, Vec<semmap::rules::RuleRun>) {
+    let (g, lines) = chain(n);
+    let d = decompose(&g, &lines, &DecompositionParams { clip_to_known: false, ..Default::default() });
+    let o = Orientations { angles: vec![], strengths: vec![], histogram: vec![], smoothed: vec![] };
+    let base = "https://example.org/chain/";
+    let store = store_of(&decomposition_facts(&d, &o, base)).unwrap();
+    let program = semmap::rules::load_str("chain.rules", rules).unwrap();
+    let report = semmap::rules::run(&program, &store).unwrap();
+    let inf = semmap::products::read_inferred(&store, &d, &program, base).unwrap();
+    let reached = inf.face_label.iter().filter(|l| l.is_some_and(|k| program.labels[k].name == "reached")).count();
+    (reached, report.rules)
+}
+
+const HEAD: &str = "label reached connects reached; label other connects none;\n";
+
+#[test]
+fn a_label_spreads_along_400_faces_in_one_pass() {
+    let rules = format!("{HEAD}classify {{ reached when open and area < 0.15; reached when open and any neighbour is reached; otherwise other; }}");
+    let (reached, runs) = labelled(&rules, 400);
+    assert_eq!(reached, 400, "every cell of the corridor");
+    let spread = runs.iter().find(|r| r.title.contains("any neighbour is reached")).unwrap();
+    assert_eq!(spread.iterations, 1, "one pass, not one round per face");
+    assert_eq!(spread.triples, 399);
+}
+
+#[test]
+fn one_pass_equals_the_round_by_round_fixpoint() {
+    // `or` keeps the clause out of the one-pass form: it runs round by round
+    let naive = format!("{HEAD}classify {{ reached when open and area < 0.15; reached when open and (any neighbour is reached or area < 0); otherwise other; }}");
+    let fast = format!("{HEAD}classify {{ reached when open and area < 0.15; reached when open and any neighbour is reached; otherwise other; }}");
+    let (a, runs) = labelled(&naive, 40);
+    let (b, _) = labelled(&fast, 40);
+    assert_eq!(a, b);
+    let spread = runs.iter().find(|r| r.title.contains("or area")).unwrap();
+    assert!(spread.iterations > 10, "{}", spread.iterations);
+}
