@@ -56,9 +56,15 @@ fn case(name: &str) -> (OccupancyGrid, Vec<Line>) {
             vec![vline(20.0), vline(40.0), vline(60.0), hline(15.0), hline(35.0)],
         ),
         "office_door" => (
-            // a room above a corridor; a 2-px wall between them with a door in its middle
-            grid(60, 60, |x, y| inside(y, 20, 22) && !inside(x, 26, 34)),
-            vec![hline(20.0), hline(22.0), vline(26.0), vline(34.0)],
+            // a corridor along the bottom crossed by another, a room above behind a 1-px wall
+            // with a door where the cross corridor meets it; walls elsewhere are solid
+            grid(60, 60, |x, y| {
+                let corridor = inside(y, 8, 16) || (inside(x, 28, 32) && y < 20);
+                let wall = y == 20 && !inside(x, 28, 32);
+                let room = y >= 21;
+                !(corridor || room) || wall
+            }),
+            vec![hline(8.0), hline(16.0), hline(20.0), hline(21.0), vline(28.0), vline(32.0)],
         ),
         _ => unreachable!(),
     }
@@ -159,7 +165,11 @@ fn corridor_between_pallet_cells() {
 #[test]
 fn office_with_a_door() {
     let t = golden("office_door", "office");
-    assert_eq!(label_of(&t, face_at("office_door", [30.0, 21.0])), "corridor", "the door opening");
+    assert_eq!(label_of(&t, face_at("office_door", [30.0, 12.0])), "junction");
+    assert_eq!(label_of(&t, face_at("office_door", [5.0, 12.0])), "corridor");
+    assert_eq!(label_of(&t, face_at("office_door", [30.0, 18.0])), "corridor");
+    assert_eq!(label_of(&t, face_at("office_door", [30.0, 40.0])), "office", "no spreading through the door");
+    assert_eq!(label_of(&t, face_at("office_door", [5.0, 40.0])), "office");
     golden("office_door", "warehouse");
 }
 

@@ -58,10 +58,12 @@ pub enum Expr {
     Not(Box<Expr>),
     /// The face is open floor (the geometric baseline).
     Open,
-    /// `any|no [open] neighbour [is LABEL]`.
+    /// `any|no [open] [connected] neighbour [is LABEL]`: a face sharing an edge, or with
+    /// `connected` one sharing an edge that the geometric baseline does not find cogent.
     Neighbour {
         any: bool,
         open: bool,
+        connected: bool,
         label: Option<Name>,
         span: Span,
     },

@@ -163,9 +163,10 @@ impl Compiler<'_> {
             }
             Expr::Not(x) => format!("!({})", self.expr(x, !positive, uses)),
             Expr::Open => "EXISTS { ?f sm:isOpen true }".into(),
-            Expr::Neighbour { any, open, label, .. } => {
+            Expr::Neighbour { any, open, connected, label, .. } => {
                 let n = self.var("n");
-                let mut p = format!("?f sm:adjacentTo {n} .");
+                let e = self.var("e");
+                let mut p = step("?f", &n, *connected, &e);
                 if *open {
                     p.push_str(&format!(" {n} sm:isOpen true ."));
                 }
@@ -209,9 +210,10 @@ impl Compiler<'_> {
                 parts.join(" UNION ")
             }
             Expr::Open => "?f sm:isOpen true .".into(),
-            Expr::Neighbour { any: true, open, label, .. } => {
+            Expr::Neighbour { any: true, open, connected, label, .. } => {
                 let n = self.var("n");
-                let mut p = format!("?f sm:adjacentTo {n} .");
+                let e = self.var("e");
+                let mut p = step("?f", &n, *connected, &e);
                 if *open {
                     p.push_str(&format!(" {n} sm:isOpen true ."));
                 }
@@ -398,7 +400,7 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
         let spread = if recursive { self_spreading(&cl.condition, &cl.label.text) } else { None };
         let one_pass = spread.is_some();
         let update = match spread {
-            Some((local, open)) => {
+            Some((local, open, connected)) => {
                 let tmp = format!("{g}-steps");
                 let mut local_for = |v: &str| {
                     let mut ignored = Vec::new();
@@ -409,11 +411,14 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
                 let open_s = if open { " ?s sm:isOpen true ." } else { "" };
                 let open_b = if open { " ?b sm:isOpen true ." } else { "" };
                 format!(
-                    "{pro}# {loc}, spreading in one pass\nINSERT {{ GRAPH <{tmp}> {{ ?a rules:step ?b }} }}\nWHERE {{\n  ?a a sm:Face .\n  {la}\n  {ua}\n  ?a sm:adjacentTo ?b .{open_b}\n  {lb}\n  {ub}\n}} ;\nINSERT {{ GRAPH <{g}> {{ ?f sm:hasLabel {lbl} }} }}\nWHERE {{\n  GRAPH ?gs {{ ?s sm:hasLabel {lbl} }}{open_s} ?s sm:adjacentTo ?c .\n  ?c a sm:Face .\n  {lc}\n  {uc}\n  GRAPH <{tmp}> {{ ?c rules:step+ ?f }}\n}} ;\nINSERT {{ GRAPH <{g}> {{ ?c sm:hasLabel {lbl} }} }}\nWHERE {{\n  GRAPH ?gs {{ ?s sm:hasLabel {lbl} }}{open_s} ?s sm:adjacentTo ?c .\n  ?c a sm:Face .\n  {lc2}\n  {uc}\n}} ;\nDROP SILENT GRAPH <{tmp}>\n",
+                    "{pro}# {loc}, spreading in one pass\nINSERT {{ GRAPH <{tmp}> {{ ?a rules:step ?b }} }}\nWHERE {{\n  ?a a sm:Face .\n  {la}\n  {ua}\n  {ab}{open_b}\n  {lb}\n  {ub}\n}} ;\nINSERT {{ GRAPH <{g}> {{ ?f sm:hasLabel {lbl} }} }}\nWHERE {{\n  GRAPH ?gs {{ ?s sm:hasLabel {lbl} }}{open_s} {sc}\n  ?c a sm:Face .\n  {lc}\n  {uc}\n  GRAPH <{tmp}> {{ ?c rules:step+ ?f }}\n}} ;\nINSERT {{ GRAPH <{g}> {{ ?c sm:hasLabel {lbl} }} }}\nWHERE {{\n  GRAPH ?gs {{ ?s sm:hasLabel {lbl} }}{open_s} {sc2}\n  ?c a sm:Face .\n  {lc2}\n  {uc}\n}} ;\nDROP SILENT GRAPH <{tmp}>\n",
                     loc = cl.span.location(),
                     ua = unlabelled("?a"),
                     ub = unlabelled("?b"),
                     uc = unlabelled("?c"),
+                    ab = step("?a", "?b", connected, "?ea"),
+                    sc = step("?s", "?c", connected, "?es"),
+                    sc2 = step("?s", "?c", connected, "?es"),
                 )
             }
             None => format!(
@@ -594,9 +599,10 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
     }
 }
 
-/// For a condition `LOCAL and any [open] neighbour is LABEL` whose only use of `label` is
-/// that one conjunct: the other conjuncts and whether the neighbour must be open.
-fn self_spreading(e: &Expr, label: &str) -> Option<(Vec<Expr>, bool)> {
+/// For a condition `LOCAL and any [open] [connected] neighbour is LABEL` whose only use of
+/// `label` is that one conjunct: the other conjuncts, and whether the neighbour must be open
+/// and connected.
+fn self_spreading(e: &Expr, label: &str) -> Option<(Vec<Expr>, bool, bool)> {
     fn mentions(e: &Expr, label: &str) -> bool {
         match e {
             Expr::And(v) | Expr::Or(v) => v.iter().any(|x| mentions(x, label)),
@@ -611,12 +617,22 @@ fn self_spreading(e: &Expr, label: &str) -> Option<(Vec<Expr>, bool)> {
     };
     let is_self = |x: &Expr| matches!(x, Expr::Neighbour { any: true, label: Some(l), .. } if l.text == label);
     let selves: Vec<&Expr> = parts.iter().filter(|x| is_self(x)).collect();
-    let [Expr::Neighbour { open, .. }] = selves.as_slice() else { return None };
+    let [Expr::Neighbour { open, connected, .. }] = selves.as_slice() else { return None };
     let local: Vec<Expr> = parts.iter().filter(|x| !is_self(x)).cloned().collect();
     if local.iter().any(|x| mentions(x, label)) {
         return None;
     }
-    Some((local, *open))
+    Some((local, *open, *connected))
+}
+
+/// The pattern joining face `a` to a neighbour `b`: a shared edge, or with `connected` a
+/// shared edge that the geometric baseline does not find cogent.
+fn step(a: &str, b: &str, connected: bool, e: &str) -> String {
+    if connected {
+        format!("{a} sm:boundedBy {e} . {e} sm:occupancyCogent false ; sm:separates {b} . FILTER({b} != {a})")
+    } else {
+        format!("{a} sm:adjacentTo {b} .")
+    }
 }
 
 fn not_connectable() -> String {

@@ -35,6 +35,7 @@ fn human(rule: &Rule) -> String {
         Rule::neighbour => "a neighbour condition",
         Rule::quantifier => "`any` or `no`",
         Rule::open_kw | Rule::open_flag => "`open`",
+        Rule::connected_kw => "`connected`",
         Rule::is_label => "`is LABEL`",
         Rule::comparison => "a comparison",
         Rule::attribute => "an attribute (occupancy, unknown, blocked, area, elongation, pixels, template)",
@@ -323,16 +324,18 @@ fn expr(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
             let span = cx.span(&p);
             let mut any = true;
             let mut open = false;
+            let mut connected = false;
             let mut label = None;
             for q in p.into_inner() {
                 match q.as_rule() {
                     Rule::quantifier => any = q.as_str() == "any",
                     Rule::open_kw => open = true,
+                    Rule::connected_kw => connected = true,
                     Rule::is_label => label = Some(cx.name(&q.into_inner().next().expect("label"))),
                     _ => {}
                 }
             }
-            Expr::Neighbour { any, open, label, span }
+            Expr::Neighbour { any, open, connected, label, span }
         }
         Rule::comparison => {
             let span = cx.span(&p);
