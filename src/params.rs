@@ -50,21 +50,44 @@ impl Params {
         })
     }
 
-    /// Parses TOML text; the error carries ":line:column" and the message.
+    /// Parses TOML text over the defaults; the error carries ":line:column" and the message.
+    ///
+    /// A table given in part keeps the defaults of the fields it leaves out
+    /// (`[lines.coarse] min_relative = 0.05` changes that one threshold of the coarse level):
+    /// the text is first checked strictly, for positions in errors, then merged key by key
+    /// over the defaults.
     pub fn from_toml_str(text: &str) -> Result<Self, (String, String)> {
-        toml::from_str(text).map_err(|e: toml::de::Error| {
-            let position = e
-                .span()
-                .map(|s| {
-                    let before = &text[..s.start.min(text.len())];
-                    let line = before.matches('\n').count() + 1;
-                    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-                    format!(":{line}:{col}")
-                })
-                .unwrap_or_default();
-            (position, e.message().to_string())
-        })
+        let _: Params = toml::from_str(text).map_err(|e: toml::de::Error| position(text, &e))?;
+        let user: toml::Table = toml::from_str(text).map_err(|e: toml::de::Error| position(text, &e))?;
+        let mut merged = toml::Table::try_from(Params::default()).expect("defaults serialise");
+        merge(&mut merged, user);
+        toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| (String::new(), e.message().to_string()))
     }
+}
+
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// ":line:column" of a TOML error, and its message.
+fn position(text: &str, e: &toml::de::Error) -> (String, String) {
+    let position = e
+        .span()
+        .map(|s| {
+            let before = &text[..s.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            format!(":{line}:{col}")
+        })
+        .unwrap_or_default();
+    (position, e.message().to_string())
 }
 
 #[cfg(test)]
@@ -81,6 +104,10 @@ mod tests {
     fn partial_file_and_typo() {
         let p = Params::from_toml_str("[orientations]\ncount = 2\n").unwrap();
         assert_eq!(p.orientations.count, Some(2));
+        // a table given in part keeps the other defaults of that table
+        let p = Params::from_toml_str("[lines.coarse]\nmin_relative = 0.5\n").unwrap();
+        assert_eq!(p.lines.coarse.min_relative, 0.5);
+        assert_eq!(p.lines.coarse.min_importance_m, Params::default().lines.coarse.min_importance_m);
         let (pos, msg) = Params::from_toml_str("[lines]\nlevl = \"fine\"\n").unwrap_err();
         assert_eq!(pos, ":2:1");
         assert!(msg.contains("levl"), "{msg}");

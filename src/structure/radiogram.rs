@@ -60,7 +60,7 @@ impl Default for LineParams {
             alignment_tolerance_deg: 20.0,
             cwt: CwtPeakParams::default(),
             min_separation_px: 2.0,
-            coarse: LevelFilter { min_importance_m: 3.0, min_relative: 0.1, max_width_px: 20.0 },
+            coarse: LevelFilter { min_importance_m: 2.0, min_relative: 0.06, max_width_px: 20.0 },
             fine: LevelFilter { min_importance_m: 0.4, min_relative: 0.0, max_width_px: 20.0 },
             level: Level::Coarse,
         }
