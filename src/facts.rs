@@ -12,6 +12,25 @@ use oxigraph::model::{GraphName, Literal, NamedNode, Quad, Term};
 use oxigraph::store::Store;
 use std::path::Path;
 
+/// The vocabulary, `ontologies/semmap.ttl`, built in.
+pub const VOCABULARY: &str = include_str!("../ontologies/semmap.ttl");
+
+/// The local names of every term the vocabulary declares (`Face`, `hasLabel`, …).
+pub fn vocabulary_terms() -> &'static std::collections::BTreeSet<String> {
+    static TERMS: std::sync::OnceLock<std::collections::BTreeSet<String>> = std::sync::OnceLock::new();
+    TERMS.get_or_init(|| {
+        oxigraph::io::RdfParser::from_format(RdfFormat::Turtle)
+            .for_slice(VOCABULARY.as_bytes())
+            .filter_map(Result::ok)
+            .filter_map(|q| match q.subject {
+                oxigraph::model::NamedOrBlankNode::NamedNode(n) => n.as_str().strip_prefix(SM).map(str::to_string),
+                _ => None,
+            })
+            .filter(|l| !l.is_empty())
+            .collect()
+    })
+}
+
 /// The vocabulary's namespace.
 pub const SM: &str = "https://w3id.org/semmap#";
 /// GeoSPARQL's namespace.

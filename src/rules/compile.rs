@@ -693,7 +693,22 @@ fn raw_rule(prologue: &str, text: &str, graph: &str) -> Result<String, (usize, S
             _ => return Err((0, "a SPARQL rule must be INSERT … WHERE …".into())),
         }
     }
-    Ok(format!("{update}\n"))
+    let printed = update.to_string();
+    let known = crate::facts::vocabulary_terms();
+    let needle = format!("<{SM}");
+    for piece in printed.split(&needle).skip(1) {
+        let local: String = piece.chars().take_while(|c| *c != '>').collect();
+        if !known.contains(&local) {
+            let offset = text.find(&format!("sm:{local}")).or_else(|| text.find(&format!("{SM}{local}"))).unwrap_or(0);
+            return Err((
+                offset,
+                format!(
+                    "unknown property or class sm:{local}: the vocabulary (ontologies/semmap.ttl) does not declare it"
+                ),
+            ));
+        }
+    }
+    Ok(format!("{printed}\n"))
 }
 
 /// The offset in `text` of the "line:col" position in a SPARQL parser message, given the
