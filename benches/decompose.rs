@@ -12,6 +12,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
+mod support;
+use support::median;
+
 struct Counting;
 static IN_USE: AtomicUsize = AtomicUsize::new(0);
 static PEAK: AtomicUsize = AtomicUsize::new(0);
@@ -34,11 +37,6 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
 fn peak_rss_mb() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
@@ -47,12 +45,7 @@ fn peak_rss_mb() -> Option<f64> {
 }
 
 fn main() {
-    // `cargo bench` passes --bench; nothing else is expected
-    let runs: usize = std::env::var("SEMMAP_BENCH_RUNS").ok().and_then(|v| v.parse().ok()).unwrap_or(5);
-    let (w, l) = std::env::var("SEMMAP_BENCH_SIZE")
-        .ok()
-        .and_then(|v| v.split_once('x').and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?))))
-        .unwrap_or((190.0, 270.0));
+    let (runs, w, l) = support::settings(5);
     let t = Instant::now();
     let map = synth::warehouse(&WarehouseParams { width_m: w, length_m: l, ..WarehouseParams::default() }, 1);
     let g = &map.grid;

@@ -10,17 +10,11 @@ use semmap::synth::{self, WarehouseParams};
 use semmap::{decompose_map, Params};
 use std::time::Instant;
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
+mod support;
+use support::median;
 
 fn main() {
-    let runs: usize = std::env::var("SEMMAP_BENCH_RUNS").ok().and_then(|v| v.parse().ok()).unwrap_or(3);
-    let (w, l) = std::env::var("SEMMAP_BENCH_SIZE")
-        .ok()
-        .and_then(|v| v.split_once('x').and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?))))
-        .unwrap_or((190.0, 270.0));
+    let (runs, w, l) = support::settings(3);
     let map = synth::warehouse(&WarehouseParams { width_m: w, length_m: l, ..WarehouseParams::default() }, 1);
     let (s, d, _) = decompose_map(&map.grid, &Params::default(), &mut |_| {});
     let rules = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"));

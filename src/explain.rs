@@ -3,35 +3,10 @@
 //! facts that rule could match: the element's own attributes and, for cogency and
 //! connectivity, the labels or cogency on the other side of the duality.
 
+use crate::facts::select_rows as rows;
 use crate::facts::SM;
-use oxigraph::model::Term;
-use oxigraph::sparql::{QueryResults, SparqlEvaluator};
 use oxigraph::store::Store;
 use std::fmt::Write as _;
-
-fn rows(store: &Store, q: &str, vars: &[&str]) -> Result<Vec<Vec<String>>, String> {
-    let res = SparqlEvaluator::new()
-        .parse_query(q)
-        .map_err(|e| e.to_string())?
-        .on_store(store)
-        .execute()
-        .map_err(|e| e.to_string())?;
-    let QueryResults::Solutions(sol) = res else { return Err("not a SELECT".into()) };
-    let mut out = Vec::new();
-    for s in sol {
-        let s = s.map_err(|e| e.to_string())?;
-        out.push(
-            vars.iter()
-                .map(|v| match s.get(*v) {
-                    Some(Term::Literal(l)) => l.value().to_string(),
-                    Some(t) => t.to_string(),
-                    None => String::new(),
-                })
-                .collect(),
-        );
-    }
-    Ok(out)
-}
 
 /// Expands `face/17`, `face:17` or a full IRI against `base`.
 pub fn resolve(term: &str, base: &str) -> String {

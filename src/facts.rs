@@ -301,3 +301,32 @@ pub fn ordered_quads(
     }
     Ok(out)
 }
+
+/// Runs a SELECT and returns, per solution, each of `vars` as text: an IRI without angle
+/// brackets, a literal's lexical value, "" when unbound. For the tools that read inferred
+/// triples back (`semmap run`'s products, `semmap explain`).
+pub fn select_rows(store: &Store, query: &str, vars: &[&str]) -> Result<Vec<Vec<String>>, String> {
+    use oxigraph::sparql::{QueryResults, SparqlEvaluator};
+    let res = SparqlEvaluator::new()
+        .parse_query(query)
+        .map_err(|e| e.to_string())?
+        .on_store(store)
+        .execute()
+        .map_err(|e| e.to_string())?;
+    let QueryResults::Solutions(solutions) = res else { return Err("not a SELECT query".into()) };
+    let mut out = Vec::new();
+    for s in solutions {
+        let s = s.map_err(|e| e.to_string())?;
+        out.push(
+            vars.iter()
+                .map(|v| match s.get(*v) {
+                    Some(Term::NamedNode(n)) => n.as_str().to_string(),
+                    Some(Term::Literal(l)) => l.value().to_string(),
+                    Some(t) => t.to_string(),
+                    None => String::new(),
+                })
+                .collect(),
+        );
+    }
+    Ok(out)
+}

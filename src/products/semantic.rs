@@ -6,8 +6,6 @@ use super::canvas::{Canvas, Rgba};
 use crate::decomposition::Decomposition;
 use crate::grid::OccupancyGrid;
 use crate::rules::Program;
-use oxigraph::model::Term;
-use oxigraph::sparql::{QueryResults, SparqlEvaluator};
 use oxigraph::store::Store;
 
 /// Inferred facts read back from the store, per face, edge and link.
@@ -22,24 +20,7 @@ pub struct Inferred {
 }
 
 fn select(store: &Store, q: &str) -> Result<Vec<(String, String)>, String> {
-    let res = SparqlEvaluator::new()
-        .parse_query(q)
-        .map_err(|e| e.to_string())?
-        .on_store(store)
-        .execute()
-        .map_err(|e| e.to_string())?;
-    let QueryResults::Solutions(sol) = res else { return Err("not a SELECT".into()) };
-    let mut out = Vec::new();
-    for s in sol {
-        let s = s.map_err(|e| e.to_string())?;
-        let get = |k: &str| match s.get(k) {
-            Some(Term::NamedNode(n)) => n.as_str().to_string(),
-            Some(t) => t.to_string(),
-            None => String::new(),
-        };
-        out.push((get("x"), get("v")));
-    }
-    Ok(out)
+    Ok(crate::facts::select_rows(store, q, &["x", "v"])?.into_iter().map(|mut r| (r.remove(0), r.remove(0))).collect())
 }
 
 /// The index `n` of an IRI `<base><kind>/<n>`.

@@ -153,6 +153,32 @@ impl Compiler<'_> {
         }
     }
 
+    /// The pattern of a neighbour of ?f (open, across a non-cogent edge, labelled as asked);
+    /// a label use is recorded with its polarity.
+    fn neighbour(
+        &mut self,
+        open: bool,
+        connected: bool,
+        label: Option<&Name>,
+        positive: bool,
+        uses: &mut Vec<(String, bool, Span)>,
+    ) -> String {
+        let n = self.var("n");
+        let e = self.var("e");
+        let mut p = step("?f", &n, connected, &e);
+        if open {
+            p.push_str(&format!(" {n} sm:isOpen true ."));
+        }
+        if let Some(l) = label {
+            if self.check_label(l) {
+                uses.push((l.text.clone(), positive, l.span.clone()));
+            }
+            let g = self.var("g");
+            p.push_str(&format!(" GRAPH {g} {{ {n} sm:hasLabel {} }}", self.label_iri(&l.text)));
+        }
+        p
+    }
+
     /// The condition as a SPARQL expression on ?f; `uses` collects (label, positive?, span).
     fn expr(&mut self, e: &Expr, positive: bool, uses: &mut Vec<(String, bool, Span)>) -> String {
         match e {
@@ -164,19 +190,7 @@ impl Compiler<'_> {
             Expr::Not(x) => format!("!({})", self.expr(x, !positive, uses)),
             Expr::Open => "EXISTS { ?f sm:isOpen true }".into(),
             Expr::Neighbour { any, open, connected, label, .. } => {
-                let n = self.var("n");
-                let e = self.var("e");
-                let mut p = step("?f", &n, *connected, &e);
-                if *open {
-                    p.push_str(&format!(" {n} sm:isOpen true ."));
-                }
-                if let Some(l) = label {
-                    if self.check_label(l) {
-                        uses.push((l.text.clone(), positive == *any, l.span.clone()));
-                    }
-                    let g = self.var("g");
-                    p.push_str(&format!(" GRAPH {g} {{ {n} sm:hasLabel {} }}", self.label_iri(&l.text)));
-                }
+                let p = self.neighbour(*open, *connected, label.as_ref(), positive == *any, uses);
                 format!("{}EXISTS {{ {p} }}", if *any { "" } else { "NOT " })
             }
             Expr::Cmp { attr, op, value, span } => {
@@ -211,20 +225,7 @@ impl Compiler<'_> {
             }
             Expr::Open => "?f sm:isOpen true .".into(),
             Expr::Neighbour { any: true, open, connected, label, .. } => {
-                let n = self.var("n");
-                let e = self.var("e");
-                let mut p = step("?f", &n, *connected, &e);
-                if *open {
-                    p.push_str(&format!(" {n} sm:isOpen true ."));
-                }
-                if let Some(l) = label {
-                    if self.check_label(l) {
-                        uses.push((l.text.clone(), true, l.span.clone()));
-                    }
-                    let g = self.var("g");
-                    p.push_str(&format!(" GRAPH {g} {{ {n} sm:hasLabel {} }}", self.label_iri(&l.text)));
-                }
-                p
+                self.neighbour(*open, *connected, label.as_ref(), true, uses)
             }
             Expr::Cmp { attr, op, value, span } if *attr != Attr::Template || *op == CmpOp::Eq => {
                 let Some(v) = self.value(value, *attr, span) else { return "FILTER(false)".into() };
