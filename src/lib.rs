@@ -18,6 +18,7 @@ pub mod grid;
 pub mod output;
 pub mod params;
 pub mod pipeline;
+pub mod places;
 pub mod products;
 pub mod rules;
 pub mod structure;

@@ -1,0 +1,7 @@
+//! Places (Paper C II-A): simulated range scans from free pixels and the 13 geometric
+//! features of Mozos et al. (2005) computed on them — the input of unsupervised place
+//! categories.
+
+mod raycast;
+
+pub use raycast::{distance_transform, features, sample_origins, scan, Features, RaycastParams, FEATURE_NAMES};
