@@ -46,6 +46,18 @@ fn unknown_names_are_named_all_at_once() {
 }
 
 #[test]
+fn counts_are_bounded() {
+    let t = tempfile::tempdir().unwrap();
+    let err = check(
+        t.path(),
+        "c.rules",
+        &format!("{TABLE}classify {{\n  corridor when at least 9 neighbours are corridor;\n}}\n"),
+    );
+    assert!(err.contains("c.rules:4:"), "{err}");
+    assert!(err.contains("from 1 to 6"), "{err}");
+}
+
+#[test]
 fn cycles_through_negation_are_rejected() {
     let t = tempfile::tempdir().unwrap();
     let err = check(

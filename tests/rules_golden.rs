@@ -216,3 +216,28 @@ connectivity {
     );
     assert!(inf.edge_cogency.iter().all(Option::is_some));
 }
+
+#[test]
+fn counting_neighbours() {
+    let text = r##"
+label hub connects hub, arm;
+label arm connects hub, arm;
+label other connects none;
+classify {
+  hub when open and at least 4 open neighbours;
+  arm when open and at least 1 neighbour is hub and not (at least 2 open neighbours);
+  otherwise other;
+}
+"##;
+    let program = semmap::rules::load_str("count.rules", text).unwrap();
+    let (g, lines) = case("x_junction");
+    let d = decompose(&g, &lines, &DecompositionParams { clip_to_known: false, ..Default::default() });
+    let o = Orientations { angles: vec![], strengths: vec![], histogram: vec![], smoothed: vec![] };
+    let store = store_of(&decomposition_facts(&d, &o, BASE)).unwrap();
+    semmap::rules::run(&program, &store).unwrap();
+    let inf = semmap::products::read_inferred(&store, &d, &program, BASE).unwrap();
+    let name = |f: usize| inf.face_label[f].map(|k| program.labels[k].name.clone()).unwrap_or_default();
+    assert_eq!(name(face_at("x_junction", [30.0, 30.0])), "hub", "four open neighbours");
+    assert_eq!(name(face_at("x_junction", [30.0, 5.0])), "arm", "one open neighbour, the hub");
+    assert_eq!(name(face_at("x_junction", [5.0, 5.0])), "other");
+}

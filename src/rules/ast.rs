@@ -58,10 +58,12 @@ pub enum Expr {
     Not(Box<Expr>),
     /// The face is open floor (the geometric baseline).
     Open,
-    /// `any|no [open] [connected] neighbour [is LABEL]`: a face sharing an edge, or with
-    /// `connected` one sharing an edge that the geometric baseline does not find cogent.
+    /// `any|no|at least N [open] [connected] neighbour(s) [is|are LABEL]`: a face sharing an
+    /// edge, or with `connected` one sharing an edge that the geometric baseline does not
+    /// find cogent. `no` is `any` negated; `at_least` is 1 for `any` and `no`.
     Neighbour {
         any: bool,
+        at_least: usize,
         open: bool,
         connected: bool,
         label: Option<Name>,

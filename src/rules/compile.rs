@@ -153,8 +153,33 @@ impl Compiler<'_> {
         }
     }
 
-    /// The pattern of a neighbour of ?f (open, across a non-cogent edge, labelled as asked);
-    /// a label use is recorded with its polarity.
+    /// The pattern of `at_least` distinct neighbours of ?f (open, across a non-cogent edge,
+    /// labelled as asked); a label use is recorded with its polarity.
+    fn neighbours(
+        &mut self,
+        at_least: usize,
+        open: bool,
+        connected: bool,
+        label: Option<&Name>,
+        positive: bool,
+        uses: &mut Vec<(String, bool, Span)>,
+    ) -> String {
+        let mut vars = Vec::new();
+        let mut parts = Vec::new();
+        for _ in 0..at_least.max(1) {
+            let (p, n) = self.neighbour(open, connected, label, positive, uses);
+            parts.push(p);
+            vars.push(n);
+        }
+        for i in 0..vars.len() {
+            for j in i + 1..vars.len() {
+                parts.push(format!("FILTER({} != {})", vars[i], vars[j]));
+            }
+        }
+        parts.join(" ")
+    }
+
+    /// The pattern of one neighbour of ?f, and its variable.
     fn neighbour(
         &mut self,
         open: bool,
@@ -162,7 +187,7 @@ impl Compiler<'_> {
         label: Option<&Name>,
         positive: bool,
         uses: &mut Vec<(String, bool, Span)>,
-    ) -> String {
+    ) -> (String, String) {
         let n = self.var("n");
         let e = self.var("e");
         let mut p = step("?f", &n, connected, &e);
@@ -176,7 +201,7 @@ impl Compiler<'_> {
             let g = self.var("g");
             p.push_str(&format!(" GRAPH {g} {{ {n} sm:hasLabel {} }}", self.label_iri(&l.text)));
         }
-        p
+        (p, n)
     }
 
     /// The condition as a SPARQL expression on ?f; `uses` collects (label, positive?, span).
@@ -189,8 +214,8 @@ impl Compiler<'_> {
             }
             Expr::Not(x) => format!("!({})", self.expr(x, !positive, uses)),
             Expr::Open => "EXISTS { ?f sm:isOpen true }".into(),
-            Expr::Neighbour { any, open, connected, label, .. } => {
-                let p = self.neighbour(*open, *connected, label.as_ref(), positive == *any, uses);
+            Expr::Neighbour { any, at_least, open, connected, label, .. } => {
+                let p = self.neighbours(*at_least, *open, *connected, label.as_ref(), positive == *any, uses);
                 format!("{}EXISTS {{ {p} }}", if *any { "" } else { "NOT " })
             }
             Expr::Cmp { attr, op, value, span } => {
@@ -224,8 +249,8 @@ impl Compiler<'_> {
                 parts.join(" UNION ")
             }
             Expr::Open => "?f sm:isOpen true .".into(),
-            Expr::Neighbour { any: true, open, connected, label, .. } => {
-                self.neighbour(*open, *connected, label.as_ref(), true, uses)
+            Expr::Neighbour { any: true, at_least, open, connected, label, .. } => {
+                self.neighbours(*at_least, *open, *connected, label.as_ref(), true, uses)
             }
             Expr::Cmp { attr, op, value, span } if *attr != Attr::Template || *op == CmpOp::Eq => {
                 let Some(v) = self.value(value, *attr, span) else { return "FILTER(false)".into() };
@@ -616,7 +641,8 @@ fn self_spreading(e: &Expr, label: &str) -> Option<(Vec<Expr>, bool, bool)> {
         Expr::And(v) => v.clone(),
         other => vec![other.clone()],
     };
-    let is_self = |x: &Expr| matches!(x, Expr::Neighbour { any: true, label: Some(l), .. } if l.text == label);
+    let is_self =
+        |x: &Expr| matches!(x, Expr::Neighbour { any: true, at_least: 1, label: Some(l), .. } if l.text == label);
     let selves: Vec<&Expr> = parts.iter().filter(|x| is_self(x)).collect();
     let [Expr::Neighbour { open, connected, .. }] = selves.as_slice() else { return None };
     let local: Vec<Expr> = parts.iter().filter(|x| !is_self(x)).cloned().collect();

@@ -33,7 +33,8 @@ fn human(rule: &Rule) -> String {
         Rule::expr | Rule::or_expr | Rule::and_expr | Rule::not_expr => "a condition",
         Rule::negation => "`not`",
         Rule::neighbour => "a neighbour condition",
-        Rule::quantifier => "`any` or `no`",
+        Rule::quantifier => "`any`, `no` or `at least N`",
+        Rule::at_least => "`at least N`",
         Rule::open_kw | Rule::open_flag => "`open`",
         Rule::connected_kw => "`connected`",
         Rule::is_label => "`is LABEL`",
@@ -323,19 +324,34 @@ fn expr(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
         Rule::neighbour => {
             let span = cx.span(&p);
             let mut any = true;
+            let mut at_least = 1;
             let mut open = false;
             let mut connected = false;
             let mut label = None;
             for q in p.into_inner() {
                 match q.as_rule() {
-                    Rule::quantifier => any = q.as_str() == "any",
+                    Rule::quantifier => {
+                        any = q.as_str() != "no";
+                        if let Some(n) = q.into_inner().next().and_then(|a| a.into_inner().next()) {
+                            match n.as_str().parse::<usize>() {
+                                Ok(k) if (1..=6).contains(&k) => at_least = k,
+                                _ => {
+                                    let sp = cx.span(&n);
+                                    cx.diags.push(Diagnostic::new(
+                                        &sp,
+                                        "`at least N`: N must be a whole number from 1 to 6",
+                                    ));
+                                }
+                            }
+                        }
+                    }
                     Rule::open_kw => open = true,
                     Rule::connected_kw => connected = true,
                     Rule::is_label => label = Some(cx.name(&q.into_inner().next().expect("label"))),
                     _ => {}
                 }
             }
-            Expr::Neighbour { any, open, connected, label, span }
+            Expr::Neighbour { any, at_least, open, connected, label, span }
         }
         Rule::comparison => {
             let span = cx.span(&p);
