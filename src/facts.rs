@@ -127,10 +127,6 @@ pub fn decomposition_facts(d: &Decomposition, o: &Orientations, base: &str) -> V
     for &a in &o.angles {
         e.add(&map, sm("dominantOrientation"), double(fr.orientation_to_world(a).to_degrees()));
     }
-    let mut line_id = vec![None; s.used_lines.iter().max().map_or(0, |m| m + 1)];
-    for (k, &i) in s.used_lines.iter().enumerate() {
-        line_id[i] = Some(k);
-    }
     for (k, l) in d.lines.iter().enumerate() {
         let n = e.iri(&format!("line/{k}"));
         e.add(&n, type_(), sm("Line"));
@@ -195,8 +191,7 @@ pub fn decomposition_facts(d: &Decomposition, o: &Orientations, base: &str) -> V
         e.add(&n, type_(), sm("Edge"));
         e.add(&n, sm("inMap"), map.clone());
         match edge.carrier {
-            Carrier::Line(i) => {
-                let id = line_id[i].expect("edge on a used line");
+            Carrier::Line(id) => {
                 e.add(&n, sm("onLine"), e.iri(&format!("line/{id}")));
                 e.add(&n, sm("onBoundary"), boolean(false));
             }

@@ -138,24 +138,11 @@ impl OccupancyGrid {
     pub fn get(&self, row: usize, col: usize) -> u8 {
         self.cells[row * self.frame.width + col]
     }
+}
 
-    /// Occupancy of a cell in [0, 1], with unknown cells counted as `unknown_as`.
-    pub fn occupancy(&self, row: usize, col: usize, unknown_as: f64) -> f64 {
-        occupancy_value(self.get(row, col), unknown_as)
-    }
-
-    /// Counts of (free, occupied, unknown) cells; a cell of 50 % or more counts as occupied.
-    pub fn census(&self) -> (usize, usize, usize) {
-        let mut n = (0, 0, 0);
-        for &v in &self.cells {
-            match v {
-                UNKNOWN => n.2 += 1,
-                v if v >= 50 => n.1 += 1,
-                _ => n.0 += 1,
-            }
-        }
-        n
-    }
+/// Whether a cell value is occupied: known and at least 50 % occupied.
+pub fn is_occupied(v: u8) -> bool {
+    v != UNKNOWN && v >= 50
 }
 
 /// A cell value as occupancy in [0, 1]; unknown counts as `unknown_as`.

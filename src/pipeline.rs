@@ -21,9 +21,6 @@ impl Timings {
         self.0.push((name.to_string(), t.elapsed().as_secs_f64()));
         out
     }
-    pub fn total(&self) -> f64 {
-        self.0.iter().map(|s| s.1).sum()
-    }
 }
 
 /// What the structure stage found: orientations, every line candidate, the selected lines.

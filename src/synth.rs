@@ -18,7 +18,7 @@ pub use polygon::{polygon_building, PolygonParams};
 pub use scene::{Scene, Survey};
 pub use warehouse::{warehouse, ScannerHeight, WarehouseParams};
 
-use crate::grid::{OccupancyGrid, OCCUPIED, UNKNOWN};
+use crate::grid::{OccupancyGrid, UNKNOWN};
 use crate::output::OutputDir;
 use serde::Serialize;
 
@@ -116,9 +116,4 @@ pub fn write(map: &SynthMap, dir: &std::path::Path) -> std::io::Result<std::path
     let json = serde_json::to_string_pretty(&map.truth).expect("ground truth serialises");
     out.write("truth.json", json)?;
     out.commit()
-}
-
-/// Whether a cell value is occupied in a synthetic map.
-pub fn is_occupied(v: u8) -> bool {
-    v != UNKNOWN && v >= OCCUPIED / 2
 }

@@ -70,14 +70,23 @@ fn case(name: &str) -> (OccupancyGrid, Vec<Line>) {
     }
 }
 
-fn inferred(name: &str, rules: &str) -> BTreeSet<String> {
+/// Decomposes a case by its lines, emits its facts and runs `program` on them.
+fn run_program(
+    name: &str,
+    program: &semmap::rules::Program,
+) -> (oxigraph::store::Store, semmap::Decomposition, semmap::rules::RunReport) {
     let (g, lines) = case(name);
     let d = decompose(&g, &lines, &DecompositionParams { clip_to_known: false, ..Default::default() });
     let o = Orientations { angles: vec![], strengths: vec![], histogram: vec![], smoothed: vec![] };
     let store = store_of(&decomposition_facts(&d, &o, BASE)).unwrap();
+    let report = semmap::rules::run(program, &store).unwrap();
+    (store, d, report)
+}
+
+fn inferred(name: &str, rules: &str) -> BTreeSet<String> {
     let path = format!("{}/rules/{rules}.rules", env!("CARGO_MANIFEST_DIR"));
     let program = semmap::rules::load(std::path::Path::new(&path)).unwrap();
-    semmap::rules::run(&program, &store).unwrap();
+    let (store, _, _) = run_program(name, &program);
     let keep = [format!("{SM}hasLabel"), format!("{SM}hasCogency"), format!("{SM}hasConnectivity")];
     store
         .iter()
@@ -197,11 +206,7 @@ connectivity {
 }
 "##;
     let program = semmap::rules::load_str("garage.rules", text).unwrap();
-    let (g, lines) = case("x_junction");
-    let d = decompose(&g, &lines, &DecompositionParams { clip_to_known: false, ..Default::default() });
-    let o = Orientations { angles: vec![], strengths: vec![], histogram: vec![], smoothed: vec![] };
-    let store = store_of(&decomposition_facts(&d, &o, BASE)).unwrap();
-    let report = semmap::rules::run(&program, &store).unwrap();
+    let (store, d, report) = run_program("x_junction", &program);
     assert!(report.inferred > 0);
     let inf = semmap::products::read_inferred(&store, &d, &program, BASE).unwrap();
     let name = |f: usize| inf.face_label[f].map(|k| program.labels[k].name.clone()).unwrap_or_default();
@@ -230,11 +235,7 @@ classify {
 }
 "##;
     let program = semmap::rules::load_str("count.rules", text).unwrap();
-    let (g, lines) = case("x_junction");
-    let d = decompose(&g, &lines, &DecompositionParams { clip_to_known: false, ..Default::default() });
-    let o = Orientations { angles: vec![], strengths: vec![], histogram: vec![], smoothed: vec![] };
-    let store = store_of(&decomposition_facts(&d, &o, BASE)).unwrap();
-    semmap::rules::run(&program, &store).unwrap();
+    let (store, d, _) = run_program("x_junction", &program);
     let inf = semmap::products::read_inferred(&store, &d, &program, BASE).unwrap();
     let name = |f: usize| inf.face_label[f].map(|k| program.labels[k].name.clone()).unwrap_or_default();
     assert_eq!(name(face_at("x_junction", [30.0, 30.0])), "hub", "four open neighbours");

@@ -14,7 +14,8 @@ use serde::Serialize;
 /// Intersections closer than this along a carrier (pixels) are one vertex.
 pub const MERGE_EPS: f64 = 1e-6;
 
-/// Where an edge lies: on a detected line, or on a side of the map's rectangle.
+/// Where an edge lies: on a line (its index in [`Subdivision::used_lines`]), or on a side of
+/// the map's rectangle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase", tag = "kind", content = "index")]
 pub enum Carrier {
@@ -151,8 +152,8 @@ pub fn build(lines: &[Line], bounds: [f64; 4]) -> Subdivision {
         if sliver {
             continue;
         }
+        segs.push(Seg { p: p0, d, len, carrier: Carrier::Line(used_lines.len()) });
         used_lines.push(i);
-        segs.push(Seg { p: p0, d, len, carrier: Carrier::Line(i) });
     }
 
     // Incidence records: (point, (segment, t) twice).
@@ -163,7 +164,7 @@ pub fn build(lines: &[Line], bounds: [f64; 4]) -> Subdivision {
         for j in i + 1..segs.len() {
             let (a, b) = (&segs[i], &segs[j]);
             if let (Carrier::Line(x), Carrier::Line(y)) = (a.carrier, b.carrier) {
-                if lines[x].theta == lines[y].theta {
+                if lines[used_lines[x]].theta == lines[used_lines[y]].theta {
                     continue;
                 }
             }

@@ -180,7 +180,7 @@ pub fn load_image(path: &Path, o: &LoadOptions) -> Result<OccupancyGrid, GridErr
             .collect(),
     };
     let cells: Vec<u8> = grey_alpha.iter().map(|&(g, a)| classify(g, a, o)).collect();
-    if !cells.iter().any(|&v| v != UNKNOWN && v >= 50) {
+    if !cells.iter().any(|&v| super::is_occupied(v)) {
         return Err(invalid(path, "the map has no occupied cell: nothing to decompose"));
     }
     let frame = MapFrame { resolution: o.resolution, origin: o.origin, width: w, height: h };

@@ -3,7 +3,7 @@
 //! (occupied or unexplored), so a beam's cost depends on the number of obstacles it passes
 //! near, not on the size of the open space it crosses.
 
-use crate::grid::{OccupancyGrid, UNKNOWN};
+use crate::grid::{is_occupied, OccupancyGrid, UNKNOWN};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -48,7 +48,7 @@ pub const FEATURE_NAMES: [&str; 13] = [
 ];
 
 fn blocked(v: u8) -> bool {
-    v == UNKNOWN || v >= 50
+    v == UNKNOWN || is_occupied(v)
 }
 
 /// Euclidean distance (pixels) from every cell to the nearest blocked cell (Felzenszwalb and

@@ -102,10 +102,6 @@ pub fn decomposition_json(d: &Decomposition, o: &Orientations, p: &Params) -> se
     let s = &d.subdivision;
     let w = |q: [f64; 2]| pt(fr.to_world(q));
     let deg = |t: f64| round6(fr.orientation_to_world(t).to_degrees());
-    let mut line_index = vec![None; s.used_lines.iter().max().map_or(0, |m| m + 1)];
-    for (k, &i) in s.used_lines.iter().enumerate() {
-        line_index[i] = Some(k);
-    }
     let lines = d
         .lines
         .iter()
@@ -156,7 +152,7 @@ pub fn decomposition_json(d: &Decomposition, o: &Orientations, p: &Params) -> se
                 occupancy: round6(d.edge_stats[e].occupancy),
                 cogent: d.cogent[e],
                 line: match edge.carrier {
-                    Carrier::Line(i) => line_index[i],
+                    Carrier::Line(i) => Some(i),
                     Carrier::Boundary(_) => None,
                 },
                 length: round6(d.edge_stats[e].length_m),
