@@ -2,23 +2,20 @@
 //!
 //! `cargo run --release --example features -- MAP.yaml`
 
-use semmap::places::{distance_transform, features, sample_origins, RaycastParams, FEATURE_NAMES};
+use semmap::places::{features, sample_origins, RaycastParams, FEATURE_NAMES};
 use std::time::Instant;
 
 fn main() -> anyhow::Result<()> {
     let path = std::env::args().nth(1).ok_or_else(|| anyhow::anyhow!("usage: features MAP.yaml"))?;
     let grid = semmap::load_map(std::path::Path::new(&path), None)?;
     let p = RaycastParams::default();
-    let t = Instant::now();
-    let dt = distance_transform(&grid);
-    let t_dt = t.elapsed().as_secs_f64();
     let stride = (p.stride_m / grid.frame().resolution).round() as usize;
     let origins = sample_origins(&grid, stride);
     let t = Instant::now();
-    let f = features(&grid, &dt, &origins, &p);
+    let f = features(&grid, &origins, &p);
     let t_f = t.elapsed().as_secs_f64();
     println!(
-        "{} x {} px: distance transform {t_dt:.2} s; {} origins at {} m, {} beams: {t_f:.2} s",
+        "{} x {} px: {} origins at {} m, {} beams: {t_f:.2} s",
         grid.width(),
         grid.height(),
         origins.len(),

@@ -4,4 +4,4 @@
 
 mod raycast;
 
-pub use raycast::{distance_transform, features, sample_origins, scan, Features, RaycastParams, FEATURE_NAMES};
+pub use raycast::{features, sample_origins, Features, Origin, RaycastParams, FEATURE_NAMES};
