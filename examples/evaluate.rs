@@ -4,15 +4,19 @@
 //!
 //! `cargo run --release --example evaluate`
 
-use semmap::facts::{decomposition_facts, store_of};
+use semmap::facts::{category_facts, decomposition_facts, store_of};
 use semmap::synth::{self, OfficeParams, ScannerHeight, SynthMap, WarehouseParams};
-use semmap::{decompose_map, Params};
+use semmap::{categorise_map, decompose_map, Params};
 
 fn labelled(map: &SynthMap, rules: &str) -> anyhow::Result<semmap::evaluation::Score> {
-    let (s, d, _) = decompose_map(&map.grid, &Params::default(), &mut |_| {});
-    let base = "https://example.org/eval/";
-    let store = store_of(&decomposition_facts(&d, &s.orientations, base))?;
+    let params = Params::default();
+    let (s, d, mut t) = decompose_map(&map.grid, &params, &mut |_| {});
     let program = semmap::rules::load(std::path::Path::new(rules)).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let places = categorise_map(&map.grid, &d, &params, program.categories, &mut |_| {}, &mut t)?;
+    let base = "https://example.org/eval/";
+    let mut quads = decomposition_facts(&d, &s.orientations, base);
+    quads.extend(category_facts(&places.categories, &places.faces, base));
+    let store = store_of(&quads)?;
     semmap::rules::run(&program, &store)?;
     let inf = semmap::products::read_inferred(&store, &d, &program, base).map_err(|e| anyhow::anyhow!(e))?;
     let raster = semmap::products::labels_raster(&d, &inf.face_label);

@@ -4,6 +4,7 @@
 //! N-Triples or N-Quads.
 
 use crate::decomposition::{Carrier, Decomposition, Place};
+use crate::places::{FaceCategories, PlaceCategories};
 use crate::products::round6;
 use crate::structure::Orientations;
 use oxigraph::io::{RdfFormat, RdfSerializer};
@@ -227,6 +228,66 @@ pub fn decomposition_facts(d: &Decomposition, o: &Orientations, base: &str) -> V
     e.quads
 }
 
+/// The statistics a place category carries as facts: its rule-language name (the feature
+/// names of Table I, `occupancy`, `share`) and its property. Rule files pick categories by
+/// these ("the category with the longest mean beam") instead of by cluster number.
+pub const CATEGORY_STATISTICS: [(&str, &str); 15] = [
+    ("beam_mean", "beamMean"),
+    ("beam_std", "beamStd"),
+    ("diff_mean", "beamDiffMean"),
+    ("diff_std", "beamDiffStd"),
+    ("area", "scanArea"),
+    ("perimeter", "scanPerimeter"),
+    ("perimeter2_over_area", "scanCompactness"),
+    ("gaps", "scanGaps"),
+    ("kurtosis", "beamKurtosis"),
+    ("pc1", "scanPc1"),
+    ("pc2", "scanPc2"),
+    ("pc_ratio", "scanPcRatio"),
+    ("pca_offset", "scanPcaOffset"),
+    ("occupancy", "meanFaceOccupancy"),
+    ("share", "sampleShare"),
+];
+
+/// The place categories of a map and each face's vote (Paper C II-A, II-B): `category/N`
+/// with its statistics, `face/F sm:hasCategory` its mode and `sm:categoryShare` the mode's
+/// share of the votes, and one `vote/F-N` per category a face's pixels voted for.
+pub fn category_facts(c: &PlaceCategories, fc: &FaceCategories, base: &str) -> Vec<Quad> {
+    let mut e = Emitter { base: base.to_string(), quads: Vec::new(), crs: format!("{base}crs") };
+    let map = e.iri("");
+    let total = c.category.len().max(1) as f64;
+    for k in 0..c.count() {
+        let n = e.iri(&format!("category/{k}"));
+        e.add(&n, rdf::TYPE.into_owned(), sm("PlaceCategory"));
+        e.add(&n, sm("inMap"), map.clone());
+        e.add(&n, sm("categoryIndex"), integer(k));
+        e.add(&n, sm("sampleCount"), integer(c.sizes[k]));
+        e.add(&n, sm("faceCount"), integer(fc.faces[k]));
+        let values = c.means[k].iter().copied().chain([fc.occupancy[k], c.sizes[k] as f64 / total]);
+        for ((_, prop), v) in CATEGORY_STATISTICS.iter().zip(values) {
+            e.add(&n, sm(prop), double(v));
+        }
+    }
+    for (f, votes) in fc.votes.iter().enumerate() {
+        let face = e.iri(&format!("face/{f}"));
+        if let Some(b) = fc.beam[f] {
+            e.add(&face, sm("meanBeamLength"), double(b));
+        }
+        if let Some(m) = fc.mode[f] {
+            e.add(&face, sm("hasCategory"), e.iri(&format!("category/{m}")));
+            e.add(&face, sm("categoryShare"), double(fc.share(f)));
+        }
+        for (k, &v) in votes.iter().enumerate().filter(|(_, v)| **v > 0) {
+            let n = e.iri(&format!("vote/{f}-{k}"));
+            e.add(&n, rdf::TYPE.into_owned(), sm("CategoryVote"));
+            e.add(&n, sm("ofFace"), face.clone());
+            e.add(&n, sm("votesFor"), e.iri(&format!("category/{k}")));
+            e.add(&n, sm("voteCount"), integer(v as usize));
+        }
+    }
+    e.quads
+}
+
 /// An in-memory store (no RocksDB) holding `quads`.
 pub fn store_of(quads: &[Quad]) -> Result<Store, oxigraph::store::StorageError> {
     let store = Store::new()?;
@@ -246,7 +307,7 @@ pub fn format_for(path: &Path) -> Option<RdfFormat> {
 }
 
 /// The kinds of instance IRIs under a map's base, each written with its own prefix.
-const KINDS: [&str; 7] = ["line", "vertex", "face", "node", "edge", "link", "geometry"];
+const KINDS: [&str; 10] = ["line", "vertex", "face", "node", "edge", "link", "geometry", "category", "vote", "region"];
 
 /// Serialises quads in the given order with the usual prefixes, the map's base as `map:` and
 /// one prefix per kind of element (`face:17`). Triple formats (Turtle, N-Triples) take the

@@ -76,6 +76,16 @@ struct RunArgs {
     /// Base IRI of the map's terms (default: https://w3id.org/semmap/map/<file stem>/).
     #[arg(long)]
     base: Option<String>,
+    /// What semantic-map.png shows: the inferred labels, or the unsupervised place categories
+    /// of the sampled pixels (Paper C Fig. 6a).
+    #[arg(long, value_enum, default_value_t = View::Labels)]
+    view: View,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum View {
+    Labels,
+    Categories,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -363,6 +373,23 @@ fn load_and_decompose(
     Ok((grid, params, structure, dec, timings))
 }
 
+fn categorise(
+    grid: &semmap::OccupancyGrid,
+    dec: &semmap::Decomposition,
+    params: &Params,
+    k: Option<usize>,
+    timings: &mut semmap::Timings,
+) -> Result<semmap::Categorised, Failure> {
+    let pb = spinner("place categories");
+    let n = timings.0.len();
+    let out = semmap::categorise_map(grid, dec, params, k, &mut |stage| pb.set_message(stage.to_string()), timings)
+        .map_err(|e| Failure { code: 1, error: e.into() })?;
+    pb.finish_and_clear();
+    let stages: Vec<String> = timings.0[n..].iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
+    eprintln!("timings: {}", stages.join(", "));
+    Ok(out)
+}
+
 fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
     let (grid, params, structure, dec, _) = load_and_decompose(&a.input)?;
     let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
@@ -399,8 +426,10 @@ fn facts_cmd(a: &FactsArgs) -> Result<(), Failure> {
         });
     };
     let base = base_iri(a.base.as_deref(), &a.input.map)?;
-    let (_, _, structure, dec, _) = load_and_decompose(&a.input)?;
-    let quads = facts::decomposition_facts(&dec, &structure.orientations, &base);
+    let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input)?;
+    let places = categorise(&grid, &dec, &params, None, &mut timings)?;
+    let mut quads = facts::decomposition_facts(&dec, &structure.orientations, &base);
+    quads.extend(facts::category_facts(&places.categories, &places.faces, &base));
     let bytes = facts::serialize(&quads, format, &base)?;
     write_atomically(&a.out, &bytes).with_context(|| format!("writing {}", a.out.display()))?;
     println!("{}: {} triples -> {}", a.input.map.display(), quads.len(), a.out.display());
@@ -485,8 +514,10 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     .map_err(|d| Failure { code: 2, error: anyhow::anyhow!("{d}") })?;
     let base = base_iri(a.base.as_deref(), &a.input.map)?;
     let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input)?;
+    let places = categorise(&grid, &dec, &params, program.categories, &mut timings)?;
     let t = std::time::Instant::now();
-    let quads = facts::decomposition_facts(&dec, &structure.orientations, &base);
+    let mut quads = facts::decomposition_facts(&dec, &structure.orientations, &base);
+    quads.extend(facts::category_facts(&places.categories, &places.faces, &base));
     let store = facts::store_of(&quads)?;
     timings.0.push(("facts".into(), t.elapsed().as_secs_f64()));
     let report = rules::run(&program, &store)?;
@@ -506,7 +537,11 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
     out.write("labels.png", png)?;
     out.write("labels.json", serde_json::to_string_pretty(&semmap::products::labels_json(&program))? + "\n")?;
-    out.write("semantic-map.png", semmap::products::render_semantic(&grid, &dec, &program, &inferred, 1600.0))?;
+    let picture = match a.view {
+        View::Labels => semmap::products::render_semantic(&grid, &dec, &program, &inferred, 1600.0),
+        View::Categories => semmap::products::render_categories(&grid, &places, 1600.0),
+    };
+    out.write("semantic-map.png", picture)?;
     out.write("semantic-map.svg", semmap::products::semantic_svg(&dec, &program, &inferred))?;
     let json = decomposition_json(&dec, &structure.orientations, &params);
     out.write("decomposition.json", serde_json::to_string_pretty(&json)? + "\n")?;
@@ -528,6 +563,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         "base": base,
         "rules": { "file": program.files.first(), "files": program.files, "namespace": program.namespace },
         "labels": counts,
+        "categories": category_summary(&places),
         "facts": fact_count,
         "inferred": report.inferred,
         "rule_runs": report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "origin": r.origin, "graph": r.graph, "triples": r.triples, "iterations": r.iterations })).collect::<Vec<_>>(),
@@ -558,6 +594,28 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         dir.display()
     );
     Ok(dir)
+}
+
+/// Each place category's statistics (the same values as its facts) for summary.json.
+fn category_summary(p: &semmap::Categorised) -> Vec<serde_json::Value> {
+    let total = p.categories.category.len().max(1) as f64;
+    (0..p.categories.count())
+        .map(|k| {
+            let values = p.categories.means[k]
+                .iter()
+                .copied()
+                .chain([p.faces.occupancy[k], p.categories.sizes[k] as f64 / total]);
+            let mut m: serde_json::Map<String, serde_json::Value> = facts::CATEGORY_STATISTICS
+                .iter()
+                .zip(values)
+                .map(|((name, _), v)| (name.to_string(), serde_json::json!(semmap::products::round6(v))))
+                .collect();
+            m.insert("index".into(), k.into());
+            m.insert("samples".into(), p.categories.sizes[k].into());
+            m.insert("faces".into(), p.faces.faces[k].into());
+            serde_json::Value::Object(m)
+        })
+        .collect()
 }
 
 /// Writes a file through a temporary sibling, so that a failure leaves no partial file.
@@ -594,7 +652,13 @@ fn demo(out: &Path) -> Result<(), Failure> {
     let rules_path = out.join("warehouse.rules");
     std::fs::write(&rules_path, WAREHOUSE_RULES).with_context(|| format!("writing {}", rules_path.display()))?;
     let sem = run_cmd(
-        &RunArgs { input: input(), rules: rules_path.clone(), out: out.join("semantic"), base: None },
+        &RunArgs {
+            input: input(),
+            rules: rules_path.clone(),
+            out: out.join("semantic"),
+            base: None,
+            view: View::Labels,
+        },
         Some((rules_path.to_str().unwrap_or("warehouse.rules"), WAREHOUSE_RULES)),
     )?;
     println!("demo: open {} and {}", dir.join("decomposition.png").display(), sem.join("semantic-map.png").display());

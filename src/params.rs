@@ -5,6 +5,7 @@
 //! errors, so a typo never passes silently.
 
 use crate::decomposition::DecompositionParams;
+use crate::places::PlaceParams;
 use crate::structure::{GradientParams, LineParams, OrientationParams};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -17,6 +18,7 @@ pub struct Params {
     pub orientations: OrientationParams,
     pub lines: LineParams,
     pub decomposition: DecompositionParams,
+    pub places: PlaceParams,
 }
 
 /// A parameter file that does not parse, with its position.

@@ -3,6 +3,7 @@
 use crate::decomposition::{decompose, Decomposition};
 use crate::grid::OccupancyGrid;
 use crate::params::Params;
+use crate::places::{annotate, categorise, CategoryError, FaceCategories, PlaceCategories};
 use crate::structure::{
     detect_lines, dominant_orientations, edge_field, orientation_field, select_lines, Line, Orientations,
 };
@@ -49,4 +50,27 @@ pub fn decompose_map(
     let lines = select_lines(&candidates, &p.lines);
     let dec = t.time("decomposition", observer, || decompose(grid, &lines, &p.decomposition));
     (Structure { orientations, candidates, lines }, dec, t)
+}
+
+/// Place categories of a map and their votes in the decomposition's faces.
+#[derive(Debug, Clone)]
+pub struct Categorised {
+    pub categories: PlaceCategories,
+    pub faces: FaceCategories,
+}
+
+/// Raycast features, k-means categories (k from `k`, else the parameters) and the faces'
+/// votes; the stages' times are added to `t`.
+pub fn categorise_map(
+    grid: &OccupancyGrid,
+    dec: &Decomposition,
+    p: &Params,
+    k: Option<usize>,
+    observer: &mut dyn FnMut(&str),
+    t: &mut Timings,
+) -> Result<Categorised, CategoryError> {
+    let categories =
+        t.time("place categories", observer, || categorise(grid, &p.places, k.unwrap_or(p.places.categories)))?;
+    let faces = t.time("subdivision annotation", observer, || annotate(dec, &categories));
+    Ok(Categorised { categories, faces })
 }

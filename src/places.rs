@@ -1,7 +1,9 @@
-//! Places (Paper C II-A): simulated range scans from free pixels and the 13 geometric
-//! features of Mozos et al. (2005) computed on them — the input of unsupervised place
-//! categories.
+//! Places (Paper C II-A, II-B): simulated range scans from free pixels, the 13 geometric
+//! features of Mozos et al. (2005) computed on them, unsupervised categories from those
+//! features, and the categories carried into the cell decomposition.
 
+mod categories;
 mod raycast;
 
+pub use categories::{annotate, categorise, CategoryError, FaceCategories, PlaceCategories, PlaceParams};
 pub use raycast::{features, sample_origins, Features, Origin, RaycastParams, FEATURE_NAMES};

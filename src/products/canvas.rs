@@ -56,6 +56,29 @@ impl Canvas {
         Self { pixmap, scale, map_height: h, map_width_px: pw, legend_rows: 0 }
     }
 
+    /// Blends a colour per map pixel (row, col) over the map area, where `colour_of` gives one.
+    pub fn paint_cells(&mut self, colour_of: impl Fn(usize, usize) -> Option<Rgba>) {
+        let width = self.pixmap.width() as usize;
+        let (pw, ph) = (self.map_width_px as usize, (self.map_height * self.scale).round() as usize);
+        let rows = self.map_height as usize;
+        let data = self.pixmap.data_mut();
+        for y in 0..ph {
+            let r = (((y as f64 + 0.5) / self.scale) as usize).min(rows.saturating_sub(1));
+            for x in 0..pw {
+                let c = ((x as f64 + 0.5) / self.scale) as usize;
+                if let Some(Rgba(cr, cg, cb, a)) = colour_of(r, c) {
+                    let i = (y * width + x) * 4;
+                    let blend = |bg: u8, fg: u8| {
+                        ((u16::from(bg) * (255 - u16::from(a)) + u16::from(fg) * u16::from(a)) / 255) as u8
+                    };
+                    data[i] = blend(data[i], cr);
+                    data[i + 1] = blend(data[i + 1], cg);
+                    data[i + 2] = blend(data[i + 2], cb);
+                }
+            }
+        }
+    }
+
     /// Picture coordinates of a grid-frame point.
     fn at(&self, p: [f64; 2]) -> (f32, f32) {
         ((p[0] * self.scale) as f32, ((self.map_height - p[1]) * self.scale) as f32)

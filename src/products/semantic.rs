@@ -131,6 +131,51 @@ pub fn render_semantic(
     c.png()
 }
 
+/// Colours for place categories, cycled when there are more categories.
+const CATEGORY_COLOURS: [[u8; 3]; 12] = [
+    [228, 26, 28],
+    [55, 126, 184],
+    [77, 175, 74],
+    [152, 78, 163],
+    [255, 127, 0],
+    [166, 86, 40],
+    [247, 129, 191],
+    [0, 170, 170],
+    [190, 190, 0],
+    [90, 90, 90],
+    [120, 200, 255],
+    [0, 90, 50],
+];
+
+/// The place categories (Paper C Fig. 6a): every sampled free pixel's category painted over
+/// the map, a legend with each category's mean beam length and faces.
+pub fn render_categories(grid: &OccupancyGrid, p: &crate::Categorised, target: f64) -> Vec<u8> {
+    let mut c = Canvas::with_map(grid, target);
+    let cats = &p.categories;
+    let s = cats.stride;
+    let lw = grid.width().div_ceil(s);
+    let mut lattice = vec![u16::MAX; lw * grid.height().div_ceil(s)];
+    for (&(r, col), &k) in cats.origins.iter().zip(&cats.category) {
+        lattice[(r / s) * lw + col / s] = k;
+    }
+    c.paint_cells(|r, col| {
+        let k = *lattice.get((r / s) * lw + col / s)?;
+        (k != u16::MAX && grid.get(r, col) != crate::grid::UNKNOWN && !crate::grid::is_occupied(grid.get(r, col))).then(
+            || {
+                let [r, g, b] = CATEGORY_COLOURS[k as usize % CATEGORY_COLOURS.len()];
+                Rgba(r, g, b, 170)
+            },
+        )
+    });
+    c.legend_title("place categories");
+    for k in 0..cats.count() {
+        let [r, g, b] = CATEGORY_COLOURS[k % CATEGORY_COLOURS.len()];
+        let caption = format!("{k}: beam {:.1} m, {} faces", cats.means[k][0], p.faces.faces[k]);
+        c.legend_entry(&caption, |c, x, y, z| c.swatch_fill(x, y, z, Rgba(r, g, b, 255)));
+    }
+    c.png()
+}
+
 /// The semantic map as SVG in map-frame metres (y up, flipped for the viewer): faces in their
 /// labels' colours with the label as a tooltip, cogent and storage-access edges, a legend.
 pub fn semantic_svg(d: &Decomposition, program: &Program, inf: &Inferred) -> String {

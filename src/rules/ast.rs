@@ -31,6 +31,16 @@ pub enum Attr {
     Elongation,
     Pixels,
     Template,
+    /// The index of the face's place category.
+    Category,
+    /// The share of the face's sampled pixels in its category.
+    CategoryShare,
+    /// A statistic of the face's category (index into `facts::CATEGORY_STATISTICS`).
+    CategoryStat(usize),
+    /// The index of the face's region.
+    Region,
+    /// The mean beam length of the scans from the face's sampled pixels.
+    Beam,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -67,6 +77,13 @@ pub enum Expr {
         open: bool,
         connected: bool,
         label: Option<Name>,
+        span: Span,
+    },
+    /// `category is highest|lowest STAT`: the face's category has the extreme value of a
+    /// statistic among the map's categories.
+    CategoryExtreme {
+        highest: bool,
+        stat: usize,
         span: Span,
     },
     Cmp {
@@ -123,6 +140,8 @@ pub struct RuleFile {
     pub namespace: Option<(String, Span)>,
     pub prefixes: Vec<(String, String)>,
     pub params: Vec<(Name, f64)>,
+    /// `categories N`: k of the place categories.
+    pub categories: Option<(usize, Span)>,
     pub labels: Vec<LabelDecl>,
     pub classify: Vec<Clause>,
     pub otherwise: Option<Name>,

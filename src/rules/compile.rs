@@ -48,6 +48,8 @@ pub struct Program {
     pub table_graph: String,
     pub rules: Vec<CompiledRule>,
     pub files: Vec<String>,
+    /// `categories N`: how many place categories the rules expect k-means to find.
+    pub categories: Option<usize>,
 }
 
 fn prologue(ns: &str, extra: &[(String, String)]) -> String {
@@ -204,6 +206,17 @@ impl Compiler<'_> {
         (p, n)
     }
 
+    /// ?f's category has the highest (lowest) value of a statistic among the categories.
+    fn extreme(&mut self, highest: bool, stat: usize) -> String {
+        let prop = crate::facts::CATEGORY_STATISTICS[stat].1;
+        let (c, x, c2, y) = (self.var("c"), self.var("x"), self.var("c"), self.var("x"));
+        let beats = if highest { ">" } else { "<" };
+        format!(
+            "?f sm:hasCategory {c} . {c} sm:{prop} {x} . \
+             FILTER NOT EXISTS {{ {c2} a sm:PlaceCategory ; sm:{prop} {y} . FILTER({y} {beats} {x}) }}"
+        )
+    }
+
     /// The condition as a SPARQL expression on ?f; `uses` collects (label, positive?, span).
     fn expr(&mut self, e: &Expr, positive: bool, uses: &mut Vec<(String, bool, Span)>) -> String {
         match e {
@@ -214,6 +227,7 @@ impl Compiler<'_> {
             }
             Expr::Not(x) => format!("!({})", self.expr(x, !positive, uses)),
             Expr::Open => "EXISTS { ?f sm:isOpen true }".into(),
+            Expr::CategoryExtreme { highest, stat, .. } => format!("EXISTS {{ {} }}", self.extreme(*highest, *stat)),
             Expr::Neighbour { any, at_least, open, connected, label, .. } => {
                 let p = self.neighbours(*at_least, *open, *connected, label.as_ref(), positive == *any, uses);
                 format!("{}EXISTS {{ {p} }}", if *any { "" } else { "NOT " })
@@ -229,7 +243,7 @@ impl Compiler<'_> {
                         let u = self.var("u");
                         format!("EXISTS {{ ?f sm:occupancy {x} ; sm:unknownFraction {u} FILTER(({x} * (1 - {u}) + {u}) {o} {v}) }}")
                     }
-                    a => format!("EXISTS {{ ?f sm:{} {x} FILTER({x} {o} {v}) }}", attr_property(*a)),
+                    a => format!("EXISTS {{ ?f {} {x} FILTER({x} {o} {v}) }}", attr_path(*a)),
                 }
             }
         }
@@ -249,6 +263,7 @@ impl Compiler<'_> {
                 parts.join(" UNION ")
             }
             Expr::Open => "?f sm:isOpen true .".into(),
+            Expr::CategoryExtreme { highest, stat, .. } => self.extreme(*highest, *stat),
             Expr::Neighbour { any: true, at_least, open, connected, label, .. } => {
                 self.neighbours(*at_least, *open, *connected, label.as_ref(), true, uses)
             }
@@ -264,7 +279,7 @@ impl Compiler<'_> {
                             "?f sm:occupancy {x} ; sm:unknownFraction {u} . FILTER(({x} * (1 - {u}) + {u}) {o} {v})"
                         )
                     }
-                    a => format!("?f sm:{} {x} . FILTER({x} {o} {v})", attr_property(*a)),
+                    a => format!("?f {} {x} . FILTER({x} {o} {v})", attr_path(*a)),
                 }
             }
             other => format!("FILTER({})", self.expr(other, true, uses)),
@@ -279,7 +294,7 @@ fn positive(e: &Expr) -> bool {
         Expr::Not(_) => false,
         Expr::Neighbour { any, .. } => *any,
         Expr::Cmp { attr, op, .. } => *attr != Attr::Template || *op == CmpOp::Eq,
-        Expr::Open => true,
+        Expr::Open | Expr::CategoryExtreme { .. } => true,
     }
 }
 
@@ -294,13 +309,19 @@ fn op_str(op: CmpOp) -> &'static str {
     }
 }
 
-fn attr_property(a: Attr) -> &'static str {
+/// The property path from a face to an attribute's value.
+fn attr_path(a: Attr) -> String {
     match a {
-        Attr::Occupancy => "occupancy",
-        Attr::Unknown => "unknownFraction",
-        Attr::Area => "area",
-        Attr::Elongation => "elongation",
-        _ => "pixelCount",
+        Attr::Occupancy => "sm:occupancy".into(),
+        Attr::Unknown => "sm:unknownFraction".into(),
+        Attr::Area => "sm:area".into(),
+        Attr::Elongation => "sm:elongation".into(),
+        Attr::Category => "sm:hasCategory/sm:categoryIndex".into(),
+        Attr::CategoryShare => "sm:categoryShare".into(),
+        Attr::CategoryStat(i) => format!("sm:hasCategory/sm:{}", crate::facts::CATEGORY_STATISTICS[i].1),
+        Attr::Region => "sm:inRegion/sm:regionIndex".into(),
+        Attr::Beam => "sm:meanBeamLength".into(),
+        Attr::Pixels | Attr::Blocked | Attr::Template => "sm:pixelCount".into(),
     }
 }
 
@@ -619,7 +640,15 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
     }
     let _ = c.f;
     if c.diags.is_empty() {
-        Ok(Program { namespace: ns, labels, table_update: table, table_graph, rules, files: f.files.clone() })
+        Ok(Program {
+            namespace: ns,
+            labels,
+            table_update: table,
+            table_graph,
+            rules,
+            files: f.files.clone(),
+            categories: f.categories.as_ref().map(|c| c.0),
+        })
     } else {
         Err(c.diags)
     }

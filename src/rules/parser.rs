@@ -39,7 +39,12 @@ fn human(rule: &Rule) -> String {
         Rule::connected_kw => "`connected`",
         Rule::is_label => "`is LABEL`",
         Rule::comparison => "a comparison",
-        Rule::attribute => "an attribute (occupancy, unknown, blocked, area, elongation, pixels, template)",
+        Rule::attribute => "an attribute (occupancy, unknown, blocked, area, elongation, pixels, template, beam, category, category.STATISTIC, category_share, region)",
+        Rule::categories_decl => "`categories N`",
+        Rule::category_stat => "`category.STATISTIC`",
+        Rule::category_extreme => "`category is highest|lowest STATISTIC`",
+        Rule::extreme => "`highest` or `lowest`",
+        Rule::stat_name => "a category statistic",
         Rule::cmp_op => "a comparison operator",
         Rule::cogency_block => "a `cogency` block",
         Rule::connectivity_block => "a `connectivity` block",
@@ -58,7 +63,7 @@ fn human(rule: &Rule) -> String {
         Rule::number => "a number",
         Rule::WHITESPACE | Rule::COMMENT => "white space",
         Rule::item => {
-            "a declaration (namespace, prefix, include, param, label, classify, cogency, connectivity, sparql)"
+            "a declaration (namespace, prefix, include, param, categories, label, classify, cogency, connectivity, sparql)"
         }
         Rule::label_field => "a label field (code, colour, functions, connects) or `;`",
         Rule::atom => "a condition",
@@ -66,6 +71,19 @@ fn human(rule: &Rule) -> String {
         Rule::pair_cond => "`sides are A and B`, `any side is A` or `not connectable`",
     }
     .to_string()
+}
+
+/// The index of a category statistic's name; an unknown name is reported with the known ones.
+fn statistic(cx: &mut Ctx, p: &Pair<Rule>) -> usize {
+    let names: Vec<&str> = crate::facts::CATEGORY_STATISTICS.iter().map(|s| s.0).collect();
+    names.iter().position(|n| *n == p.as_str()).unwrap_or_else(|| {
+        let span = cx.span(p);
+        cx.diags.push(Diagnostic::new(
+            &span,
+            format!("unknown category statistic `{}` (known: {})", p.as_str(), names.join(", ")),
+        ));
+        0
+    })
 }
 
 struct Ctx {
@@ -204,6 +222,14 @@ fn parse_source(
                 let mut it = item.into_inner();
                 let (n, v) = (it.next().expect("ident"), it.next().expect("number"));
                 out.params.push((cx.name(&n), v.as_str().parse().unwrap_or(f64::NAN)));
+            }
+            Rule::categories_decl => {
+                let n = item.into_inner().next().expect("number");
+                let span = cx.span(&n);
+                match n.as_str().parse::<usize>() {
+                    Ok(k) if (1..=64).contains(&k) => out.categories = Some((k, span)),
+                    _ => cx.diags.push(Diagnostic::new(&span, "`categories N`: N must be a whole number from 1 to 64")),
+                }
             }
             Rule::label_decl => out.labels.push(label(&cx, item)),
             Rule::classify_block => {
@@ -353,17 +379,33 @@ fn expr(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
             }
             Expr::Neighbour { any, at_least, open, connected, label, span }
         }
+        Rule::category_extreme => {
+            let span = cx.span(&p);
+            let mut it = p.into_inner();
+            let highest = it.next().expect("extreme").as_str() == "highest";
+            let stat = statistic(cx, &it.next().expect("statistic"));
+            Expr::CategoryExtreme { highest, stat, span }
+        }
         Rule::comparison => {
             let span = cx.span(&p);
             let mut it = p.into_inner();
-            let attr = match it.next().expect("attr").as_str() {
+            let a = it.next().expect("attr");
+            let attr = match a.as_str() {
                 "occupancy" => Attr::Occupancy,
                 "unknown" => Attr::Unknown,
                 "blocked" => Attr::Blocked,
                 "area" => Attr::Area,
                 "elongation" => Attr::Elongation,
                 "pixels" => Attr::Pixels,
-                _ => Attr::Template,
+                "category" => Attr::Category,
+                "category_share" => Attr::CategoryShare,
+                "region" => Attr::Region,
+                "beam" => Attr::Beam,
+                "template" => Attr::Template,
+                _ => Attr::CategoryStat(statistic(
+                    cx,
+                    &a.into_inner().next().and_then(|x| x.into_inner().next()).expect("statistic"),
+                )),
             };
             let op = match it.next().expect("op").as_str() {
                 ">=" => CmpOp::Ge,
