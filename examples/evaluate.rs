@@ -31,8 +31,16 @@ fn main() -> anyhow::Result<()> {
         ("warehouse goods 17deg".into(), WarehouseParams { rotation_deg: 17.0, ..Default::default() }),
         ("warehouse foot 0deg".into(), WarehouseParams { scanner: ScannerHeight::Foot, ..Default::default() }),
         (
+            "warehouse foot 17deg".into(),
+            WarehouseParams { scanner: ScannerHeight::Foot, rotation_deg: 17.0, ..Default::default() },
+        ),
+        (
             "warehouse goods two halls 0/30".into(),
             WarehouseParams { second_hall_deg: Some(30.0), ..Default::default() },
+        ),
+        (
+            "warehouse foot two halls 0/30".into(),
+            WarehouseParams { scanner: ScannerHeight::Foot, second_hall_deg: Some(30.0), ..Default::default() },
         ),
     ];
     for (name, p) in cases {
