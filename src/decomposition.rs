@@ -7,11 +7,13 @@ mod arrangement;
 mod stats;
 
 pub use abstraction::{cogency, corridor_chains, effective_occupancy, match_templates, AbstractionParams, Place};
-pub use arrangement::{build as build_subdivision, chord, polygon_area, Carrier, Edge, Face, Subdivision};
+pub use arrangement::{
+    build as build_subdivision, build_regions, chord, polygon_area, Carrier, Edge, Face, Subdivision,
+};
 pub use stats::{edge_stats, face_raster, face_spans, face_stats, EdgeStats, FaceStats, Span};
 
 use crate::grid::{MapFrame, OccupancyGrid, UNKNOWN};
-use crate::structure::Line;
+use crate::structure::{Line, Partition};
 use serde::{Deserialize, Serialize};
 
 /// The adjacency graph A = (N, L): node i is face i, each link carries its edge's index.
@@ -86,6 +88,12 @@ pub struct Decomposition {
     pub places: Vec<Place>,
     /// Corridor chains (faces).
     pub corridors: Vec<Vec<usize>>,
+    /// The regions' rectangles (grid frame), each decomposed by its own lines.
+    pub regions: Vec<[f64; 4]>,
+    /// The region of each face.
+    pub face_region: Vec<usize>,
+    /// The region of each line of `lines`.
+    pub line_region: Vec<usize>,
 }
 
 /// Decomposes a grid by a set of lines: subdivision, adjacency graph, statistics, cogency,
@@ -93,8 +101,22 @@ pub struct Decomposition {
 ///
 /// Complexity O(L² + V log V) for the arrangement and O(W·H) for the statistics.
 pub fn decompose(grid: &OccupancyGrid, lines: &[Line], p: &DecompositionParams) -> Decomposition {
+    let whole = Partition::Leaf(clip_bounds(grid, p.clip_to_known, p.clip_margin_px));
+    decompose_regions(grid, lines, &vec![0; lines.len()], &whole, p)
+}
+
+/// Decomposes a grid tiled by regions: line `i` cuts only leaf `region[i]` of `partition`
+/// (whose rectangle is the area subdivided).
+pub fn decompose_regions(
+    grid: &OccupancyGrid,
+    lines: &[Line],
+    region: &[usize],
+    partition: &Partition,
+    p: &DecompositionParams,
+) -> Decomposition {
     let (w, h) = (grid.width(), grid.height());
-    let subdivision = build_subdivision(lines, clip_bounds(grid, p.clip_to_known, p.clip_margin_px));
+    let regions = partition.leaves();
+    let subdivision = build_regions(lines, region, &regions, &partition.cuts(), partition.rect());
     let spans = face_spans(&subdivision, h, w);
     let face_stats = face_stats(&subdivision, &spans, grid);
     let edge_stats = edge_stats(&subdivision, grid, p.abstraction.unknown_as);
@@ -125,6 +147,14 @@ pub fn decompose(grid: &OccupancyGrid, lines: &[Line], p: &DecompositionParams) 
         .collect();
     let places = match_templates(&graph, &connected, &open);
     let corridors = corridor_chains(&graph, &connected, &places);
+    let line_region = subdivision.used_lines.iter().map(|&i| region[i]).collect();
+    let face_region = face_stats
+        .iter()
+        .map(|st| {
+            let [x, y] = st.centroid;
+            regions.iter().position(|r| x >= r[0] && x <= r[2] && y >= r[1] && y <= r[3]).unwrap_or(0)
+        })
+        .collect();
     Decomposition {
         frame: *grid.frame(),
         lines: subdivision.used_lines.iter().map(|&i| lines[i]).collect(),
@@ -140,6 +170,9 @@ pub fn decompose(grid: &OccupancyGrid, lines: &[Line], p: &DecompositionParams) 
         open,
         places,
         corridors,
+        line_region,
+        regions,
+        face_region,
     }
 }
 
@@ -155,6 +188,11 @@ impl Decomposition {
             .collect();
         v.sort_unstable();
         v
+    }
+
+    /// The stretch of line `k` inside its region.
+    pub fn line_chord(&self, k: usize) -> [[f64; 2]; 2] {
+        chord(&self.lines[k], self.regions[self.line_region[k]]).expect("used lines cross their region")
     }
 
     /// The face of every pixel (row-major), `u32::MAX` where none.

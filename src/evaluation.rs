@@ -4,6 +4,7 @@
 
 use crate::geometry::{convex_spans, polygon_edges};
 use crate::grid::MapFrame;
+use crate::pipeline::RegionStructure;
 use crate::synth::{label, GroundTruth};
 use serde::Serialize;
 
@@ -66,4 +67,34 @@ pub fn score(
         rooms_as_office: offices,
         office_rate: ratio(offices, truth.rooms.len()),
     }
+}
+
+/// For every hall of the truth, the region holding its centre and the worst difference
+/// (degrees) between the hall's true orientations and the nearest of that region's; `None`
+/// per hall whose centre lies in no region. Angles compare modulo 180°.
+pub fn hall_orientation_errors(frame: &MapFrame, truth: &GroundTruth, regions: &[RegionStructure]) -> Vec<Option<f64>> {
+    let diff = |a: f64, b: f64| {
+        let d = (a - b).rem_euclid(180.0);
+        d.min(180.0 - d)
+    };
+    truth
+        .halls
+        .iter()
+        .map(|h| {
+            let n = h.polygon.len().max(1) as f64;
+            let c = frame.to_grid([
+                h.polygon.iter().map(|p| p[0]).sum::<f64>() / n,
+                h.polygon.iter().map(|p| p[1]).sum::<f64>() / n,
+            ]);
+            let r = regions
+                .iter()
+                .find(|r| c[0] >= r.rect[0] && c[0] <= r.rect[2] && c[1] >= r.rect[1] && c[1] <= r.rect[3])?;
+            let found: Vec<f64> =
+                r.orientations.angles.iter().map(|&a| frame.orientation_to_world(a).to_degrees()).collect();
+            h.orientations_deg
+                .iter()
+                .map(|&t| found.iter().map(|&f| diff(t, f)).fold(f64::INFINITY, f64::min))
+                .reduce(f64::max)
+        })
+        .collect()
 }

@@ -4,8 +4,9 @@
 //! N-Triples or N-Quads.
 
 use crate::decomposition::{Carrier, Decomposition, Place};
+use crate::pipeline::RegionStructure;
 use crate::places::{FaceCategories, PlaceCategories};
-use crate::products::round6;
+use crate::products::{rect_polygon, round6};
 use crate::structure::Orientations;
 use oxigraph::io::{RdfFormat, RdfSerializer};
 use oxigraph::model::vocab::{rdf, xsd};
@@ -134,7 +135,7 @@ pub fn decomposition_facts(d: &Decomposition, o: &Orientations, base: &str) -> V
         e.add(&n, sm("inMap"), map.clone());
         let theta = fr.orientation_to_world(l.theta);
         e.add(&n, sm("orientation"), double(theta.to_degrees()));
-        let [p0, p1] = crate::decomposition::chord(l, s.bounds).expect("used lines cross the map");
+        let [p0, p1] = d.line_chord(k);
         let (a, b) = (w(p0), w(p1));
         e.add(&n, sm("offset"), double(-theta.sin() * a[0] + theta.cos() * a[1]));
         e.add(&n, sm("importance"), double(l.importance));
@@ -197,6 +198,10 @@ pub fn decomposition_facts(d: &Decomposition, o: &Orientations, base: &str) -> V
                 e.add(&n, sm("onBoundary"), boolean(false));
             }
             Carrier::Boundary(_) => e.add(&n, sm("onBoundary"), boolean(true)),
+            Carrier::Cut(_) => {
+                e.add(&n, sm("onBoundary"), boolean(false));
+                e.add(&n, sm("onRegionCut"), boolean(true));
+            }
         }
         for v in edge.vertices {
             e.add(&n, sm("hasVertex"), e.iri(&format!("vertex/{v}")));
@@ -224,6 +229,29 @@ pub fn decomposition_facts(d: &Decomposition, o: &Orientations, base: &str) -> V
         }
         let (ca, cb) = (w(d.face_stats[fa].centroid), w(d.face_stats[fb].centroid));
         e.geometry(&n, format!("LINESTRING({})", coords(&[ca, cb])));
+    }
+    e.quads
+}
+
+/// The regions (Paper C II-D): `region/N` with its rectangle, index and dominant
+/// orientations, and `face/F sm:inRegion` for every face.
+pub fn region_facts(d: &Decomposition, regions: &[RegionStructure], base: &str) -> Vec<Quad> {
+    let mut e = Emitter { base: base.to_string(), quads: Vec::new(), crs: format!("{base}crs") };
+    let map = e.iri("");
+    for (k, r) in regions.iter().enumerate() {
+        let n = e.iri(&format!("region/{k}"));
+        e.add(&n, rdf::TYPE.into_owned(), sm("Region"));
+        e.add(&n, sm("inMap"), map.clone());
+        e.add(&n, sm("regionIndex"), integer(k));
+        for &a in &r.orientations.angles {
+            e.add(&n, sm("dominantOrientation"), double(d.frame.orientation_to_world(a).to_degrees()));
+        }
+        let mut poly: Vec<[f64; 2]> = rect_polygon(r.rect).into_iter().map(|p| d.frame.to_world(p)).collect();
+        poly.push(poly[0]);
+        e.geometry(&n, format!("POLYGON(({}))", coords(&poly)));
+    }
+    for (f, &r) in d.face_region.iter().enumerate() {
+        e.add(&e.iri(&format!("face/{f}")), sm("inRegion"), e.iri(&format!("region/{r}")));
     }
     e.quads
 }

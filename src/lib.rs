@@ -27,5 +27,5 @@ pub mod synth;
 pub use decomposition::{decompose, Decomposition, DecompositionParams, Place};
 pub use grid::{load_map, GridError, LoadOptions, MapFrame, OccupancyGrid};
 pub use params::Params;
-pub use pipeline::{categorise_map, decompose_map, Categorised, Structure, Timings};
+pub use pipeline::{categorise_map, decompose_map, Categorised, RegionStructure, Structure, Timings};
 pub use structure::{Line, Orientations};

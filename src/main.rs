@@ -393,7 +393,7 @@ fn categorise(
 fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
     let (grid, params, structure, dec, _) = load_and_decompose(&a.input)?;
     let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let json = decomposition_json(&dec, &structure.orientations, &params);
+    let json = decomposition_json(&dec, &structure, &params);
     out.write("decomposition.json", serde_json::to_string_pretty(&json)? + "\n")?;
     out.write("decomposition.png", render_decomposition(&grid, &dec, 1600.0))?;
     let dir = out.commit().with_context(|| format!("writing {}", a.out.display()))?;
@@ -429,6 +429,7 @@ fn facts_cmd(a: &FactsArgs) -> Result<(), Failure> {
     let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input)?;
     let places = categorise(&grid, &dec, &params, None, &mut timings)?;
     let mut quads = facts::decomposition_facts(&dec, &structure.orientations, &base);
+    quads.extend(facts::region_facts(&dec, &structure.regions, &base));
     quads.extend(facts::category_facts(&places.categories, &places.faces, &base));
     let bytes = facts::serialize(&quads, format, &base)?;
     write_atomically(&a.out, &bytes).with_context(|| format!("writing {}", a.out.display()))?;
@@ -517,6 +518,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let places = categorise(&grid, &dec, &params, program.categories, &mut timings)?;
     let t = std::time::Instant::now();
     let mut quads = facts::decomposition_facts(&dec, &structure.orientations, &base);
+    quads.extend(facts::region_facts(&dec, &structure.regions, &base));
     quads.extend(facts::category_facts(&places.categories, &places.faces, &base));
     let store = facts::store_of(&quads)?;
     timings.0.push(("facts".into(), t.elapsed().as_secs_f64()));
@@ -543,7 +545,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     };
     out.write("semantic-map.png", picture)?;
     out.write("semantic-map.svg", semmap::products::semantic_svg(&dec, &program, &inferred))?;
-    let json = decomposition_json(&dec, &structure.orientations, &params);
+    let json = decomposition_json(&dec, &structure, &params);
     out.write("decomposition.json", serde_json::to_string_pretty(&json)? + "\n")?;
     timings.0.push(("products".into(), t.elapsed().as_secs_f64()));
     let cell = grid.frame().cell_area();

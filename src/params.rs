@@ -6,7 +6,7 @@
 
 use crate::decomposition::DecompositionParams;
 use crate::places::PlaceParams;
-use crate::structure::{GradientParams, LineParams, OrientationParams};
+use crate::structure::{GradientParams, LineParams, OrientationParams, RegionParams};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -17,6 +17,7 @@ pub struct Params {
     pub gradient: GradientParams,
     pub orientations: OrientationParams,
     pub lines: LineParams,
+    pub regions: RegionParams,
     pub decomposition: DecompositionParams,
     pub places: PlaceParams,
 }

@@ -1,11 +1,13 @@
 //! Chains the stages; it owns no algorithm. Each stage's time is recorded.
 
-use crate::decomposition::{decompose, Decomposition};
+use crate::decomposition::{clip_bounds, decompose_regions, Decomposition};
 use crate::grid::OccupancyGrid;
 use crate::params::Params;
 use crate::places::{annotate, categorise, CategoryError, FaceCategories, PlaceCategories};
+use crate::structure::line_angle;
 use crate::structure::{
-    detect_lines, dominant_orientations, edge_field, orientation_field, select_lines, Line, Orientations,
+    detect_lines, dominant_orientations, edge_field, orientation_field, partition, select_lines, texture, EdgeField,
+    EdgePoint, Line, Orientations, Partition,
 };
 use serde::Serialize;
 use std::time::Instant;
@@ -27,29 +29,154 @@ impl Timings {
 /// What the structure stage found: orientations, every line candidate, the selected lines.
 #[derive(Debug, Clone)]
 pub struct Structure {
+    /// The orientations of the whole map.
     pub orientations: Orientations,
     pub candidates: Vec<Line>,
     pub lines: Vec<Line>,
+    /// The regions (Paper C II-D), each with its own orientations; one covering the map when
+    /// segmentation finds a single texture or is off.
+    pub regions: Vec<RegionStructure>,
 }
 
-/// Orientations, lines and the decomposition of a grid. `observer` is told the name of each
-/// stage as it starts (for progress display).
+/// One region: its rectangle (grid frame) and dominant orientations.
+#[derive(Debug, Clone)]
+pub struct RegionStructure {
+    pub rect: [f64; 4],
+    pub orientations: Orientations,
+}
+
+/// The edge points inside a rectangle.
+fn within(f: &EdgeField, r: [f64; 4]) -> EdgeField {
+    let inside = |e: &&EdgePoint| {
+        let (x, y) = (f64::from(e.x), f64::from(e.y));
+        x >= r[0] && x < r[2] && y >= r[1] && y < r[3]
+    };
+    EdgeField { points: f.points.iter().filter(inside).copied().collect(), width: f.width, height: f.height }
+}
+
+/// Whether two sets of orientations (radians, mod π) pair up within `tol`.
+fn same_orientations(a: &[f64], b: &[f64], tol: f64) -> bool {
+    let d = |x: f64, y: f64| {
+        let t = (x - y).rem_euclid(std::f64::consts::PI);
+        t.min(std::f64::consts::PI - t)
+    };
+    a.len() == b.len() && a.iter().all(|&x| b.iter().any(|&y| d(x, y) <= tol))
+}
+
+/// Where to cut between two regions within `range` (every position there separates their
+/// textures equally): where most edge points aligned with the low side's orientations lie
+/// below the cut and most aligned with the high side's lie above it. The walls of a corridor
+/// joining two halls thus stay with the hall they run along. Ties: the middle of the best span.
+fn place_cut(
+    f: &EdgeField,
+    vertical: bool,
+    range: [f64; 2],
+    rect: [f64; 4],
+    low: &[f64],
+    high: &[f64],
+    tol: f64,
+) -> f64 {
+    let aligned = |e: &EdgePoint, set: &[f64]| set.iter().any(|&a| same_orientations(&[line_angle(e)], &[a], tol));
+    let mut pts: Vec<(f64, i32)> = f
+        .points
+        .iter()
+        .filter(|e| {
+            let (x, y) = (f64::from(e.x), f64::from(e.y));
+            x >= rect[0] && x < rect[2] && y >= rect[1] && y < rect[3]
+        })
+        .filter_map(|e| {
+            let c = f64::from(if vertical { e.x } else { e.y });
+            let (l, h) = (aligned(e, low), aligned(e, high));
+            (c >= range[0] && c <= range[1] && l != h).then_some((c, if l { 1 } else { -1 }))
+        })
+        .collect();
+    if pts.is_empty() {
+        return (range[0] + range[1]) / 2.0;
+    }
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // score of a cut just after point i: low-aligned points before it, high-aligned after it
+    let high_total = pts.iter().filter(|p| p.1 < 0).count() as i64;
+    let (mut lows, mut highs) = (0i64, 0i64);
+    let mut score = vec![high_total];
+    for p in &pts {
+        if p.1 > 0 {
+            lows += 1;
+        } else {
+            highs += 1;
+        }
+        score.push(lows + high_total - highs);
+    }
+    let best = *score.iter().max().unwrap_or(&0);
+    let first = score.iter().position(|&s| s == best).unwrap_or(0);
+    let last = score.iter().rposition(|&s| s == best).unwrap_or(0);
+    // the span of cut positions with the best score, between the points around them
+    let lo = if first == 0 { range[0] } else { pts[first - 1].0 };
+    let hi = if last == pts.len() { range[1] } else { pts[last].0 };
+    (lo + hi) / 2.0
+}
+
+/// Orientations, regions, lines and the decomposition of a grid. `observer` is told the name
+/// of each stage as it starts (for progress display).
 pub fn decompose_map(
     grid: &OccupancyGrid,
     p: &Params,
     observer: &mut dyn FnMut(&str),
 ) -> (Structure, Decomposition, Timings) {
     let mut t = Timings::default();
-    let orientations = t.time("orientations", observer, || {
-        dominant_orientations(&orientation_field(grid, &p.gradient), &p.orientations)
+    let (ofield, orientations) = t.time("orientations", observer, || {
+        let f = orientation_field(grid, &p.gradient);
+        let o = dominant_orientations(&f, &p.orientations);
+        (f, o)
     });
+    let bounds = clip_bounds(grid, p.decomposition.clip_to_known, p.decomposition.clip_margin_px);
+    let (partition, regions) = t.time("regions", observer, || {
+        let res = grid.frame().resolution;
+        let cut = if p.regions.enabled {
+            partition(&texture(grid, &p.regions), grid.height(), bounds, &p.regions, res)
+        } else {
+            Partition::Leaf(bounds)
+        };
+        let mut known: Vec<([f64; 4], Orientations)> = vec![(bounds, orientations.clone())];
+        let mut of = |r: [f64; 4]| -> Orientations {
+            if let Some((_, o)) = known.iter().find(|(k, _)| *k == r) {
+                return o.clone();
+            }
+            let o = dominant_orientations(&within(&ofield, r), &p.orientations);
+            known.push((r, o.clone()));
+            o
+        };
+        let tol = p.regions.merge_tolerance_deg.to_radians();
+        let merged = cut.merge(&mut |a, b| same_orientations(&of(a).angles, &of(b).angles, tol));
+        let merged = merged.refine(&mut |vertical, range, lo, hi| {
+            let (a, b) = (of(lo).angles, of(hi).angles);
+            place_cut(&ofield, vertical, range, [lo[0], lo[1], hi[2], hi[3]], &a, &b, tol)
+        });
+        let regions: Vec<RegionStructure> =
+            merged.leaves().into_iter().map(|rect| RegionStructure { rect, orientations: of(rect) }).collect();
+        (merged, regions)
+    });
+    drop(ofield);
     let field = t.time("gradients", observer, || edge_field(grid, &p.gradient));
-    let candidates = t
-        .time("radiograms", observer, || detect_lines(&field, &orientations.angles, grid.frame().resolution, &p.lines));
+    let res = grid.frame().resolution;
+    let (candidates, lines, region) = t.time("radiograms", observer, || {
+        let (mut candidates, mut lines, mut region) = (Vec::new(), Vec::new(), Vec::new());
+        for (k, r) in regions.iter().enumerate() {
+            let c = if regions.len() == 1 {
+                detect_lines(&field, &r.orientations.angles, res, &p.lines)
+            } else {
+                detect_lines(&within(&field, r.rect), &r.orientations.angles, res, &p.lines)
+            };
+            let l = select_lines(&c, &p.lines);
+            region.extend(std::iter::repeat_n(k, l.len()));
+            lines.extend(l);
+            candidates.extend(c);
+        }
+        (candidates, lines, region)
+    });
     drop(field);
-    let lines = select_lines(&candidates, &p.lines);
-    let dec = t.time("decomposition", observer, || decompose(grid, &lines, &p.decomposition));
-    (Structure { orientations, candidates, lines }, dec, t)
+    let dec =
+        t.time("decomposition", observer, || decompose_regions(grid, &lines, &region, &partition, &p.decomposition));
+    (Structure { orientations, candidates, lines, regions }, dec, t)
 }
 
 /// Place categories of a map and their votes in the decomposition's faces.

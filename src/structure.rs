@@ -9,11 +9,14 @@ mod gmm;
 mod gradient;
 mod orientations;
 mod radiogram;
+mod regions;
 
 pub use cwt::{find_peaks_cwt, CwtPeak, CwtPeakParams};
 pub use gradient::{edge_field, orientation_field, EdgeField, EdgePoint, GradientParams};
+pub(crate) use orientations::line_angle;
 pub use orientations::{dominant_orientations, OrientationParams, Orientations};
 pub use radiogram::{detect_lines, radiogram, select_lines, Level, LevelFilter, LineParams};
+pub use regions::{partition, texture, Partition, RegionParams, Texture};
 
 use serde::Serialize;
 

@@ -22,6 +22,8 @@ pub enum Carrier {
     Line(usize),
     /// 0 bottom, 1 right, 2 top, 3 left.
     Boundary(u8),
+    /// A cut between two regions (index into the cuts given to [`build_regions`]).
+    Cut(usize),
 }
 
 /// An edge between two vertices; `faces` holds the face left of v0→v1, then the face right
@@ -132,6 +134,19 @@ const BORDER_SLIVER: f64 = 1.0;
 ///
 /// Complexity O(L² + V log V) for L lines and V vertices.
 pub fn build(lines: &[Line], bounds: [f64; 4]) -> Subdivision {
+    build_regions(lines, &vec![0; lines.len()], &[bounds], &[], bounds)
+}
+
+/// Builds the subdivision of `bounds` tiled by regions: line `i` runs only inside
+/// `rects[region[i]]`, and `cuts` (the segments between the rectangles) are edges too, so
+/// that each region is cut by its own lines alone.
+pub fn build_regions(
+    lines: &[Line],
+    region: &[usize],
+    rects: &[[f64; 4]],
+    cuts: &[[[f64; 2]; 2]],
+    bounds: [f64; 4],
+) -> Subdivision {
     let [x0, y0, x1, y1] = bounds;
     let (w, h) = (x1 - x0, y1 - y0);
     let mut segs: Vec<Seg> = vec![
@@ -140,15 +155,23 @@ pub fn build(lines: &[Line], bounds: [f64; 4]) -> Subdivision {
         Seg { p: [x1, y1], d: [-1.0, 0.0], len: w, carrier: Carrier::Boundary(2) },
         Seg { p: [x0, y1], d: [0.0, -1.0], len: h, carrier: Carrier::Boundary(3) },
     ];
+    for (k, [a, b]) in cuts.iter().enumerate() {
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        if len > 1e-9 {
+            segs.push(Seg { p: *a, d: [(b[0] - a[0]) / len, (b[1] - a[1]) / len], len, carrier: Carrier::Cut(k) });
+        }
+    }
     let mut used_lines = Vec::new();
     for (i, l) in lines.iter().enumerate() {
-        let Some((p0, d, len)) = clip(l, bounds) else { continue };
+        let rect = rects[region[i]];
+        let [rx0, ry0, rx1, ry1] = rect;
+        let Some((p0, d, len)) = clip(l, rect) else { continue };
         let p1 = [p0[0] + d[0] * len, p0[1] + d[1] * len];
         let near = |a: f64, b: f64, lo: f64, hi: f64| {
             (a - lo).min(hi - a) < BORDER_SLIVER && (b - lo).min(hi - b) < BORDER_SLIVER
         };
         let sliver =
-            (d[0].abs() < 1e-9 && near(p0[0], p1[0], x0, x1)) || (d[1].abs() < 1e-9 && near(p0[1], p1[1], y0, y1));
+            (d[0].abs() < 1e-9 && near(p0[0], p1[0], rx0, rx1)) || (d[1].abs() < 1e-9 && near(p0[1], p1[1], ry0, ry1));
         if sliver {
             continue;
         }

@@ -1,9 +1,9 @@
 //! `decomposition.json`, the contract of `semmap decompose` (DESIGN.md §3): coordinates in
 //! map-frame metres, orientations in degrees in [−90, 90).
 
-use crate::decomposition::{chord, Carrier, Decomposition, Place};
+use crate::decomposition::{Carrier, Decomposition, Place};
 use crate::params::Params;
-use crate::structure::Orientations;
+use crate::pipeline::Structure;
 use serde::Serialize;
 
 /// Rounds to six decimals so that outputs stay short and stable.
@@ -14,6 +14,11 @@ pub fn round6(v: f64) -> f64 {
     } else {
         r
     }
+}
+
+/// The corners of a rectangle [x0, y0, x1, y1], counter-clockwise from (x0, y0).
+pub fn rect_polygon([x0, y0, x1, y1]: [f64; 4]) -> [[f64; 2]; 4] {
+    [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
 }
 
 fn pt(p: [f64; 2]) -> [f64; 2] {
@@ -52,6 +57,8 @@ struct FaceOut {
     elongation: f64,
     open: bool,
     place: Place,
+    /// The region the face lies in.
+    region: usize,
 }
 
 #[derive(Serialize)]
@@ -93,11 +100,22 @@ struct DecompositionOut {
     links: Vec<LinkOut>,
     junctions: Vec<JunctionOut>,
     corridors: Vec<Vec<usize>>,
+    /// The regions (Paper C II-D), each decomposed by its own lines.
+    regions: Vec<RegionOut>,
     parameters: Params,
 }
 
+#[derive(Serialize)]
+struct RegionOut {
+    id: usize,
+    /// Rectangle, map metres, counter-clockwise.
+    polygon: Vec<[f64; 2]>,
+    orientations_deg: Vec<f64>,
+}
+
 /// The decomposition as the JSON document of DESIGN.md §3.
-pub fn decomposition_json(d: &Decomposition, o: &Orientations, p: &Params) -> serde_json::Value {
+pub fn decomposition_json(d: &Decomposition, st: &Structure, p: &Params) -> serde_json::Value {
+    let o = &st.orientations;
     let fr = &d.frame;
     let s = &d.subdivision;
     let w = |q: [f64; 2]| pt(fr.to_world(q));
@@ -107,7 +125,7 @@ pub fn decomposition_json(d: &Decomposition, o: &Orientations, p: &Params) -> se
         .iter()
         .enumerate()
         .map(|(id, l)| {
-            let [p0, p1] = chord(l, s.bounds).expect("the subdivision keeps only lines that cross it");
+            let [p0, p1] = d.line_chord(id);
             LineOut {
                 id,
                 p0: w(p0),
@@ -132,7 +150,18 @@ pub fn decomposition_json(d: &Decomposition, o: &Orientations, p: &Params) -> se
                 elongation: round6(st.elongation),
                 open: d.open[f],
                 place: d.places[f],
+                region: d.face_region[f],
             }
+        })
+        .collect();
+    let regions = st
+        .regions
+        .iter()
+        .enumerate()
+        .map(|(id, r)| RegionOut {
+            id,
+            polygon: rect_polygon(r.rect).into_iter().map(w).collect(),
+            orientations_deg: r.orientations.angles.iter().map(|&a| deg(a)).collect(),
         })
         .collect();
     let edges = s
@@ -153,7 +182,7 @@ pub fn decomposition_json(d: &Decomposition, o: &Orientations, p: &Params) -> se
                 cogent: d.cogent[e],
                 line: match edge.carrier {
                     Carrier::Line(i) => Some(i),
-                    Carrier::Boundary(_) => None,
+                    Carrier::Boundary(_) | Carrier::Cut(_) => None,
                 },
                 length: round6(d.edge_stats[e].length_m),
             }
@@ -184,10 +213,7 @@ pub fn decomposition_json(d: &Decomposition, o: &Orientations, p: &Params) -> se
             height: fr.height,
             resolution: fr.resolution,
             origin: fr.origin,
-            clip: {
-                let [x0, y0, x1, y1] = s.bounds;
-                [[x0, y0], [x1, y0], [x1, y1], [x0, y1]].into_iter().map(w).collect()
-            },
+            clip: rect_polygon(s.bounds).into_iter().map(w).collect(),
         },
         orientations_deg: o.angles.iter().map(|&a| deg(a)).collect(),
         orientation_strengths: o.strengths.iter().map(|&v| round6(v)).collect(),
@@ -195,6 +221,7 @@ pub fn decomposition_json(d: &Decomposition, o: &Orientations, p: &Params) -> se
         faces,
         edges,
         links,
+        regions,
         junctions,
         corridors: d.corridors.clone(),
         parameters: p.clone(),

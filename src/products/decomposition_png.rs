@@ -2,7 +2,7 @@
 //! edges, junction and corridor marks, and a legend.
 
 use super::canvas::{Canvas, Rgba};
-use crate::decomposition::{chord, Decomposition, Place};
+use crate::decomposition::{Carrier, Decomposition, Place};
 use crate::grid::OccupancyGrid;
 
 const LINE: Rgba = Rgba(255, 140, 0, 70);
@@ -12,6 +12,7 @@ const LINK: Rgba = Rgba(30, 90, 230, 200);
 const CORRIDOR: Rgba = Rgba(40, 170, 60, 90);
 const T_JUNCTION: Rgba = Rgba(230, 30, 30, 255);
 const X_JUNCTION: Rgba = Rgba(20, 60, 230, 255);
+const REGION_CUT: Rgba = Rgba(150, 30, 200, 255);
 
 /// Draws a decomposition over its map; the longer side of the map is about `target` pixels.
 pub fn render_decomposition(grid: &OccupancyGrid, d: &Decomposition, target: f64) -> Vec<u8> {
@@ -24,15 +25,16 @@ pub fn render_decomposition(grid: &OccupancyGrid, d: &Decomposition, target: f64
             c.fill_polygon(&s.polygon(f), CORRIDOR);
         }
     }
-    for l in &d.lines {
-        // the whole line, faintly, beneath the subdivision
-        if let Some([a, b]) = chord(l, s.bounds) {
-            c.line(a, b, LINE, thin);
-        }
+    for k in 0..d.lines.len() {
+        // the whole line within its region, faintly, beneath the subdivision
+        let [a, b] = d.line_chord(k);
+        c.line(a, b, LINE, thin);
     }
     for (e, edge) in s.edges.iter().enumerate() {
         let (a, b) = (s.vertices[edge.vertices[0]], s.vertices[edge.vertices[1]]);
-        if d.cogent[e] {
+        if matches!(edge.carrier, Carrier::Cut(_)) {
+            c.line(a, b, REGION_CUT, (2.4 * k).clamp(2.0, 4.0));
+        } else if d.cogent[e] {
             c.line(a, b, COGENT, (1.6 * k).clamp(1.2, 3.0));
         } else {
             c.line(a, b, EDGE, thin);
@@ -62,6 +64,11 @@ pub fn render_decomposition(grid: &OccupancyGrid, d: &Decomposition, target: f64
     c.legend_entry("line", |c, x, y, z| c.swatch_line(x, y, z, Rgba(255, 140, 0, 255), 2.0));
     c.legend_entry("edge", |c, x, y, z| c.swatch_line(x, y, z, EDGE, 2.0));
     c.legend_entry("cogent edge (wall)", |c, x, y, z| c.swatch_line(x, y, z, COGENT, 4.0));
+    if d.regions.len() > 1 {
+        c.legend_entry(&format!("region cut ({} regions)", d.regions.len()), |c, x, y, z| {
+            c.swatch_line(x, y, z, REGION_CUT, 4.0)
+        });
+    }
     c.legend_entry("connected link", |c, x, y, z| c.swatch_line(x, y, z, LINK, 2.0));
     c.legend_entry("corridor", |c, x, y, z| c.swatch_fill(x, y, z, Rgba(160, 220, 165, 255)));
     c.legend_entry("T junction", |c, x, y, z| c.swatch_ring(x, y, z, T_JUNCTION));

@@ -136,6 +136,9 @@ fn hall(p: &WarehouseParams, rng: &mut impl Rng) -> (Scene, HallTruth) {
     for &xr in &rows {
         for &yb in &blocks {
             let ye = yb + block_len;
+            // the rack (both rows, end frames and the flue between the rows) is not floor
+            // one can drive; its cells are painted over it below
+            s.labels.push((label::STRUCTURE, rect(xr, yb, xr + double, ye)));
             truth.rack_faces.push([[xr, yb], [xr, ye]]);
             truth.rack_faces.push([[xr + double, yb], [xr + double, ye]]);
             truth.rack_ends.push([[xr, yb], [xr + double, yb]]);
@@ -237,10 +240,11 @@ pub fn warehouse(p: &WarehouseParams, seed: u64) -> SynthMap {
     }
     if outlines.len() == 2 {
         // a corridor from the first hall's right wall to the second's left wall along y = 0
-        let exit = |poly: &Polygon, right: bool| -> f64 {
+        // where a hall's outline crosses the horizontal line at `y`, on its right or left side
+        let exit = |poly: &Polygon, right: bool, y: f64| -> f64 {
             let xs = (0..poly.len()).filter_map(|i| {
                 let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
-                ((a[1] <= 0.0) != (b[1] <= 0.0)).then(|| a[0] + (0.0 - a[1]) * (b[0] - a[0]) / (b[1] - a[1]))
+                ((a[1] <= y) != (b[1] <= y)).then(|| a[0] + (y - a[1]) * (b[0] - a[0]) / (b[1] - a[1]))
             });
             if right {
                 xs.fold(f64::NEG_INFINITY, f64::max)
@@ -248,14 +252,18 @@ pub fn warehouse(p: &WarehouseParams, seed: u64) -> SynthMap {
                 xs.fold(f64::INFINITY, f64::min)
             }
         };
-        let (xa, xb) = (exit(&outlines[0], true), exit(&outlines[1], false));
+        let (xa, xb) = (exit(&outlines[0], true, 0.0), exit(&outlines[1], false, 0.0));
         let half = 2.0;
         let reach = 1.5;
         scene.interiors.push(rect(xa - reach, -half, xb + reach, half));
         scene.clear.push(rect(xa - reach, -half, xb + reach, half));
         scene.labels.push((label::CORRIDOR, rect(xa - reach, -half, xb + reach, half)));
         for y in [-half - p.wall_thickness, half] {
-            let wall = rect(xa, y, xb, y + p.wall_thickness);
+            // each wall runs from one hall's outline to the other's at its own height, so a
+            // slanted hall leaves no gap for the scanner to see out of
+            let at = |right: bool| [y, y + p.wall_thickness].map(|v| exit(&outlines[usize::from(!right)], right, v));
+            let (a, b) = (at(true), at(false));
+            let wall = rect(a[0].min(a[1]), y, b[0].max(b[1]), y + p.wall_thickness);
             scene.solids.push(wall.clone());
             scene.labels.push((label::STRUCTURE, wall));
         }
