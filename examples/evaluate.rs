@@ -2,40 +2,21 @@
 //! truth: pallet-cell detection and drivable IoU on warehouses (goods and foot height,
 //! rotated, two halls), the share of rooms labelled office on offices.
 //!
-//! `cargo run --release --example evaluate`
+//! `cargo run --release --example evaluate [SEED ...]` (default seeds: 1 2 for warehouses)
 
-use semmap::facts::{category_facts, decomposition_facts, region_facts, store_of};
 use semmap::synth::{self, OfficeParams, ScannerHeight, SynthMap, WarehouseParams};
-use semmap::{categorise_map, decompose_map, Params};
+use semmap::Params;
 
 /// The score, and the worst error of a hall's orientations in the region holding it.
 fn labelled(map: &SynthMap, rules: &str) -> anyhow::Result<(semmap::evaluation::Score, f64)> {
-    let params = Params::default();
-    let (s, d, mut t) = decompose_map(&map.grid, &params, &mut |_| {});
     let program = semmap::rules::load(std::path::Path::new(rules)).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let places = categorise_map(&map.grid, &d, &params, program.categories, &mut |_| {}, &mut t)?;
-    let base = "https://example.org/eval/";
-    let mut quads = decomposition_facts(&d, &s.orientations, base);
-    quads.extend(region_facts(&d, &s.regions, base));
-    quads.extend(category_facts(&places.categories, &places.faces, base));
-    let store = store_of(&quads)?;
-    semmap::rules::run(&program, &store)?;
-    let inf = semmap::products::read_inferred(&store, &d, &program, base).map_err(|e| anyhow::anyhow!(e))?;
-    let raster = semmap::products::labels_raster(&d, &inf.face_label);
-    let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
-    let score = semmap::evaluation::score(
-        map.grid.frame(),
-        &map.truth,
-        &map.labels,
-        &raster,
-        &names,
-        &["corridor", "junction"],
-    );
-    let errors = semmap::evaluation::hall_orientation_errors(map.grid.frame(), &map.truth, &s.regions);
+    let (score, errors) = semmap::evaluation::evaluate(map, &program, &Params::default())?;
     Ok((score, errors.into_iter().map(|e| e.unwrap_or(f64::INFINITY)).fold(0.0, f64::max)))
 }
 
 fn main() -> anyhow::Result<()> {
+    let seeds: Vec<u64> = std::env::args().skip(1).map(|a| a.parse()).collect::<Result<_, _>>()?;
+    let seeds = if seeds.is_empty() { vec![1, 2] } else { seeds };
     println!("case\tpallet cells\tdetected\tdrivable IoU\thall orientations (worst, deg)\trooms as office");
     let cases: Vec<(String, WarehouseParams)> = vec![
         ("warehouse goods 0deg".into(), WarehouseParams::default()),
@@ -55,7 +36,7 @@ fn main() -> anyhow::Result<()> {
         ),
     ];
     for (name, p) in cases {
-        for seed in [1, 2] {
+        for &seed in &seeds {
             let (s, err) = labelled(&synth::warehouse(&p, seed), "rules/warehouse.rules")?;
             println!(
                 "{name} seed {seed}\t{}\t{:.3}\t{:.3}\t{err:.2}\t-",

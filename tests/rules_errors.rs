@@ -126,3 +126,19 @@ fn compile_points_back_to_the_source() {
     }
     assert!(n >= 8, "{n}");
 }
+
+#[test]
+fn category_conditions_are_checked() {
+    let t = tempfile::tempdir().unwrap();
+    let err = check(
+        t.path(),
+        "k.rules",
+        &format!(
+            "{TABLE}categories 0\nclassify {{\n  corridor when category.beam_length > 2;\n  corridor when category is highest loudness;\n}}\n"
+        ),
+    );
+    assert!(err.contains("k.rules:3:12") && err.contains("from 1 to 64"), "{err}");
+    assert!(err.contains("unknown category statistic `beam_length`") && err.contains("k.rules:5:"), "{err}");
+    assert!(err.contains("beam_mean"), "the known statistics are listed: {err}");
+    assert!(err.contains("unknown category statistic `loudness`") && err.contains("k.rules:6:"), "{err}");
+}

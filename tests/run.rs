@@ -95,27 +95,23 @@ fn run_writes_the_semantic_map() {
 
 #[test]
 fn labels_hold_up_on_synthetic_warehouses() {
-    use semmap::facts::{decomposition_facts, store_of};
+    use semmap::synth::{self, ScannerHeight, WarehouseParams};
     let rules = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"));
     let program = semmap::rules::load(rules).unwrap();
-    for (seed, rot) in [(71, 0.0), (72, 21.0)] {
-        let map = common::warehouse(seed, rot, semmap::synth::Survey::Lidar(Default::default()));
-        let (s, d) = common::run(&map);
-        let base = "https://example.org/eval/";
-        let store = store_of(&decomposition_facts(&d, &s.orientations, base)).unwrap();
-        semmap::rules::run(&program, &store).unwrap();
-        let inf = semmap::products::read_inferred(&store, &d, &program, base).unwrap();
-        let raster = semmap::products::labels_raster(&d, &inf.face_label);
-        let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
-        let score = semmap::evaluation::score(
-            map.grid.frame(),
-            &map.truth,
-            &map.labels,
-            &raster,
-            &names,
-            &["corridor", "junction"],
-        );
-        assert!(score.pallet_detection >= 0.85, "seed {seed}: {score:?}");
-        assert!(score.drivable_iou >= 0.9, "seed {seed}: {score:?}");
+    // both sensor set-ups, rotated, two halls (issue #4's targets; docs/benchmarks.md has all)
+    let cases = [
+        (71, WarehouseParams { rotation_deg: 21.0, ..WarehouseParams::default() }),
+        (72, WarehouseParams { scanner: ScannerHeight::Foot, rotation_deg: 9.0, ..WarehouseParams::default() }),
+        (
+            73,
+            WarehouseParams { scanner: ScannerHeight::Foot, second_hall_deg: Some(30.0), ..WarehouseParams::default() },
+        ),
+    ];
+    for (seed, p) in cases {
+        let map = synth::warehouse(&p, seed);
+        let (score, halls) = semmap::evaluation::evaluate(&map, &program, &semmap::Params::default()).unwrap();
+        assert!(score.pallet_detection >= 0.95, "seed {seed}: {score:?}");
+        assert!(score.drivable_iou >= 0.92, "seed {seed}: {score:?}");
+        assert!(halls.iter().all(|e| e.is_some_and(|e| e <= 1.0)), "seed {seed}: {halls:?}");
     }
 }

@@ -170,7 +170,7 @@ pub fn render_categories(grid: &OccupancyGrid, p: &crate::Categorised, target: f
     c.legend_title("place categories");
     for k in 0..cats.count() {
         let [r, g, b] = CATEGORY_COLOURS[k % CATEGORY_COLOURS.len()];
-        let caption = format!("{k}: beam {:.1} m, {} faces", cats.means[k][0], p.faces.faces[k]);
+        let caption = format!("{k}: {:.1} m, {} faces", cats.means[k][0], p.faces.faces[k]);
         c.legend_entry(&caption, |c, x, y, z| c.swatch_fill(x, y, z, Rgba(r, g, b, 255)));
     }
     c.png()
