@@ -68,9 +68,16 @@ fn every_vocabulary_term_has_a_label_and_a_comment() {
 
 #[test]
 fn every_emitted_term_is_declared() {
-    let map = common::warehouse(61, 10.0, Survey::Ideal);
+    // two halls, so that regions and cuts are emitted too, and the place categories
+    let p = semmap::synth::WarehouseParams { second_hall_deg: Some(25.0), ..Default::default() };
+    let map = semmap::synth::warehouse(&p, 61);
     let (s, d) = common::run(&map);
-    let quads = decomposition_facts(&d, &s.orientations, "https://example.org/w61/");
+    let base = "https://example.org/w61/";
+    let mut quads = decomposition_facts(&d, &s.orientations, base);
+    quads.extend(semmap::facts::region_facts(&d, &s.regions, base));
+    let cats = semmap::places::categorise(&map.grid, &semmap::places::PlaceParams::default(), 6).unwrap();
+    quads.extend(semmap::facts::category_facts(&cats, &semmap::places::annotate(&d, &cats), base));
+    assert!(s.regions.len() == 2, "two regions");
     let terms = declared();
     let mut used = BTreeSet::new();
     for q in &quads {
@@ -84,6 +91,9 @@ fn every_emitted_term_is_declared() {
     let missing: Vec<_> = used.iter().filter(|u| u.starts_with(SM) && !terms.contains(*u)).collect();
     assert!(missing.is_empty(), "emitted but not declared: {missing:?}");
     assert!(used.contains("http://www.opengis.net/ont/geosparql#asWKT"));
+    for t in ["hasCategory", "inRegion", "onRegionCut", "CategoryVote", "beamMean", "meanBeamLength"] {
+        assert!(used.contains(&format!("{SM}{t}")), "{t} is emitted");
+    }
 }
 
 #[test]

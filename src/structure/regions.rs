@@ -175,7 +175,7 @@ pub fn texture(grid: &OccupancyGrid, p: &RegionParams) -> Texture {
     let s = ((p.cell_m / grid.frame().resolution).round() as usize).max(1);
     let (w, h) = (grid.width().div_ceil(s), grid.height().div_ceil(s));
     let (occ, known) = coarse(grid, s, w, h);
-    let feats = gabor_energy(&occ, w, h, p, grid.frame().resolution * s as f64);
+    let feats = orientation_profiles(gabor_energy(&occ, w, h, p, grid.frame().resolution * s as f64), p.orientations);
     let cells: Vec<usize> = (0..w * h).filter(|&i| known[i] >= 0.5).collect();
     let mut labels = vec![None; w * h];
     if cells.len() < p.clusters.max(1) * 4 || feats.is_empty() {
@@ -276,6 +276,24 @@ fn gabor_energy(occ: &[f32], w: usize, h: usize, p: &RegionParams, cell_m: f64) 
             box_blur(&mag, w, h, radius.max(1)).into_iter().map(|e| (1e-3 + f64::from(e)).ln()).collect()
         })
         .collect()
+}
+
+/// Each scale's log energies relative to their mean over the orientations, then the means
+/// themselves: racks in two directions differ in how their energy spreads over orientations
+/// far more than in how much of it there is, which would otherwise dominate the variance.
+fn orientation_profiles(mut log_energy: Vec<Vec<f64>>, orientations: usize) -> Vec<Vec<f64>> {
+    let o = orientations.max(1);
+    let n = log_energy.first().map_or(0, Vec::len);
+    let mut means = Vec::new();
+    for scale in log_energy.chunks_mut(o) {
+        let mean: Vec<f64> = (0..n).map(|i| scale.iter().map(|c| c[i]).sum::<f64>() / o as f64).collect();
+        for c in scale.iter_mut() {
+            c.iter_mut().zip(&mean).for_each(|(v, m)| *v -= m);
+        }
+        means.push(mean);
+    }
+    log_energy.extend(means);
+    log_energy
 }
 
 /// In-place 2-D FFT of a row-major `w` × `h` array (inverse scaled by 1/(w·h)).
