@@ -5,9 +5,9 @@
 //! `cargo bench --bench inference` (`SEMMAP_BENCH_RUNS`, `SEMMAP_BENCH_SIZE=WxL` as for the
 //! decomposition bench).
 
-use semmap::facts::{decomposition_facts, store_of};
+use semmap::facts::{map_facts, store_of};
 use semmap::synth::{self, WarehouseParams};
-use semmap::{decompose_map, Params};
+use semmap::{categorise_map, decompose_map, Params};
 use std::time::Instant;
 
 mod support;
@@ -16,11 +16,13 @@ use support::median;
 fn main() {
     let (runs, w, l) = support::settings(3);
     let map = synth::warehouse(&WarehouseParams { width_m: w, length_m: l, ..WarehouseParams::default() }, 1);
-    let (s, d, _) = decompose_map(&map.grid, &Params::default(), &mut |_| {});
     let rules = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"));
     let program = semmap::rules::load(rules).expect("warehouse.rules compiles");
+    let params = Params::default();
+    let (s, d, mut t) = decompose_map(&map.grid, &params, &mut |_| {});
+    let places = categorise_map(&map.grid, &d, &params, program.categories, &mut |_| {}, &mut t).expect("categories");
     let base = "https://example.org/bench/";
-    let quads = decomposition_facts(&d, &s.orientations, base);
+    let quads = map_facts(&d, &s, &places, base);
     println!(
         "map {} x {} px, {} faces, {} edges, {} facts; {} rules",
         map.grid.width(),

@@ -106,17 +106,11 @@ pub fn evaluate(
     program: &crate::rules::Program,
     params: &crate::Params,
 ) -> anyhow::Result<(Score, Vec<Option<f64>>)> {
-    use crate::facts::{category_facts, decomposition_facts, region_facts, store_of};
-    let (s, d, mut t) = crate::decompose_map(&map.grid, params, &mut |_| {});
-    let places = crate::categorise_map(&map.grid, &d, params, program.categories, &mut |_| {}, &mut t)?;
     let base = "https://example.org/eval/";
-    let mut quads = decomposition_facts(&d, &s.orientations, base);
-    quads.extend(region_facts(&d, &s.regions, base));
-    quads.extend(category_facts(&places.categories, &places.faces, base));
-    let store = store_of(&quads)?;
-    crate::rules::run(program, &store)?;
-    let inf = crate::products::read_inferred(&store, &d, program, base).map_err(|e| anyhow::anyhow!(e))?;
-    let raster = crate::products::labels_raster(&d, &inf.face_label);
+    let sm = crate::semantic_map(&map.grid, params, program, base)?;
+    let (s, d) = (&sm.structure, &sm.decomposition);
+    let inf = crate::products::read_inferred(&sm.store, d, program, base).map_err(|e| anyhow::anyhow!(e))?;
+    let raster = crate::products::labels_raster(d, &inf.face_label);
     let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
     let score = score(map.grid.frame(), &map.truth, &map.labels, &raster, &names, &["corridor", "junction"]);
     Ok((score, hall_orientation_errors(map.grid.frame(), &map.truth, &s.regions)))

@@ -4,7 +4,7 @@
 //! N-Triples or N-Quads.
 
 use crate::decomposition::{Carrier, Decomposition, Place};
-use crate::pipeline::RegionStructure;
+use crate::pipeline::{Categorised, RegionStructure, Structure};
 use crate::places::{FaceCategories, PlaceCategories};
 use crate::products::{rect_polygon, round6};
 use crate::structure::Orientations;
@@ -316,6 +316,14 @@ pub fn category_facts(c: &PlaceCategories, fc: &FaceCategories, base: &str) -> V
     e.quads
 }
 
+/// Every fact `semmap run` emits for a map: the decomposition, its regions and its place
+/// categories.
+pub fn map_facts(d: &Decomposition, s: &Structure, c: &Categorised, base: &str) -> Vec<Quad> {
+    let mut quads = decomposition_facts(d, &s.orientations, base);
+    quads.extend(region_facts(d, &s.regions, base));
+    quads.extend(category_facts(&c.categories, &c.faces, base));
+    quads
+}
 /// An in-memory store (no RocksDB) holding `quads`.
 pub fn store_of(quads: &[Quad]) -> Result<Store, oxigraph::store::StorageError> {
     let store = Store::new()?;
@@ -337,22 +345,33 @@ pub fn format_for(path: &Path) -> Option<RdfFormat> {
 /// The kinds of instance IRIs under a map's base, each written with its own prefix.
 const KINDS: [&str; 10] = ["line", "vertex", "face", "node", "edge", "link", "geometry", "category", "vote", "region"];
 
-/// Serialises quads in the given order with the usual prefixes, the map's base as `map:` and
-/// one prefix per kind of element (`face:17`). Triple formats (Turtle, N-Triples) take the
-/// default graph only.
-pub fn serialize(quads: &[Quad], format: RdfFormat, base: &str) -> std::io::Result<Vec<u8>> {
-    let mut ser = RdfSerializer::from_format(format);
-    let mut prefixes: Vec<(String, String)> = [
-        ("sm", SM),
-        ("geo", GEO),
-        ("rdf", "http://www.w3.org/1999/02/22-rdf-syntax-ns#"),
-        ("xsd", "http://www.w3.org/2001/XMLSchema#"),
-        ("map", base),
-    ]
-    .iter()
-    .map(|(p, i)| (p.to_string(), i.to_string()))
-    .collect();
+/// The vocabularies' prefixes.
+pub const STANDARD_PREFIXES: [(&str, &str); 5] = [
+    ("sm", SM),
+    ("geo", GEO),
+    ("rdf", "http://www.w3.org/1999/02/22-rdf-syntax-ns#"),
+    ("rdfs", "http://www.w3.org/2000/01/rdf-schema#"),
+    ("xsd", "http://www.w3.org/2001/XMLSchema#"),
+];
+
+/// The vocabularies' prefixes, the map's base as `map:` and one prefix per kind of element
+/// (`face:`).
+pub fn prefixes(base: &str) -> Vec<(String, String)> {
+    let mut prefixes: Vec<(String, String)> =
+        STANDARD_PREFIXES.iter().chain(&[("map", base)]).map(|(p, i)| (p.to_string(), i.to_string())).collect();
     prefixes.extend(KINDS.iter().map(|k| (k.to_string(), format!("{base}{k}/"))));
+    prefixes
+}
+
+/// Serialises quads in the given order with the [`prefixes`] of `base` (`face:17`). Triple
+/// formats (Turtle, N-Triples) take the default graph only.
+pub fn serialize(quads: &[Quad], format: RdfFormat, base: &str) -> std::io::Result<Vec<u8>> {
+    serialize_with(quads, format, &prefixes(base))
+}
+
+/// Serialises quads in the given order with the given prefixes.
+pub fn serialize_with(quads: &[Quad], format: RdfFormat, prefixes: &[(String, String)]) -> std::io::Result<Vec<u8>> {
+    let mut ser = RdfSerializer::from_format(format);
     for (p, iri) in prefixes {
         ser = ser.with_prefix(p, iri).map_err(std::io::Error::other)?;
     }

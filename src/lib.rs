@@ -21,11 +21,17 @@ pub mod pipeline;
 pub mod places;
 pub mod products;
 pub mod rules;
+pub mod server;
+pub mod sparql;
 pub mod structure;
+pub mod suite;
 pub mod synth;
 
 pub use decomposition::{decompose, Decomposition, DecompositionParams, Place};
 pub use grid::{load_map, GridError, LoadOptions, MapFrame, OccupancyGrid};
 pub use params::Params;
-pub use pipeline::{categorise_map, decompose_map, Categorised, RegionStructure, Structure, Timings};
+pub use pipeline::{
+    categorise_map, decompose_map, semantic_map, Categorised, PipelineError, RegionStructure, SemanticMap, Structure,
+    Timings,
+};
 pub use structure::{Line, Orientations};

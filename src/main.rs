@@ -4,7 +4,7 @@
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use semmap::output::OutputDir;
+use semmap::output::{write_atomically, OutputDir};
 use semmap::products::{decomposition_json, render_decomposition};
 use semmap::structure::Level;
 use semmap::synth::{self, LidarParams, ScannerHeight, Survey};
@@ -40,6 +40,19 @@ enum Command {
         /// `face/17`, `edge/3`, `link/5` or a full IRI.
         term: String,
     },
+    /// Answer a SPARQL query over a `semmap run` folder or an RDF file, from the shell.
+    Query(QueryArgs),
+    /// Serve a `semmap run` folder or an RDF file as a SPARQL 1.1 Protocol endpoint.
+    Serve(ServeArgs),
+    /// Run regression suites on inferred triples (exit status 1 when a case fails).
+    Test {
+        /// Suite files (TOML; see tests/regression/).
+        #[arg(required = true)]
+        suites: Vec<PathBuf>,
+        /// Rewrite the golden TriG files instead of comparing with them.
+        #[arg(long)]
+        bless: bool,
+    },
     /// Check or compile a rule file.
     Rules {
         #[command(subcommand)]
@@ -53,6 +66,66 @@ enum Command {
         #[arg(long, default_value = "semmap-demo")]
         out: PathBuf,
     },
+}
+
+#[derive(Args)]
+struct QueryArgs {
+    /// A `semmap run` folder (its semantic-map.trig) or a .trig, .ttl, .nt or .nq file.
+    data: PathBuf,
+    /// The query text (or give --file).
+    #[arg(required_unless_present = "file", conflicts_with = "file")]
+    query: Option<String>,
+    /// Read the query from a file (for example examples/queries/junctions.rq).
+    #[arg(long)]
+    file: Option<PathBuf>,
+    /// How to print the answer.
+    #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
+    format: QueryFormat,
+    /// Graphs that make the default graph (default: the union of all graphs).
+    #[arg(long = "default-graph")]
+    default_graphs: Vec<String>,
+    /// Named graphs the query may see (default: all).
+    #[arg(long = "named-graph")]
+    named_graphs: Vec<String>,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum QueryFormat {
+    /// An aligned table with the file's prefixes (Turtle for CONSTRUCT/DESCRIBE).
+    Table,
+    Json,
+    Xml,
+    Csv,
+    Tsv,
+    Turtle,
+    Ntriples,
+}
+
+#[derive(Args)]
+struct ServeArgs {
+    /// A `semmap run` folder (its semantic-map.trig, picture and legend) or an RDF file.
+    data: PathBuf,
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1:7878")]
+    addr: std::net::SocketAddr,
+    /// Seconds a query may run before it is cancelled (503).
+    #[arg(long, default_value_t = 10.0)]
+    timeout: f64,
+    /// Most solutions or triples in one answer.
+    #[arg(long, default_value_t = 100_000)]
+    max_rows: usize,
+    /// Largest request body, bytes (413 beyond).
+    #[arg(long, default_value_t = 1 << 20)]
+    max_body: usize,
+    /// Serve /update (SPARQL UPDATE), for clients with the bearer token of --token-file.
+    #[arg(long, requires = "token_file")]
+    allow_update: bool,
+    /// File holding the bearer token for /update (its first line).
+    #[arg(long)]
+    token_file: Option<PathBuf>,
+    /// No access log lines on stderr.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -219,6 +292,9 @@ fn main() -> ExitCode {
         Command::Run(a) => run_cmd(&a, None).map(|_| ()),
         Command::Rules { action } => rules_cmd(&action),
         Command::Explain { dir, term } => explain_cmd(&dir, &term),
+        Command::Query(a) => query_cmd(&a),
+        Command::Test { suites, bless } => test_cmd(&suites, bless),
+        Command::Serve(a) => serve_cmd(&a),
         Command::Params => {
             print!("{}", Params::default().to_toml());
             Ok(())
@@ -428,9 +504,7 @@ fn facts_cmd(a: &FactsArgs) -> Result<(), Failure> {
     let base = base_iri(a.base.as_deref(), &a.input.map)?;
     let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input)?;
     let places = categorise(&grid, &dec, &params, None, &mut timings)?;
-    let mut quads = facts::decomposition_facts(&dec, &structure.orientations, &base);
-    quads.extend(facts::region_facts(&dec, &structure.regions, &base));
-    quads.extend(facts::category_facts(&places.categories, &places.faces, &base));
+    let quads = facts::map_facts(&dec, &structure, &places, &base);
     let bytes = facts::serialize(&quads, format, &base)?;
     write_atomically(&a.out, &bytes).with_context(|| format!("writing {}", a.out.display()))?;
     println!("{}: {} triples -> {}", a.input.map.display(), quads.len(), a.out.display());
@@ -477,6 +551,140 @@ fn explain_cmd(dir: &Path, term: &str) -> Result<(), Failure> {
     Ok(())
 }
 
+fn bad_input(e: impl std::fmt::Display) -> Failure {
+    Failure { code: 2, error: anyhow::anyhow!("{e}") }
+}
+
+fn load_dataset(path: &Path) -> Result<semmap::sparql::Dataset, Failure> {
+    let pb = spinner("loading the dataset");
+    let d = semmap::sparql::load(path).map_err(bad_input)?;
+    pb.finish_and_clear();
+    Ok(d)
+}
+
+fn query_cmd(a: &QueryArgs) -> Result<(), Failure> {
+    use oxigraph::sparql::results::QueryResultsFormat as R;
+    use semmap::sparql::{self as sq, Form, Output};
+    let text = match (&a.query, &a.file) {
+        (Some(q), _) => q.clone(),
+        (None, Some(f)) => std::fs::read_to_string(f).map_err(|e| bad_input(format!("{}: {e}", f.display())))?,
+        (None, None) => unreachable!("clap requires a query or --file"),
+    };
+    let data = load_dataset(&a.data)?;
+    let q = sq::parse(&text, &data.prefixes).map_err(|e| match &a.file {
+        Some(f) => bad_input(format!("{}: {e}", f.display())),
+        None => bad_input(format!("the query: {e}")),
+    })?;
+    let output = match (a.format, q.form) {
+        (QueryFormat::Table, _) => Output::Table,
+        (QueryFormat::Json, _) => Output::Results(R::Json),
+        (QueryFormat::Xml, _) => Output::Results(R::Xml),
+        (QueryFormat::Csv, _) => Output::Results(R::Csv),
+        (QueryFormat::Tsv, _) => Output::Results(R::Tsv),
+        (QueryFormat::Turtle, _) => Output::Graph(oxigraph::io::RdfFormat::Turtle),
+        (QueryFormat::Ntriples, _) => Output::Graph(oxigraph::io::RdfFormat::NTriples),
+    };
+    if matches!(
+        (output, q.form),
+        (Output::Results(_), Form::Graph) | (Output::Graph(_), Form::Solutions | Form::Boolean)
+    ) {
+        return Err(bad_input(match q.form {
+            Form::Graph => "a CONSTRUCT or DESCRIBE query gives RDF: use --format turtle, ntriples or table",
+            _ => "a SELECT or ASK query gives results: use --format table, json, xml, csv or tsv",
+        }));
+    }
+    let graphs = sq::GraphSelection { default_graphs: a.default_graphs.clone(), named_graphs: a.named_graphs.clone() };
+    let answer = sq::evaluate(&data.store, &q, &graphs, output, &data.prefixes, &sq::Limits::default()).map_err(
+        |e| match e {
+            sq::SparqlError::Syntax(_) => bad_input(e),
+            e => Failure { code: 1, error: e.into() },
+        },
+    )?;
+    use std::io::Write;
+    std::io::stdout().write_all(&answer.body).context("writing the answer")?;
+    Ok(())
+}
+
+fn test_cmd(suites: &[PathBuf], bless: bool) -> Result<(), Failure> {
+    let (mut passed, mut failed) = (0, Vec::new());
+    for suite in suites {
+        println!("\nrunning {}", suite.display());
+        let reports = semmap::suite::run_suite(suite, bless, &mut |r| {
+            let verdict = match (r.failures.is_empty(), r.blessed) {
+                (true, true) => "ok, golden written",
+                (true, false) => "ok",
+                (false, _) => "FAILED",
+            };
+            println!("case {} ... {verdict} ({:.2} s)", r.name, r.seconds);
+        })
+        .map_err(bad_input)?;
+        for r in reports {
+            if r.failures.is_empty() {
+                passed += 1;
+            } else {
+                failed.push(r);
+            }
+        }
+    }
+    if !failed.is_empty() {
+        println!("\nfailures:");
+        for r in &failed {
+            println!("\n---- {} ----\n{}", r.name, r.failures.join("\n"));
+        }
+    }
+    let result = if failed.is_empty() { "ok" } else { "FAILED" };
+    println!("\ntest result: {result}. {passed} passed; {} failed", failed.len());
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure { code: 1, error: anyhow::anyhow!("{} case(s) failed", failed.len()) })
+    }
+}
+
+fn serve_cmd(a: &ServeArgs) -> Result<(), Failure> {
+    use semmap::server::{AppState, ServerConfig};
+    if !(a.timeout > 0.0 && a.timeout.is_finite()) {
+        return Err(bad_input("--timeout must be a positive number of seconds"));
+    }
+    let update_token = match (&a.allow_update, &a.token_file) {
+        (true, Some(f)) => {
+            let text = std::fs::read_to_string(f).map_err(|e| bad_input(format!("{}: {e}", f.display())))?;
+            let token = text.lines().next().unwrap_or("").trim().to_string();
+            if token.len() < 16 {
+                return Err(bad_input(format!("{}: the token must be at least 16 characters", f.display())));
+            }
+            Some(token)
+        }
+        _ => None,
+    };
+    let data = load_dataset(&a.data)?;
+    let config = ServerConfig {
+        timeout: std::time::Duration::from_secs_f64(a.timeout),
+        max_rows: a.max_rows,
+        max_body: a.max_body,
+        update_token,
+        log: !a.quiet,
+    };
+    let updates = config.update_token.is_some();
+    let run_dir = a.data.is_dir().then_some(a.data.as_path());
+    let state = std::sync::Arc::new(AppState::new(data, run_dir, config));
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("starting the runtime")?;
+    runtime.block_on(async {
+        let listener = tokio::net::TcpListener::bind(a.addr)
+            .await
+            .map_err(|e| bad_input(format!("cannot listen on {}: {e}", a.addr)))?;
+        let addr = listener.local_addr().context("the listening address")?;
+        eprintln!(
+            "semmap serve: {} quads from {}; listening on http://{addr}/ ({})",
+            state.dataset.quads,
+            state.dataset.source.display(),
+            if updates { "updates allowed with the token" } else { "read-only" }
+        );
+        semmap::server::serve(listener, state).await.context("serving")?;
+        Ok(())
+    })
+}
+
 fn rules_cmd(action: &RulesAction) -> Result<(), Failure> {
     match action {
         RulesAction::Check { file } => {
@@ -517,9 +725,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input)?;
     let places = categorise(&grid, &dec, &params, program.categories, &mut timings)?;
     let t = std::time::Instant::now();
-    let mut quads = facts::decomposition_facts(&dec, &structure.orientations, &base);
-    quads.extend(facts::region_facts(&dec, &structure.regions, &base));
-    quads.extend(facts::category_facts(&places.categories, &places.faces, &base));
+    let quads = facts::map_facts(&dec, &structure, &places, &base);
     let store = facts::store_of(&quads)?;
     timings.0.push(("facts".into(), t.elapsed().as_secs_f64()));
     let report = rules::run(&program, &store)?;
@@ -532,7 +738,9 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let fact_count = quads.len();
     let all = facts::ordered_quads(quads, &store, &graphs)?;
     drop(store);
-    out.write("semantic-map.trig", facts::serialize(&all, oxigraph::io::RdfFormat::TriG, &base)?)?;
+    let mut prefixes = facts::prefixes(&base);
+    prefixes.push(("rules".into(), program.namespace.clone()));
+    out.write("semantic-map.trig", facts::serialize_with(&all, oxigraph::io::RdfFormat::TriG, &prefixes)?)?;
     let raster = semmap::products::labels_raster(&dec, &inferred.face_label);
     let img = image::GrayImage::from_raw(grid.width() as u32, grid.height() as u32, raster).expect("raster size");
     let mut png = Vec::new();
@@ -618,16 +826,6 @@ fn category_summary(p: &semmap::Categorised) -> Vec<serde_json::Value> {
             serde_json::Value::Object(m)
         })
         .collect()
-}
-
-/// Writes a file through a temporary sibling, so that a failure leaves no partial file.
-fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
 }
 
 fn demo(out: &Path) -> Result<(), Failure> {

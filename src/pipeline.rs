@@ -201,3 +201,44 @@ pub fn categorise_map(
     let faces = t.time("subdivision annotation", observer, || annotate(dec, &categories));
     Ok(Categorised { categories, faces })
 }
+
+/// Everything `semmap run` computes for a map before its products: the decomposition, its
+/// place categories, the facts and the store holding them with the rules' conclusions.
+pub struct SemanticMap {
+    pub structure: Structure,
+    pub decomposition: Decomposition,
+    pub places: Categorised,
+    /// The facts in the order they were emitted.
+    pub facts: Vec<oxigraph::model::Quad>,
+    pub store: oxigraph::store::Store,
+    pub report: crate::rules::RunReport,
+    pub timings: Timings,
+}
+
+/// What can fail on the way from a grid to its semantic map.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PipelineError {
+    #[error(transparent)]
+    Categories(#[from] CategoryError),
+    #[error("the store: {0}")]
+    Store(#[from] oxigraph::store::StorageError),
+    #[error(transparent)]
+    Rules(#[from] crate::rules::EngineError),
+}
+
+/// Decomposes `grid`, categorises its places, emits the facts under `base` and runs `program`
+/// on them to its fixpoint.
+pub fn semantic_map(
+    grid: &OccupancyGrid,
+    params: &Params,
+    program: &crate::rules::Program,
+    base: &str,
+) -> Result<SemanticMap, PipelineError> {
+    let (structure, decomposition, mut timings) = decompose_map(grid, params, &mut |_| {});
+    let places = categorise_map(grid, &decomposition, params, program.categories, &mut |_| {}, &mut timings)?;
+    let facts = crate::facts::map_facts(&decomposition, &structure, &places, base);
+    let store = crate::facts::store_of(&facts)?;
+    let report = crate::rules::run(program, &store)?;
+    Ok(SemanticMap { structure, decomposition, places, facts, store, report, timings })
+}

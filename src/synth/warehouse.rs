@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 
 /// Where the scanner looks (Paper C III): at the stored goods, which are then occupied with
 /// unknown space behind them, or at the pallets' feet, which leaves dotted footprints.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ScannerHeight {
     Goods,

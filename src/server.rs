@@ -1,0 +1,580 @@
+//! `semmap serve`: a SPARQL 1.1 Protocol endpoint over a semantic map, as oxigraph's own
+//! server offers it (`/query`, `/update`, `/store`), plus `/health` and a page at `/` with the
+//! semantic-map picture, its legend and a query box.
+//!
+//! Handlers are plain functions from a request's parts to `Result<Response, HttpError>`, so
+//! tests call them on an in-memory store; every error becomes an HTTP status with a plain
+//! message in [`HttpError`]'s one `IntoResponse`. Queries run on tokio's blocking pool with a
+//! cancellation token: when their time runs out they are cancelled and answered 503, and the
+//! server goes on answering others.
+
+use crate::sparql::{self, Dataset, Form, GraphSelection, Limits, Output, SparqlError};
+use axum::body::Bytes;
+use axum::extract::{ConnectInfo, DefaultBodyLimit, Request, State};
+use axum::http::{header, HeaderMap, HeaderValue, StatusCode, Uri};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use axum::Router;
+use oxigraph::io::RdfFormat;
+use oxigraph::model::{GraphNameRef, NamedNode};
+use oxigraph::sparql::results::QueryResultsFormat;
+use oxigraph::sparql::{CancellationToken, SparqlEvaluator};
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Limits and switches of a server.
+#[derive(Debug, Clone)]
+pub struct ServerConfig {
+    /// A query (or update) running longer is cancelled and answered 503.
+    pub timeout: Duration,
+    /// At most this many solutions or triples per answer (header `semmap-truncated` when cut).
+    pub max_rows: usize,
+    /// Larger request bodies are refused with 413.
+    pub max_body: usize,
+    /// `/update` is served only with a token (bearer authentication).
+    pub update_token: Option<String>,
+    /// Access log lines on stderr.
+    pub log: bool,
+}
+
+impl Default for ServerConfig {
+    fn default() -> Self {
+        Self { timeout: Duration::from_secs(10), max_rows: 100_000, max_body: 1 << 20, update_token: None, log: true }
+    }
+}
+
+/// What the handlers share.
+pub struct AppState {
+    pub dataset: Dataset,
+    pub config: ServerConfig,
+    /// The `/` page, built once.
+    page: String,
+    /// `semantic-map.svg` of a `semmap run` folder, when there is one.
+    picture: Option<Vec<u8>>,
+}
+
+impl AppState {
+    /// State over a loaded dataset; `run_dir` is the `semmap run` folder it came from, if any
+    /// (its picture, labels and counts make the page).
+    pub fn new(dataset: Dataset, run_dir: Option<&std::path::Path>, config: ServerConfig) -> Self {
+        let picture = run_dir.and_then(|d| std::fs::read(d.join("semantic-map.svg")).ok());
+        let legend = run_dir.map(legend_html).unwrap_or_default();
+        let page = page_html(&dataset, picture.is_some(), &legend, config.update_token.is_some());
+        Self { dataset, config, page, picture }
+    }
+}
+
+/// An HTTP error: a status and a plain-text message.
+#[derive(Debug)]
+pub struct HttpError(pub StatusCode, pub String);
+
+impl IntoResponse for HttpError {
+    fn into_response(self) -> Response {
+        let mut r = (self.0, format!("{}\n", self.1)).into_response();
+        r.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("text/plain; charset=utf-8"));
+        if self.0 == StatusCode::UNAUTHORIZED {
+            r.headers_mut().insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
+        }
+        r
+    }
+}
+
+impl From<SparqlError> for HttpError {
+    fn from(e: SparqlError) -> Self {
+        let status = match &e {
+            SparqlError::Syntax(_) => StatusCode::BAD_REQUEST,
+            SparqlError::Format(_) => StatusCode::NOT_ACCEPTABLE,
+            SparqlError::Cancelled => StatusCode::SERVICE_UNAVAILABLE,
+            _ => StatusCode::INTERNAL_SERVER_ERROR,
+        };
+        HttpError(status, e.to_string())
+    }
+}
+
+type Handled = Result<Response, HttpError>;
+
+/// The routes, their limits and the access log.
+pub fn router(state: Arc<AppState>) -> Router {
+    let max_body = state.config.max_body;
+    let log = state.config.log;
+    let r = Router::new()
+        .route("/", axum::routing::get(page))
+        .route("/semantic-map.svg", axum::routing::get(picture))
+        .route("/health", axum::routing::get(health))
+        .route("/query", axum::routing::get(query_get).post(query_post))
+        .route("/update", axum::routing::post(update_post))
+        .route("/store", axum::routing::get(store_get))
+        .layer(DefaultBodyLimit::max(max_body))
+        .with_state(state);
+    if log {
+        r.layer(axum::middleware::from_fn(access_log))
+    } else {
+        r
+    }
+}
+
+async fn access_log(req: Request, next: Next) -> Response {
+    let t = Instant::now();
+    let peer = req.extensions().get::<ConnectInfo<SocketAddr>>().map(|c| c.0.to_string()).unwrap_or_else(|| "-".into());
+    let (method, path) = (req.method().clone(), req.uri().path().to_string());
+    let response = next.run(req).await;
+    eprintln!("{peer} \"{method} {path}\" {} {:.1} ms", response.status().as_u16(), t.elapsed().as_secs_f64() * 1000.0);
+    response
+}
+
+/// Serves `state` on `listener` until Ctrl-C (or SIGTERM), finishing the requests in flight.
+pub async fn serve(listener: tokio::net::TcpListener, state: Arc<AppState>) -> std::io::Result<()> {
+    let app = router(state).into_make_service_with_connect_info::<SocketAddr>();
+    axum::serve(listener, app).with_graceful_shutdown(shutdown_signal()).await
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! { _ = ctrl_c => {}, _ = term => {} }
+    eprintln!("shutting down: finishing the requests in flight");
+}
+
+/// The parameters of a query string or form body, in order (keys repeat).
+fn params(bytes: &[u8]) -> Vec<(String, String)> {
+    form_urlencoded::parse(bytes).into_owned().collect()
+}
+
+fn graphs_of(params: &[(String, String)]) -> GraphSelection {
+    let all = |k: &str| params.iter().filter(|(n, _)| n == k).map(|(_, v)| v.clone()).collect();
+    GraphSelection { default_graphs: all("default-graph-uri"), named_graphs: all("named-graph-uri") }
+}
+
+fn one<'a>(params: &'a [(String, String)], key: &str) -> Result<Option<&'a str>, HttpError> {
+    let mut it = params.iter().filter(|(n, _)| n == key);
+    let first = it.next().map(|(_, v)| v.as_str());
+    if it.next().is_some() {
+        return Err(HttpError(StatusCode::BAD_REQUEST, format!("`{key}` is given more than once")));
+    }
+    Ok(first)
+}
+
+fn media_type(headers: &HeaderMap) -> Option<String> {
+    let v = headers.get(header::CONTENT_TYPE)?.to_str().ok()?;
+    Some(v.split(';').next().unwrap_or("").trim().to_ascii_lowercase())
+}
+
+/// Media ranges of an Accept header, most preferred first (q-values, then order).
+fn accepted(headers: &HeaderMap) -> Vec<String> {
+    let Some(v) = headers.get(header::ACCEPT).and_then(|v| v.to_str().ok()) else { return vec!["*/*".into()] };
+    let mut ranges: Vec<(f64, usize, String)> = v
+        .split(',')
+        .enumerate()
+        .filter_map(|(i, part)| {
+            let mut bits = part.split(';');
+            let range = bits.next()?.trim().to_ascii_lowercase();
+            let q = bits
+                .filter_map(|b| b.trim().strip_prefix("q=").and_then(|q| q.parse::<f64>().ok()))
+                .next()
+                .unwrap_or(1.0);
+            (!range.is_empty() && q > 0.0).then_some((q, i, range))
+        })
+        .collect();
+    ranges.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    ranges.into_iter().map(|(_, _, r)| r).collect()
+}
+
+/// The answer's format for a query form and an Accept header (SPARQL JSON and Turtle when
+/// anything goes).
+fn negotiate(headers: &HeaderMap, form: Form) -> Result<Output, HttpError> {
+    for range in accepted(headers) {
+        let wildcard = range == "*/*" || range == "application/*" || range == "text/*";
+        let found = match form {
+            Form::Graph if wildcard => Some(Output::Graph(RdfFormat::Turtle)),
+            Form::Graph => RdfFormat::from_media_type(&range)
+                .filter(|f| !f.supports_datasets() || *f == RdfFormat::NQuads || *f == RdfFormat::TriG)
+                .map(Output::Graph),
+            _ if wildcard => Some(Output::Results(QueryResultsFormat::Json)),
+            _ => QueryResultsFormat::from_media_type(&range).map(Output::Results),
+        };
+        if let Some(o) = found {
+            return Ok(o);
+        }
+    }
+    let offered = match form {
+        Form::Graph => "text/turtle, application/n-triples, application/rdf+xml, application/n-quads, application/trig",
+        _ => "application/sparql-results+json, application/sparql-results+xml, text/csv, text/tab-separated-values",
+    };
+    Err(HttpError(
+        StatusCode::NOT_ACCEPTABLE,
+        format!("none of the accepted media types can be served; offered: {offered}"),
+    ))
+}
+
+fn content_type(o: Output) -> &'static str {
+    match o {
+        Output::Results(f) => f.media_type(),
+        Output::Graph(f) => f.media_type(),
+        Output::Table => "text/plain",
+    }
+}
+
+/// Runs `work` on the blocking pool, cancelling it when the configured time runs out.
+async fn with_timeout<T: Send + 'static>(
+    state: &Arc<AppState>,
+    work: impl FnOnce(&AppState, CancellationToken) -> Result<T, SparqlError> + Send + 'static,
+) -> Result<T, HttpError> {
+    let cancel = CancellationToken::new();
+    let (s, c) = (state.clone(), cancel.clone());
+    let task = tokio::task::spawn_blocking(move || work(&s, c));
+    match tokio::time::timeout(state.config.timeout, task).await {
+        Ok(Ok(r)) => r.map_err(HttpError::from),
+        Ok(Err(e)) => Err(HttpError(StatusCode::INTERNAL_SERVER_ERROR, format!("the query failed: {e}"))),
+        Err(_) => {
+            cancel.cancel();
+            Err(HttpError(
+                StatusCode::SERVICE_UNAVAILABLE,
+                format!("the query ran longer than {:?} and was cancelled", state.config.timeout),
+            ))
+        }
+    }
+}
+
+/// Evaluates a query of the protocol: the text, the request's graphs and its Accept header.
+pub async fn run_query(state: &Arc<AppState>, text: String, graphs: GraphSelection, headers: &HeaderMap) -> Handled {
+    let q = sparql::parse(&text, &state.dataset.prefixes)?;
+    let output = negotiate(headers, q.form)?;
+    let answer = with_timeout(state, move |s, cancel| {
+        let limits = Limits { max_rows: s.config.max_rows, cancel };
+        sparql::evaluate(&s.dataset.store, &q, &graphs, output, &s.dataset.prefixes, &limits)
+    })
+    .await?;
+    let mut r = answer.body.into_response();
+    r.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type(output)));
+    if answer.truncated {
+        r.headers_mut().insert("semmap-truncated", HeaderValue::from(state.config.max_rows));
+    }
+    Ok(r)
+}
+
+async fn query_get(State(state): State<Arc<AppState>>, uri: Uri, headers: HeaderMap) -> Handled {
+    let p = params(uri.query().unwrap_or("").as_bytes());
+    let Some(text) = one(&p, "query")? else {
+        return Err(HttpError(StatusCode::BAD_REQUEST, "no `query` parameter: GET /query?query=SELECT…".into()));
+    };
+    run_query(&state, text.to_string(), graphs_of(&p), &headers).await
+}
+
+fn body_text(body: Bytes) -> Result<String, HttpError> {
+    String::from_utf8(body.to_vec())
+        .map_err(|e| HttpError(StatusCode::BAD_REQUEST, format!("the request body is not UTF-8: {e}")))
+}
+
+fn body_of(body: Result<Bytes, axum::extract::rejection::BytesRejection>) -> Result<Bytes, HttpError> {
+    body.map_err(|e| HttpError(e.status(), e.body_text()))
+}
+
+async fn query_post(
+    State(state): State<Arc<AppState>>,
+    uri: Uri,
+    headers: HeaderMap,
+    body: Result<Bytes, axum::extract::rejection::BytesRejection>,
+) -> Handled {
+    let url_params = params(uri.query().unwrap_or("").as_bytes());
+    let body = body_of(body)?;
+    match media_type(&headers).as_deref() {
+        Some("application/sparql-query") => run_query(&state, body_text(body)?, graphs_of(&url_params), &headers).await,
+        Some("application/x-www-form-urlencoded") => {
+            let p = params(&body);
+            let Some(text) = one(&p, "query")? else {
+                return Err(HttpError(StatusCode::BAD_REQUEST, "the form has no `query` field".into()));
+            };
+            run_query(&state, text.to_string(), graphs_of(&p), &headers).await
+        }
+        other => Err(HttpError(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            format!(
+                "a query is sent as application/sparql-query or application/x-www-form-urlencoded, not {}",
+                other.unwrap_or("a body without Content-Type")
+            ),
+        )),
+    }
+}
+
+fn authorise(state: &AppState, headers: &HeaderMap) -> Result<(), HttpError> {
+    let Some(token) = &state.config.update_token else {
+        return Err(HttpError(
+            StatusCode::FORBIDDEN,
+            "updates are disabled: start the server with --allow-update --token-file FILE".into(),
+        ));
+    };
+    let given = headers.get(header::AUTHORIZATION).and_then(|v| v.to_str().ok());
+    match given.and_then(|v| v.strip_prefix("Bearer ")) {
+        None => Err(HttpError(StatusCode::UNAUTHORIZED, "an update needs `Authorization: Bearer TOKEN`".into())),
+        Some(t) if constant_time_eq(t.trim().as_bytes(), token.as_bytes()) => Ok(()),
+        Some(_) => Err(HttpError(StatusCode::FORBIDDEN, "the bearer token is not the server's".into())),
+    }
+}
+
+/// Compares without stopping at the first difference, so response times do not tell how much
+/// of a guessed token was right.
+fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+async fn update_post(
+    State(state): State<Arc<AppState>>,
+    headers: HeaderMap,
+    body: Result<Bytes, axum::extract::rejection::BytesRejection>,
+) -> Handled {
+    authorise(&state, &headers)?;
+    let body = body_of(body)?;
+    let text = match media_type(&headers).as_deref() {
+        Some("application/sparql-update") => body_text(body)?,
+        Some("application/x-www-form-urlencoded") => {
+            let p = params(&body);
+            match one(&p, "update")? {
+                Some(t) => t.to_string(),
+                None => return Err(HttpError(StatusCode::BAD_REQUEST, "the form has no `update` field".into())),
+            }
+        }
+        other => {
+            return Err(HttpError(
+                StatusCode::UNSUPPORTED_MEDIA_TYPE,
+                format!(
+                    "an update is sent as application/sparql-update or application/x-www-form-urlencoded, not {}",
+                    other.unwrap_or("a body without Content-Type")
+                ),
+            ))
+        }
+    };
+    let evaluator = |cancel: CancellationToken, prefixes: &[(String, String)]| {
+        let mut e = SparqlEvaluator::new().with_cancellation_token(cancel);
+        for (p, iri) in prefixes {
+            e = e.with_prefix(p, iri).map_err(|e| SparqlError::Evaluation(e.to_string()))?;
+        }
+        Ok::<_, SparqlError>(e)
+    };
+    // Parsed here for a 400 with the parser's position, again on the blocking pool with the
+    // token that can cancel it.
+    let _ = evaluator(CancellationToken::new(), &state.dataset.prefixes)?
+        .parse_update(&text)
+        .map_err(|e| HttpError(StatusCode::BAD_REQUEST, e.to_string()))?;
+    with_timeout(&state, move |s, cancel| {
+        let update = evaluator(cancel, &s.dataset.prefixes)?
+            .parse_update(&text)
+            .map_err(|e| SparqlError::Syntax(e.to_string()))?;
+        update.on_store(&s.dataset.store).execute().map_err(|e| match e {
+            oxigraph::sparql::UpdateEvaluationError::Unexpected(inner)
+                if matches!(inner.downcast_ref(), Some(oxigraph::sparql::QueryEvaluationError::Cancelled)) =>
+            {
+                SparqlError::Cancelled
+            }
+            e => SparqlError::Evaluation(e.to_string()),
+        })
+    })
+    .await?;
+    Ok(StatusCode::NO_CONTENT.into_response())
+}
+
+/// Graph Store Protocol, reading: `?default`, `?graph=IRI`, or the whole dataset.
+async fn store_get(State(state): State<Arc<AppState>>, uri: Uri, headers: HeaderMap) -> Handled {
+    let p = params(uri.query().unwrap_or("").as_bytes());
+    let default = p.iter().any(|(k, _)| k == "default");
+    let graph = one(&p, "graph")?.map(str::to_string);
+    if default && graph.is_some() {
+        return Err(HttpError(StatusCode::BAD_REQUEST, "give either `default` or `graph=IRI`, not both".into()));
+    }
+    let whole = !default && graph.is_none();
+    let name = match &graph {
+        Some(g) => {
+            Some(NamedNode::new(g).map_err(|e| HttpError(StatusCode::BAD_REQUEST, format!("graph <{g}>: {e}")))?)
+        }
+        None => None,
+    };
+    if let Some(n) = &name {
+        let exists = state
+            .dataset
+            .store
+            .contains_named_graph(n)
+            .map_err(|e| HttpError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
+        if !exists {
+            return Err(HttpError(StatusCode::NOT_FOUND, format!("no graph <{}> in the store", n.as_str())));
+        }
+    }
+    let format = accepted(&headers)
+        .iter()
+        .find_map(|r| {
+            if r == "*/*" || r == "application/*" || r == "text/*" {
+                return Some(if whole { RdfFormat::TriG } else { RdfFormat::Turtle });
+            }
+            RdfFormat::from_media_type(r).filter(|f| f.supports_datasets() == whole)
+        })
+        .ok_or_else(|| {
+            let offered = if whole {
+                "application/trig, application/n-quads"
+            } else {
+                "text/turtle, application/n-triples, application/rdf+xml"
+            };
+            HttpError(
+                StatusCode::NOT_ACCEPTABLE,
+                format!("none of the accepted media types can be served; offered: {offered}"),
+            )
+        })?;
+    let body = with_timeout(&state, move |s, _| {
+        let store = &s.dataset.store;
+        let mut ser = oxigraph::io::RdfSerializer::from_format(format);
+        for (p, iri) in &s.dataset.prefixes {
+            ser = ser.with_prefix(p, iri).map_err(|e| SparqlError::Evaluation(e.to_string()))?;
+        }
+        let io = |e: std::io::Error| SparqlError::Evaluation(e.to_string());
+        let mut w = ser.for_writer(Vec::new());
+        let graph_name = match &name {
+            Some(n) => Some(GraphNameRef::NamedNode(n.as_ref())),
+            None if default => Some(GraphNameRef::DefaultGraph),
+            None => None,
+        };
+        for q in store.quads_for_pattern(None, None, None, graph_name) {
+            let q = q.map_err(|e| SparqlError::Evaluation(e.to_string()))?;
+            if whole {
+                w.serialize_quad(&q).map_err(io)?;
+            } else {
+                w.serialize_triple(q.as_ref()).map_err(io)?;
+            }
+        }
+        w.finish().map_err(io)
+    })
+    .await?;
+    Ok(([(header::CONTENT_TYPE, format.media_type())], body).into_response())
+}
+
+async fn health(State(state): State<Arc<AppState>>) -> Response {
+    let body = serde_json::json!({ "status": "ok", "quads": state.dataset.quads, "source": state.dataset.source });
+    ([(header::CONTENT_TYPE, "application/json")], body.to_string() + "\n").into_response()
+}
+
+async fn page(State(state): State<Arc<AppState>>) -> Response {
+    ([(header::CONTENT_TYPE, "text/html; charset=utf-8")], state.page.clone()).into_response()
+}
+
+async fn picture(State(state): State<Arc<AppState>>) -> Handled {
+    match &state.picture {
+        Some(svg) => Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg.clone()).into_response()),
+        None => Err(HttpError(StatusCode::NOT_FOUND, "this dataset did not come from a `semmap run` folder".into())),
+    }
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// The legend of a `semmap run` folder: each label's colour, name, faces and area.
+fn legend_html(dir: &std::path::Path) -> String {
+    let read =
+        |f: &str| -> Option<serde_json::Value> { serde_json::from_slice(&std::fs::read(dir.join(f)).ok()?).ok() };
+    let (Some(labels), Some(summary)) = (read("labels.json"), read("summary.json")) else { return String::new() };
+    let mut rows: Vec<(u64, String)> = labels
+        .as_object()
+        .into_iter()
+        .flatten()
+        .filter_map(|(k, v)| {
+            let n: u64 = k.parse().ok()?;
+            let name = v["name"].as_str()?;
+            let colour = v["colour"].as_str()?;
+            let counts = &summary["labels"][name];
+            Some((
+                n,
+                format!(
+                    "<li><span class=\"swatch\" style=\"background:{}\"></span>{} — {} faces, {:.0} m²</li>",
+                    escape(colour),
+                    escape(name),
+                    counts["faces"].as_u64().unwrap_or(0),
+                    counts["area_m2"].as_f64().unwrap_or(0.0)
+                ),
+            ))
+        })
+        .collect();
+    rows.sort();
+    format!("<ul class=\"legend\">{}</ul>", rows.into_iter().map(|(_, r)| r).collect::<String>())
+}
+
+const DEFAULT_QUERY: &str = "PREFIX sm: <https://w3id.org/semmap#>
+# Faces and area per label
+SELECT ?label (COUNT(?face) AS ?faces) (ROUND(SUM(?area)) AS ?area_m2)
+WHERE { ?face sm:hasLabel ?l ; sm:area ?area . ?l <http://www.w3.org/2000/01/rdf-schema#label> ?label }
+GROUP BY ?label ORDER BY DESC(?area_m2)";
+
+fn page_html(dataset: &Dataset, picture: bool, legend: &str, updates: bool) -> String {
+    let img = if picture { "<img src=\"semantic-map.svg\" alt=\"the semantic map\">" } else { "" };
+    format!(
+        r##"<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>semmap — {source}</title>
+<style>
+body {{ font: 14px system-ui, sans-serif; margin: 1.5em; color: #222 }}
+main {{ display: flex; gap: 2em; flex-wrap: wrap }}
+img {{ max-width: 60vw; max-height: 80vh; border: 1px solid #ccc }}
+.legend {{ list-style: none; padding: 0 }} .swatch {{ display: inline-block; width: 1em; height: 1em; margin-right: .5em; vertical-align: middle }}
+textarea {{ width: 38em; height: 12em; font: 13px monospace }}
+table {{ border-collapse: collapse; margin-top: 1em }} td, th {{ border: 1px solid #ccc; padding: 2px 6px; font: 12px monospace }}
+#status.error {{ color: #b00 }}
+</style></head>
+<body>
+<h1>semmap</h1>
+<p>{quads} quads from <code>{source}</code>. SPARQL 1.1 endpoint: <code>/query</code>{update}, graphs at <code>/store</code>. The default graph is the union of all graphs.</p>
+<main>
+<section>{img}{legend}</section>
+<section>
+<form id="form"><textarea id="query" name="query" spellcheck="false">{query}</textarea><br>
+<button type="submit" id="run">Run query</button> <span id="status"></span></form>
+<div id="results"></div>
+</section>
+</main>
+<script>
+const form = document.getElementById('form'), box = document.getElementById('query');
+const status = document.getElementById('status'), out = document.getElementById('results');
+function cell(b) {{ return b === undefined ? '' : b.value; }}
+async function run() {{
+  status.textContent = 'running…'; status.className = ''; out.innerHTML = '';
+  const t = performance.now();
+  try {{
+    const r = await fetch('query', {{ method: 'POST', body: box.value,
+      headers: {{ 'Content-Type': 'application/sparql-query', 'Accept': 'application/sparql-results+json, text/turtle;q=0.9' }} }});
+    const text = await r.text();
+    if (!r.ok) {{ throw new Error(r.status + ': ' + text); }}
+    if ((r.headers.get('Content-Type') || '').includes('json')) {{
+      const j = JSON.parse(text);
+      const table = document.createElement('table');
+      if ('boolean' in j) {{ table.insertRow().insertCell().textContent = String(j.boolean); }}
+      else {{
+        const head = table.createTHead().insertRow();
+        for (const v of j.head.vars) {{ const th = document.createElement('th'); th.textContent = v; head.appendChild(th); }}
+        const body = table.createTBody();
+        for (const b of j.results.bindings) {{ const row = body.insertRow(); for (const v of j.head.vars) row.insertCell().textContent = cell(b[v]); }}
+        status.textContent = j.results.bindings.length + ' rows';
+      }}
+      out.appendChild(table);
+    }} else {{ const pre = document.createElement('pre'); pre.textContent = text; out.appendChild(pre); status.textContent = ''; }}
+    status.textContent += ' (' + Math.round(performance.now() - t) + ' ms)';
+    status.id = 'status'; out.dataset.done = 'yes';
+  }} catch (e) {{ status.textContent = e.message; status.className = 'error'; out.dataset.done = 'error'; }}
+}}
+form.addEventListener('submit', e => {{ e.preventDefault(); history.replaceState(null, '', '?query=' + encodeURIComponent(box.value)); run(); }});
+const given = new URLSearchParams(location.search).get('query');
+if (given !== null) {{ box.value = given; run(); }}
+</script>
+</body></html>
+"##,
+        source = escape(&dataset.source.display().to_string()),
+        quads = dataset.quads,
+        update = if updates { ", <code>/update</code> (bearer token)" } else { "" },
+        query = escape(DEFAULT_QUERY),
+    )
+}

@@ -1,0 +1,480 @@
+//! SPARQL over a semantic map, shared by `semmap query` and `semmap serve`: loading a
+//! `semmap run` output (or any TriG, Turtle, N-Triples or N-Quads file) into an in-memory
+//! oxigraph store, and evaluating one query with the dataset rules of the SPARQL 1.1
+//! Protocol, a row limit and cancellation.
+//!
+//! Facts are in the default graph and each rule's conclusions in its own named graph, so a
+//! query without `FROM` (and without `default-graph-uri`) sees the union of all graphs as its
+//! default graph: `?f sm:hasLabel ?l` finds the inferred labels without naming the rule's graph.
+
+use crate::facts::format_for;
+use oxigraph::io::{RdfFormat, RdfParser, RdfSerializer};
+use oxigraph::model::{GraphName, Literal, NamedNode, NamedOrBlankNode, NamedOrBlankNodeRef, Quad, Term, TermRef};
+use oxigraph::sparql::results::{QueryResultsFormat, QueryResultsSerializer};
+use oxigraph::sparql::{CancellationToken, QueryEvaluationError, QueryResults, SparqlEvaluator};
+use oxigraph::store::Store;
+use std::collections::{HashMap, VecDeque};
+use std::path::{Path, PathBuf};
+
+/// What can go wrong between a file or a query and its answer.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SparqlError {
+    /// The dataset file cannot be read or parsed (the message names the position).
+    #[error("{}: {message}", path.display())]
+    Load { path: PathBuf, message: String },
+    /// The query does not parse, or a graph IRI of the request is not an IRI.
+    #[error("{0}")]
+    Syntax(String),
+    /// The query's form has no serialisation in the requested format (a CSV CONSTRUCT).
+    #[error("{0}")]
+    Format(String),
+    /// The evaluation was cancelled (its time ran out).
+    #[error("the query was cancelled: it ran out of time")]
+    Cancelled,
+    /// Any other evaluation or serialisation error.
+    #[error("{0}")]
+    Evaluation(String),
+}
+
+/// A loaded dataset and the prefixes its file declared (queries may use them undeclared).
+pub struct Dataset {
+    pub store: Store,
+    pub prefixes: Vec<(String, String)>,
+    /// The file the quads came from.
+    pub source: PathBuf,
+    pub quads: usize,
+}
+
+/// The RDF file of `path`: a `semmap run` folder means its `semantic-map.trig`.
+pub fn dataset_file(path: &Path) -> PathBuf {
+    if path.is_dir() {
+        path.join("semantic-map.trig")
+    } else {
+        path.to_path_buf()
+    }
+}
+
+/// Loads a dataset file (by its extension) or a `semmap run` folder into a new store.
+pub fn load(path: &Path) -> Result<Dataset, SparqlError> {
+    let source = dataset_file(path);
+    let fail = |message: String| SparqlError::Load { path: source.clone(), message };
+    let format = format_for(&source).ok_or_else(|| fail("the extension must be .trig, .ttl, .nt or .nq".into()))?;
+    let bytes = std::fs::read(&source).map_err(|e| fail(e.to_string()))?;
+    let store = Store::new().map_err(|e| fail(e.to_string()))?;
+    let mut parser = RdfParser::from_format(format).for_slice(&bytes);
+    let mut chunk: Vec<Quad> = Vec::with_capacity(1 << 16);
+    let mut quads = 0;
+    loop {
+        let next = parser.next();
+        let done = next.is_none();
+        if let Some(q) = next {
+            chunk.push(q.map_err(|e| fail(e.to_string()))?);
+        }
+        if done || chunk.len() == chunk.capacity() {
+            quads += chunk.len();
+            store.extend(chunk.drain(..)).map_err(|e| fail(e.to_string()))?;
+        }
+        if done {
+            break;
+        }
+    }
+    let prefixes = parser.prefixes().map(|(p, iri)| (p.to_string(), iri.to_string())).collect();
+    Ok(Dataset { store, prefixes, source, quads })
+}
+
+/// The three kinds of answer a query form gives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Form {
+    /// SELECT.
+    Solutions,
+    /// ASK.
+    Boolean,
+    /// CONSTRUCT and DESCRIBE.
+    Graph,
+}
+
+/// A parsed query.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    query: spargebra::Query,
+    pub form: Form,
+}
+
+/// Parses a query; `prefixes` are declared for it (the dataset file's own).
+pub fn parse(text: &str, prefixes: &[(String, String)]) -> Result<Prepared, SparqlError> {
+    let mut parser = spargebra::SparqlParser::new();
+    for (p, iri) in prefixes {
+        parser = parser.with_prefix(p, iri).map_err(|e| SparqlError::Syntax(e.to_string()))?;
+    }
+    let query = parser.parse_query(text).map_err(|e| SparqlError::Syntax(syntax_message(&e.to_string(), prefixes)))?;
+    let form = match query {
+        spargebra::Query::Select { .. } => Form::Solutions,
+        spargebra::Query::Ask { .. } => Form::Boolean,
+        spargebra::Query::Construct { .. } | spargebra::Query::Describe { .. } => Form::Graph,
+    };
+    Ok(Prepared { query, form })
+}
+
+/// The parser's message, shortened where it lists every character it expected.
+fn syntax_message(message: &str, prefixes: &[(String, String)]) -> String {
+    if !message.contains("Prefix not found") {
+        return message.to_string();
+    }
+    let at = message.split(": expected").next().unwrap_or(message);
+    let known: Vec<String> = prefixes.iter().map(|(p, _)| format!("{p}:")).collect();
+    format!("{at}: undeclared prefix; declare it with PREFIX (the data declares {})", known.join(" "))
+}
+
+/// The RDF dataset of a request (SPARQL 1.1 Protocol `default-graph-uri`, `named-graph-uri`):
+/// when given, they replace the query's own `FROM` and `FROM NAMED`.
+#[derive(Debug, Clone, Default)]
+pub struct GraphSelection {
+    pub default_graphs: Vec<String>,
+    pub named_graphs: Vec<String>,
+}
+
+/// How to write an answer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Output {
+    /// SPARQL results formats (JSON, XML, CSV, TSV) for SELECT and ASK.
+    Results(QueryResultsFormat),
+    /// RDF formats for CONSTRUCT and DESCRIBE.
+    Graph(RdfFormat),
+    /// An aligned text table with the dataset's prefixes (SELECT), `true`/`false` (ASK), or
+    /// Turtle (CONSTRUCT, DESCRIBE): for people at a terminal.
+    Table,
+}
+
+/// A serialised answer.
+#[derive(Debug)]
+pub struct Answer {
+    pub body: Vec<u8>,
+    /// Solutions or triples written.
+    pub rows: usize,
+    /// More than the row limit would have been written.
+    pub truncated: bool,
+}
+
+/// Limits on one evaluation.
+#[derive(Clone)]
+pub struct Limits {
+    /// At most this many solutions or triples are written; the answer says when it stopped.
+    pub max_rows: usize,
+    /// Cancelled from another thread when the query's time runs out.
+    pub cancel: CancellationToken,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self { max_rows: usize::MAX, cancel: CancellationToken::new() }
+    }
+}
+
+fn named(iri: &str) -> Result<NamedNode, SparqlError> {
+    NamedNode::new(iri).map_err(|e| SparqlError::Syntax(format!("graph IRI <{iri}>: {e}")))
+}
+
+fn eval_error(e: QueryEvaluationError) -> SparqlError {
+    match e {
+        QueryEvaluationError::Cancelled => SparqlError::Cancelled,
+        e => SparqlError::Evaluation(e.to_string()),
+    }
+}
+
+/// Evaluates `q` on `store` and writes its answer in `output`.
+pub fn evaluate(
+    store: &Store,
+    q: &Prepared,
+    graphs: &GraphSelection,
+    output: Output,
+    prefixes: &[(String, String)],
+    limits: &Limits,
+) -> Result<Answer, SparqlError> {
+    match (q.form, output) {
+        (Form::Graph, Output::Results(f)) => {
+            return Err(SparqlError::Format(format!("a CONSTRUCT or DESCRIBE query gives RDF, not {}", f.media_type())))
+        }
+        (Form::Solutions | Form::Boolean, Output::Graph(f)) => {
+            return Err(SparqlError::Format(format!("a SELECT or ASK query gives results, not {}", f.media_type())))
+        }
+        _ => {}
+    }
+    let routes = store.clone();
+    let mut prepared = SparqlEvaluator::new()
+        .with_cancellation_token(limits.cancel.clone())
+        .with_custom_function(crate::facts::sm("route"), move |args| match args {
+            [Term::NamedNode(from), Term::NamedNode(to)] => route(&routes, from, to).map(|r| Literal::from(r).into()),
+            _ => None,
+        })
+        .for_query(q.query.clone());
+    let dataset = prepared.dataset_mut();
+    if !graphs.default_graphs.is_empty() || !graphs.named_graphs.is_empty() {
+        let defaults = graphs.default_graphs.iter().map(|g| named(g).map(GraphName::from)).collect::<Result<_, _>>()?;
+        dataset.set_default_graph(defaults);
+        let names =
+            graphs.named_graphs.iter().map(|g| named(g).map(NamedOrBlankNode::from)).collect::<Result<_, _>>()?;
+        dataset.set_available_named_graphs(names);
+    } else if dataset.is_default_dataset() {
+        dataset.set_default_graph_as_union();
+    }
+    let results = prepared.on_store(store).execute().map_err(eval_error)?;
+    let io = |e: std::io::Error| SparqlError::Evaluation(e.to_string());
+    let mut body = Vec::new();
+    let (mut rows, mut truncated) = (0, false);
+    match (results, output) {
+        (QueryResults::Boolean(b), Output::Results(f)) => {
+            body = QueryResultsSerializer::from_format(f).serialize_boolean_to_writer(body, b).map_err(io)?;
+            rows = 1;
+        }
+        (QueryResults::Boolean(b), _) => {
+            body = format!("{b}\n").into_bytes();
+            rows = 1;
+        }
+        (QueryResults::Solutions(solutions), Output::Results(f)) => {
+            let vars = solutions.variables().to_vec();
+            let mut w = QueryResultsSerializer::from_format(f).serialize_solutions_to_writer(body, vars).map_err(io)?;
+            for s in solutions {
+                let s = s.map_err(eval_error)?;
+                if rows == limits.max_rows {
+                    truncated = true;
+                    break;
+                }
+                w.serialize(&s).map_err(io)?;
+                rows += 1;
+            }
+            body = w.finish().map_err(io)?;
+        }
+        (QueryResults::Solutions(solutions), _) => {
+            let vars: Vec<String> = solutions.variables().iter().map(|v| v.as_str().to_string()).collect();
+            let mut table = Vec::new();
+            for s in solutions {
+                let s = s.map_err(eval_error)?;
+                if rows == limits.max_rows {
+                    truncated = true;
+                    break;
+                }
+                table.push(
+                    vars.iter().map(|v| s.get(v.as_str()).map_or(String::new(), |t| compact(t, prefixes))).collect(),
+                );
+                rows += 1;
+            }
+            body = text_table(&vars, &table).into_bytes();
+        }
+        (QueryResults::Graph(triples), out) => {
+            let format = match out {
+                Output::Graph(f) => f,
+                _ => RdfFormat::Turtle,
+            };
+            let mut ser = RdfSerializer::from_format(format);
+            for (p, iri) in prefixes {
+                ser = ser.with_prefix(p, iri).map_err(|e| SparqlError::Evaluation(e.to_string()))?;
+            }
+            let mut w = ser.for_writer(body);
+            for t in triples {
+                let t = t.map_err(eval_error)?;
+                if rows == limits.max_rows {
+                    truncated = true;
+                    break;
+                }
+                w.serialize_triple(&t).map_err(io)?;
+                rows += 1;
+            }
+            body = w.finish().map_err(io)?;
+        }
+    }
+    Ok(Answer { body, rows, truncated })
+}
+
+/// `sm:route(from, to)`: the shortest drivable route between two faces as their IRIs, space
+/// separated, in order; "" when there is none. Faces are drivable when their label has the
+/// functionality labelled "drivable" and links passable when their connectivity is labelled
+/// "connected", as the rules inferred them (any graph). Breadth-first over the dual graph,
+/// neighbours in IRI order, so ties resolve the same way every time; O(faces + links) lookups.
+fn route(store: &Store, from: &NamedNode, to: &NamedNode) -> Option<String> {
+    let sm = crate::facts::sm;
+    let label = oxigraph::model::vocab::rdfs::LABEL;
+    let objects = |s: NamedOrBlankNodeRef<'_>, p: &NamedNode| -> Vec<Term> {
+        store
+            .quads_for_pattern(Some(s), Some(p.as_ref()), None, None)
+            .filter_map(Result::ok)
+            .map(|q| q.object)
+            .collect()
+    };
+    let labelled = |t: &Term, name: &str| match t {
+        Term::NamedNode(n) => objects(n.as_ref().into(), &label.into_owned())
+            .iter()
+            .any(|l| matches!(l.as_ref(), TermRef::Literal(l) if l.value() == name)),
+        _ => false,
+    };
+    let (has_label, functionality, dual_node, dual_face, links_node, connectivity) = (
+        sm("hasLabel"),
+        sm("hasFunctionality"),
+        sm("dualNode"),
+        sm("dualFace"),
+        sm("linksNode"),
+        sm("hasConnectivity"),
+    );
+    let mut drivable_labels: HashMap<Term, bool> = HashMap::new();
+    let mut drivable = |f: &NamedNode| {
+        objects(f.as_ref().into(), &has_label).into_iter().any(|l| {
+            *drivable_labels.entry(l.clone()).or_insert_with(|| match &l {
+                Term::NamedNode(n) => {
+                    objects(n.as_ref().into(), &functionality).iter().any(|x| labelled(x, "drivable"))
+                }
+                _ => false,
+            })
+        })
+    };
+    let neighbours = |f: &NamedNode| -> Vec<NamedNode> {
+        let mut out = Vec::new();
+        for node in objects(f.as_ref().into(), &dual_node) {
+            let Term::NamedNode(node) = node else { continue };
+            for link in store.quads_for_pattern(None, Some(links_node.as_ref()), Some(node.as_ref().into()), None) {
+                let Ok(link) = link else { continue };
+                if !objects(link.subject.as_ref(), &connectivity).iter().any(|v| labelled(v, "connected")) {
+                    continue;
+                }
+                for other in objects(link.subject.as_ref(), &links_node) {
+                    let Term::NamedNode(other) = other else { continue };
+                    if other != node {
+                        out.extend(objects(other.as_ref().into(), &dual_face).into_iter().filter_map(|t| match t {
+                            Term::NamedNode(n) => Some(n),
+                            _ => None,
+                        }));
+                    }
+                }
+            }
+        }
+        out.sort_by(|a, b| a.as_str().cmp(b.as_str()));
+        out.dedup();
+        out
+    };
+    if !drivable(from) || !drivable(to) {
+        return Some(String::new());
+    }
+    let mut previous: HashMap<NamedNode, Option<NamedNode>> = HashMap::from([(from.clone(), None)]);
+    let mut queue = VecDeque::from([from.clone()]);
+    while let Some(f) = queue.pop_front() {
+        if &f == to {
+            let mut path = vec![f.as_str().to_string()];
+            let mut at = &f;
+            while let Some(Some(p)) = previous.get(at) {
+                path.push(p.as_str().to_string());
+                at = p;
+            }
+            path.reverse();
+            return Some(path.join(" "));
+        }
+        for n in neighbours(&f) {
+            if !previous.contains_key(&n) && drivable(&n) {
+                previous.insert(n.clone(), Some(f.clone()));
+                queue.push_back(n);
+            }
+        }
+    }
+    Some(String::new())
+}
+
+/// A term as a person reads it: `face:17` where a prefix fits, a literal's value alone when it
+/// is a plain string, number or boolean.
+pub fn compact(t: &Term, prefixes: &[(String, String)]) -> String {
+    match t {
+        Term::NamedNode(n) => {
+            let best = prefixes
+                .iter()
+                .filter(|(_, iri)| n.as_str().starts_with(iri.as_str()))
+                .max_by_key(|(_, iri)| iri.len());
+            match best {
+                Some((p, iri)) => format!("{p}:{}", &n.as_str()[iri.len()..]),
+                None => format!("<{}>", n.as_str()),
+            }
+        }
+        Term::Literal(l) if l.language().is_none() => l.value().to_string(),
+        t => t.to_string(),
+    }
+}
+
+fn text_table(vars: &[String], rows: &[Vec<String>]) -> String {
+    let widths: Vec<usize> = (0..vars.len())
+        .map(|i| rows.iter().map(|r| r[i].chars().count()).chain([vars[i].len() + 1]).max().unwrap_or(0))
+        .collect();
+    let line = |cells: Vec<&str>| {
+        let padded: Vec<String> = cells.iter().zip(&widths).map(|(c, &w)| format!("{c:<w$}")).collect();
+        padded.join("  ").trim_end().to_string() + "\n"
+    };
+    let head: Vec<String> = vars.iter().map(|v| format!("?{v}")).collect();
+    let mut out = line(head.iter().map(String::as_str).collect());
+    out += &line(widths.iter().map(|&w| "-".repeat(w)).collect::<Vec<_>>().iter().map(String::as_str).collect());
+    for r in rows {
+        out += &line(r.iter().map(String::as_str).collect());
+    }
+    out + &format!("({} row{})\n", rows.len(), if rows.len() == 1 { "" } else { "s" })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use oxigraph::model::QuadRef;
+
+    fn store() -> Store {
+        let s = Store::new().unwrap();
+        let ex = |l: &str| NamedNode::new(format!("http://ex.org/{l}")).unwrap();
+        s.insert(QuadRef::new(&ex("a"), &ex("p"), &Literal::from(1), GraphName::DefaultGraph.as_ref())).unwrap();
+        s.insert(QuadRef::new(&ex("b"), &ex("p"), &Literal::from(2), &ex("g"))).unwrap();
+        s
+    }
+
+    fn answer(q: &str, graphs: &GraphSelection, out: Output) -> String {
+        let p = parse(q, &[("ex".into(), "http://ex.org/".into())]).unwrap();
+        let a =
+            evaluate(&store(), &p, graphs, out, &[("ex".into(), "http://ex.org/".into())], &Limits::default()).unwrap();
+        String::from_utf8(a.body).unwrap()
+    }
+
+    #[test]
+    fn the_default_graph_is_the_union_unless_the_request_names_graphs() {
+        let csv = Output::Results(QueryResultsFormat::Csv);
+        let q = "SELECT ?s WHERE { ?s ex:p ?o } ORDER BY ?s";
+        assert_eq!(answer(q, &GraphSelection::default(), csv), "s\r\nhttp://ex.org/a\r\nhttp://ex.org/b\r\n");
+        let only_g = GraphSelection { default_graphs: vec!["http://ex.org/g".into()], named_graphs: vec![] };
+        assert_eq!(answer(q, &only_g, csv), "s\r\nhttp://ex.org/b\r\n");
+        let from = "SELECT ?s FROM <http://ex.org/g> WHERE { ?s ex:p ?o }";
+        assert_eq!(answer(from, &GraphSelection::default(), csv), "s\r\nhttp://ex.org/b\r\n");
+    }
+
+    #[test]
+    fn tables_use_prefixes_and_rows_are_limited() {
+        let t = answer("SELECT ?s ?o WHERE { ?s ex:p ?o } ORDER BY ?o", &GraphSelection::default(), Output::Table);
+        assert_eq!(t, "?s    ?o\n----  --\nex:a  1\nex:b  2\n(2 rows)\n");
+        let p = parse("SELECT * WHERE { ?s ?p ?o }", &[]).unwrap();
+        let limits = Limits { max_rows: 1, ..Limits::default() };
+        let a = evaluate(&store(), &p, &GraphSelection::default(), Output::Table, &[], &limits).unwrap();
+        assert!(a.truncated && a.rows == 1);
+    }
+
+    #[test]
+    fn forms_and_formats_must_agree() {
+        let p = parse("CONSTRUCT { ?s ?p ?o } WHERE { ?s ?p ?o }", &[]).unwrap();
+        let e = evaluate(
+            &store(),
+            &p,
+            &GraphSelection::default(),
+            Output::Results(QueryResultsFormat::Csv),
+            &[],
+            &Limits::default(),
+        );
+        assert!(matches!(e, Err(SparqlError::Format(_))));
+        let err = parse("SELECT ?s WHERE { ?s ?p }", &[]).unwrap_err().to_string();
+        assert!(err.contains("1:"), "{err}");
+    }
+
+    #[test]
+    fn a_cancelled_query_says_so() {
+        let p = parse("SELECT * WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i }", &[]).unwrap();
+        let limits = Limits::default();
+        limits.cancel.cancel();
+        let e = evaluate(&store(), &p, &GraphSelection::default(), Output::Table, &[], &limits);
+        assert!(matches!(e, Err(SparqlError::Cancelled)), "{e:?}");
+    }
+}

@@ -1,0 +1,401 @@
+//! Regression suites on inferred triples (`semmap test SUITE.toml`): each case names a map (a
+//! map YAML, a synthetic map, or a file of facts), a rule file and what must follow from them:
+//! triples that must and must not be inferred, ASK queries that must hold, SELECT queries with
+//! their rows, face counts per label, and a golden TriG of every inferred triple compared as
+//! graphs (blank nodes matched by canonicalisation). Paths are relative to the suite file.
+//!
+//! ```toml
+//! [[case]]
+//! name = "a small warehouse"
+//! synth = { kind = "warehouse", seed = 3, width = 30, length = 24 }
+//! rules = "../../rules/warehouse.rules"
+//! must = "face:17 sm:hasLabel rules:junction ."
+//! must_not = "face:17 sm:hasLabel rules:pallet_cell ."
+//! ask = ["ASK { ?f sm:hasLabel rules:corridor }"]
+//! counts = { junction = 6 }
+//! golden = "golden/small-warehouse.trig"
+//! [[case.select]]
+//! query = "SELECT ?t WHERE { face:17 sm:templateMatch ?t }"
+//! rows = [["X"]]
+//! ```
+
+use crate::facts::default_base;
+use crate::rules::Program;
+use crate::sparql::{self, GraphSelection, Limits, Output};
+use oxigraph::io::{RdfFormat, RdfParser};
+use oxigraph::model::dataset::CanonicalizationAlgorithm;
+use oxigraph::model::{Dataset, GraphName, NamedNode, Quad, Term, Triple};
+use oxigraph::store::Store;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A suite file that cannot be used.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SuiteError {
+    #[error("{}: {message}", path.display())]
+    File { path: PathBuf, message: String },
+    #[error("{}: case {case:?}: {message}", path.display())]
+    Case { path: PathBuf, case: String, message: String },
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SuiteFile {
+    /// Extra prefixes for the snippets and queries of every case.
+    #[serde(default)]
+    prefixes: BTreeMap<String, String>,
+    case: Vec<Case>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Case {
+    name: String,
+    /// A map YAML (or an image with `resolution`).
+    map: Option<PathBuf>,
+    /// A synthetic map made for the case.
+    synth: Option<SynthSpec>,
+    /// TriG, Turtle, N-Triples or N-Quads of facts (`semmap facts`): the rules run on them.
+    facts: Option<PathBuf>,
+    rules: PathBuf,
+    /// A parameter file (`semmap params`).
+    params: Option<PathBuf>,
+    #[serde(default)]
+    must: String,
+    #[serde(default)]
+    must_not: String,
+    #[serde(default)]
+    ask: Vec<String>,
+    #[serde(default)]
+    select: Vec<Select>,
+    #[serde(default)]
+    counts: BTreeMap<String, usize>,
+    golden: Option<PathBuf>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Select {
+    query: String,
+    /// Expected rows, each value as `semmap query --format table` prints it; compared in order.
+    rows: Vec<Vec<String>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SynthSpec {
+    kind: String,
+    #[serde(default = "one")]
+    seed: u64,
+    width: Option<f64>,
+    length: Option<f64>,
+    #[serde(default)]
+    rotation: f64,
+    second_hall: Option<f64>,
+    scanner: Option<crate::synth::ScannerHeight>,
+}
+
+fn one() -> u64 {
+    1
+}
+
+/// The outcome of one case: what failed, or nothing.
+#[derive(Debug)]
+pub struct CaseReport {
+    pub name: String,
+    pub failures: Vec<String>,
+    pub seconds: f64,
+    /// The golden file was rewritten (`--bless`).
+    pub blessed: bool,
+}
+
+/// Runs every case of a suite file in order, calling `progress` after each; with `bless`,
+/// golden files are written instead of compared.
+pub fn run_suite(
+    path: &Path,
+    bless: bool,
+    progress: &mut dyn FnMut(&CaseReport),
+) -> Result<Vec<CaseReport>, SuiteError> {
+    let file_error = |message: String| SuiteError::File { path: path.to_path_buf(), message };
+    let text = std::fs::read_to_string(path).map_err(|e| file_error(e.to_string()))?;
+    let suite: SuiteFile = toml::from_str(&text).map_err(|e| file_error(toml_message(&text, &e)))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut reports = Vec::new();
+    for case in &suite.case {
+        let t = Instant::now();
+        let case_error =
+            |message: String| SuiteError::Case { path: path.to_path_buf(), case: case.name.clone(), message };
+        let (failures, blessed) = run_case(case, dir, &suite.prefixes, bless).map_err(case_error)?;
+        let report = CaseReport { name: case.name.clone(), failures, seconds: t.elapsed().as_secs_f64(), blessed };
+        progress(&report);
+        reports.push(report);
+    }
+    Ok(reports)
+}
+
+/// A TOML error as `line:column: message`.
+fn toml_message(text: &str, e: &toml::de::Error) -> String {
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            format!("{line}:{col}: {}", e.message())
+        }
+        None => e.message().to_string(),
+    }
+}
+
+/// The store a case's map gives after its rules, and the prefixes for its snippets.
+fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(String, String)>), String> {
+    let params = match &case.params {
+        Some(p) => crate::Params::from_toml_file(&dir.join(p)).map_err(|e| e.to_string())?,
+        None => crate::Params::default(),
+    };
+    if let Some(facts) = &case.facts {
+        let data = sparql::load(&dir.join(facts)).map_err(|e| e.to_string())?;
+        crate::rules::run(program, &data.store).map_err(|e| e.to_string())?;
+        return Ok((data.store, data.prefixes));
+    }
+    let (grid, base) = match (&case.map, &case.synth) {
+        (Some(m), _) => {
+            let m = dir.join(m);
+            (crate::load_map(&m, None).map_err(|e| e.to_string())?, default_base(&m))
+        }
+        (_, Some(s)) => {
+            let map = synthesise(s)?;
+            (map.grid, format!("{}{}-{}/", crate::facts::MAP_NAMESPACE, s.kind, s.seed))
+        }
+        _ => unreachable!("one source is given"),
+    };
+    let sm = crate::semantic_map(&grid, &params, program, &base).map_err(|e| e.to_string())?;
+    Ok((sm.store, crate::facts::prefixes(&base)))
+}
+
+fn synthesise(s: &SynthSpec) -> Result<crate::synth::SynthMap, String> {
+    use crate::synth::{office, warehouse, OfficeParams, WarehouseParams};
+    for v in [s.width, s.length].into_iter().flatten() {
+        if !(v > 2.0 && v <= 400.0) {
+            return Err("synth: width and length must be between 2 and 400 metres".into());
+        }
+    }
+    match s.kind.as_str() {
+        "warehouse" => {
+            let d = WarehouseParams::default();
+            let p = WarehouseParams {
+                width_m: s.width.unwrap_or(d.width_m),
+                length_m: s.length.unwrap_or(d.length_m),
+                rotation_deg: s.rotation,
+                second_hall_deg: s.second_hall,
+                scanner: s.scanner.unwrap_or(d.scanner),
+                ..d
+            };
+            Ok(warehouse(&p, s.seed))
+        }
+        "office" => {
+            let d = OfficeParams::default();
+            let p = OfficeParams {
+                width_m: s.width.unwrap_or(d.width_m),
+                length_m: s.length.unwrap_or(d.length_m),
+                rotation_deg: s.rotation,
+                ..d
+            };
+            Ok(office(&p, s.seed))
+        }
+        k => Err(format!("synth: unknown kind {k:?} (warehouse or office)")),
+    }
+}
+
+fn run_case(
+    case: &Case,
+    dir: &Path,
+    extra: &BTreeMap<String, String>,
+    bless: bool,
+) -> Result<(Vec<String>, bool), String> {
+    let sources = [case.map.is_some(), case.synth.is_some(), case.facts.is_some()];
+    if sources.iter().filter(|&&s| s).count() != 1 {
+        return Err("give exactly one of `map`, `synth` and `facts`".into());
+    }
+    let program = crate::rules::load(&dir.join(&case.rules)).map_err(|d| d.to_string())?;
+    let (store, mut prefixes) = infer(case, dir, &program)?;
+    prefixes.push(("rules".into(), program.namespace.clone()));
+    // facts files may declare fewer prefixes than semmap writes
+    for (p, iri) in crate::facts::STANDARD_PREFIXES {
+        if !prefixes.iter().any(|(q, _)| q == p) {
+            prefixes.push((p.to_string(), iri.to_string()));
+        }
+    }
+    prefixes.extend(extra.iter().map(|(k, v)| (k.clone(), v.clone())));
+    let mut failures = Vec::new();
+    let holds = |t: &Triple| {
+        store
+            .quads_for_pattern(Some(t.subject.as_ref()), Some(t.predicate.as_ref()), Some(t.object.as_ref()), None)
+            .next()
+            .is_some()
+    };
+    let show = |t: &Triple| {
+        let c = |t: Term| sparql::compact(&t, &prefixes);
+        format!("{} {} {}", c(t.subject.clone().into()), c(t.predicate.clone().into()), c(t.object.clone()))
+    };
+    let missing: Vec<String> = snippet(&case.must, &prefixes, "must")?
+        .iter()
+        .filter(|t| !holds(t))
+        .map(|t| format!("  - {}", show(t)))
+        .collect();
+    if !missing.is_empty() {
+        failures.push(format!("missing triples (must):\n{}", missing.join("\n")));
+    }
+    let unexpected: Vec<String> = snippet(&case.must_not, &prefixes, "must_not")?
+        .iter()
+        .filter(|t| holds(t))
+        .map(|t| format!("  + {}", show(t)))
+        .collect();
+    if !unexpected.is_empty() {
+        failures.push(format!("unexpected triples (must_not):\n{}", unexpected.join("\n")));
+    }
+    let table = |q: &str| -> Result<Vec<Vec<String>>, String> {
+        let parsed = sparql::parse(q, &prefixes).map_err(|e| format!("query {q:?}: {e}"))?;
+        let a =
+            sparql::evaluate(&store, &parsed, &GraphSelection::default(), Output::Table, &prefixes, &Limits::default())
+                .map_err(|e| format!("query {q:?}: {e}"))?;
+        Ok(parse_table(&String::from_utf8_lossy(&a.body)))
+    };
+    for q in &case.ask {
+        if table(q)? != [["true"]] {
+            failures.push(format!("ASK does not hold: {q}"));
+        }
+    }
+    for s in &case.select {
+        let got = table(&s.query)?;
+        if got != s.rows {
+            failures.push(format!("SELECT rows differ: {}\n  expected {:?}\n  got      {:?}", s.query, s.rows, got));
+        }
+    }
+    if !case.counts.is_empty() {
+        let rows = table(
+            "SELECT ?label (COUNT(DISTINCT ?f) AS ?n) WHERE { ?f sm:hasLabel ?l . ?l rdfs:label ?label } GROUP BY ?label",
+        )?;
+        let got: BTreeMap<&str, usize> = rows.iter().map(|r| (r[0].as_str(), r[1].parse().unwrap_or(0))).collect();
+        for (label, n) in &case.counts {
+            let g = got.get(label.as_str()).copied().unwrap_or(0);
+            if g != *n {
+                failures.push(format!("faces labelled {label}: expected {n}, got {g}"));
+            }
+        }
+    }
+    let mut blessed = false;
+    if let Some(golden) = &case.golden {
+        let path = dir.join(golden);
+        let inferred = inferred_quads(&store, &program)?;
+        if bless {
+            let bytes =
+                crate::facts::serialize_with(&inferred, RdfFormat::TriG, &prefixes).map_err(|e| e.to_string())?;
+            crate::output::write_atomically(&path, &bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+            blessed = true;
+        } else {
+            let bytes = std::fs::read(&path)
+                .map_err(|e| format!("{}: {e} (run `semmap test --bless` to write it)", path.display()))?;
+            let expected: Vec<Quad> = RdfParser::from_format(RdfFormat::TriG)
+                .for_slice(&bytes)
+                .collect::<Result<_, _>>()
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            if let Some(diff) = graph_diff(&expected, &inferred, &prefixes) {
+                failures.push(format!("inferred triples differ from {}:\n{diff}", golden.display()));
+            }
+        }
+    }
+    Ok((failures, blessed))
+}
+
+/// The triples of a Turtle snippet with the case's prefixes.
+fn snippet(text: &str, prefixes: &[(String, String)], field: &str) -> Result<Vec<Triple>, String> {
+    if text.trim().is_empty() {
+        return Ok(Vec::new());
+    }
+    // the prefixes go on the snippet's first line, so that error lines are the snippet's own
+    let head: String = prefixes.iter().map(|(p, iri)| format!("@prefix {p}: <{iri}> . ")).collect();
+    RdfParser::from_format(RdfFormat::Turtle)
+        .for_slice((head + text).as_bytes())
+        .map(|q| q.map(Triple::from))
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("{field}: {e}"))
+}
+
+fn parse_table(text: &str) -> Vec<Vec<String>> {
+    let mut lines = text.lines();
+    match lines.next() {
+        Some("true") => return vec![vec!["true".into()]],
+        Some("false") => return vec![vec!["false".into()]],
+        _ => {}
+    }
+    let Some(rule) = lines.next() else { return Vec::new() };
+    let widths: Vec<usize> = rule.split("  ").map(str::len).collect();
+    lines
+        .filter(|l| !l.starts_with('('))
+        .map(|l| {
+            let mut cells = Vec::new();
+            let mut at = 0;
+            for (i, w) in widths.iter().enumerate() {
+                let end = if i + 1 == widths.len() { l.len() } else { (at + w).min(l.len()) };
+                cells.push(l.get(at.min(l.len())..end).unwrap_or("").trim().to_string());
+                at = end + 2;
+            }
+            cells
+        })
+        .collect()
+}
+
+/// Every quad in the rules' named graphs (the conclusions, not the facts or the table).
+fn inferred_quads(store: &Store, program: &Program) -> Result<Vec<Quad>, String> {
+    let mut out = Vec::new();
+    for r in &program.rules {
+        let g = NamedNode::new_unchecked(r.graph.as_str());
+        let mut part: Vec<Quad> = store
+            .quads_for_pattern(None, None, None, Some(GraphName::NamedNode(g).as_ref()))
+            .collect::<Result<_, _>>()
+            .map_err(|e| e.to_string())?;
+        part.sort_by_cached_key(|q| q.to_string());
+        out.extend(part);
+    }
+    Ok(out)
+}
+
+/// The quads one side has and the other lacks, after canonicalising blank nodes; `None` when
+/// the datasets are the same.
+fn graph_diff(expected: &[Quad], got: &[Quad], prefixes: &[(String, String)]) -> Option<String> {
+    let canon = |q: &[Quad]| {
+        let mut d: Dataset = q.iter().cloned().collect();
+        d.canonicalize(CanonicalizationAlgorithm::Unstable);
+        d.iter().map(|q| q.into_owned()).map(|q| (q.to_string(), q)).collect::<BTreeMap<String, Quad>>()
+    };
+    let (e, g) = (canon(expected), canon(got));
+    if e.keys().eq(g.keys()) {
+        return None;
+    }
+    let show = |sign: char, q: &Quad| {
+        let c = |t: Term| sparql::compact(&t, prefixes);
+        let graph = match &q.graph_name {
+            GraphName::NamedNode(n) => c(n.clone().into()),
+            GraphName::BlankNode(b) => c(b.clone().into()),
+            GraphName::DefaultGraph => "default graph".into(),
+        };
+        format!(
+            "  {sign} {} {} {}   (in {graph})",
+            c(q.subject.clone().into()),
+            c(q.predicate.clone().into()),
+            c(q.object.clone())
+        )
+    };
+    let mut lines: Vec<String> = e.iter().filter(|(k, _)| !g.contains_key(*k)).map(|(_, q)| show('-', q)).collect();
+    lines.extend(g.iter().filter(|(k, _)| !e.contains_key(*k)).map(|(_, q)| show('+', q)));
+    let shown = lines.len().min(40);
+    let more = lines.len() - shown;
+    let mut out = lines[..shown].join("\n");
+    if more > 0 {
+        out += &format!("\n  … and {more} more");
+    }
+    Some(out)
+}
