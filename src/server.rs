@@ -558,12 +558,13 @@ async function run() {{
         for (const v of j.head.vars) {{ const th = document.createElement('th'); th.textContent = v; head.appendChild(th); }}
         const body = table.createTBody();
         for (const b of j.results.bindings) {{ const row = body.insertRow(); for (const v of j.head.vars) row.insertCell().textContent = cell(b[v]); }}
-        status.textContent = j.results.bindings.length + ' rows';
+        const n = j.results.bindings.length;
+        status.textContent = n + (n === 1 ? ' row' : ' rows');
       }}
       out.appendChild(table);
     }} else {{ const pre = document.createElement('pre'); pre.textContent = text; out.appendChild(pre); status.textContent = ''; }}
     status.textContent += ' (' + Math.round(performance.now() - t) + ' ms)';
-    status.id = 'status'; out.dataset.done = 'yes';
+    out.dataset.done = 'yes';
   }} catch (e) {{ status.textContent = e.message; status.className = 'error'; out.dataset.done = 'error'; }}
 }}
 form.addEventListener('submit', e => {{ e.preventDefault(); history.replaceState(null, '', '?query=' + encodeURIComponent(box.value)); run(); }});

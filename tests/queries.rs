@@ -4,6 +4,7 @@
 
 mod common;
 
+use common::Server;
 use semmap::facts::default_base;
 use semmap::products::{read_inferred, Inferred};
 use semmap::{load_map, semantic_map, Decomposition, Params};
@@ -233,41 +234,6 @@ fn faces_of_a_region_and_faces_for_a_person() {
     assert_eq!(column(&rows, 0).into_iter().collect::<BTreeSet<_>>(), expected);
     let areas: Vec<f64> = rows.iter().map(|r| r[1].parse().unwrap()).collect();
     assert!(areas.windows(2).all(|w| w[0] >= w[1]), "largest first");
-}
-
-/// The server's stderr line `listening on http://ADDR/` gives the port it was given.
-pub struct Server {
-    child: std::process::Child,
-    pub addr: String,
-}
-
-impl Server {
-    pub fn start(data: &Path, extra: &[&str]) -> Server {
-        use std::io::BufRead;
-        let mut child = Command::new(EXE)
-            .args(["serve", data.to_str().unwrap(), "--addr", "127.0.0.1:0"])
-            .args(extra)
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        let mut lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
-        let addr = loop {
-            let line = lines.next().expect("the server says where it listens").unwrap();
-            if let Some(rest) = line.split("listening on http://").nth(1) {
-                break rest.split('/').next().unwrap().to_string();
-            }
-        };
-        // keep draining the access log so the server never blocks on a full pipe
-        std::thread::spawn(move || for _ in lines {});
-        Server { child, addr }
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
 }
 
 #[test]

@@ -1,67 +1,13 @@
 //! `semmap serve` over real HTTP on loopback: the SPARQL 1.1 Protocol, the Graph Store reads,
 //! every error path (malformed query, media types, oversize body, tokens, timeout), the page.
 
-use std::io::{Read, Write};
-use std::net::TcpStream;
+mod common;
+
+use common::Server;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 
 const EXE: &str = env!("CARGO_BIN_EXE_semmap");
-
-struct Server {
-    child: Child,
-    addr: String,
-}
-
-impl Server {
-    fn start(data: &Path, extra: &[&str]) -> Server {
-        use std::io::BufRead;
-        let mut child = Command::new(EXE)
-            .args(["serve", data.to_str().unwrap(), "--addr", "127.0.0.1:0"])
-            .args(extra)
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let mut lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
-        let addr = loop {
-            let line = lines.next().expect("the server says where it listens").unwrap();
-            if let Some(rest) = line.split("listening on http://").nth(1) {
-                break rest.split('/').next().unwrap().to_string();
-            }
-        };
-        std::thread::spawn(move || for _ in lines {});
-        Server { child, addr }
-    }
-
-    /// One request on a fresh connection: status, headers (lower-cased), body.
-    fn send(&self, method: &str, target: &str, headers: &[(&str, &str)], body: &[u8]) -> (u16, String, String) {
-        let mut s = TcpStream::connect(&self.addr).unwrap();
-        let mut req = format!("{method} {target} HTTP/1.1\r\nHost: {}\r\nConnection: close\r\n", self.addr);
-        for (k, v) in headers {
-            req += &format!("{k}: {v}\r\n");
-        }
-        req += &format!("Content-Length: {}\r\n\r\n", body.len());
-        s.write_all(req.as_bytes()).unwrap();
-        let _ = s.write_all(body);
-        let mut raw = Vec::new();
-        let _ = s.read_to_end(&mut raw);
-        let text = String::from_utf8_lossy(&raw).into_owned();
-        let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
-        let status = head.split(' ').nth(1).and_then(|c| c.parse().ok()).unwrap_or(0);
-        (status, head.to_ascii_lowercase(), body.to_string())
-    }
-
-    fn get(&self, target: &str, accept: &str) -> (u16, String, String) {
-        self.send("GET", target, &[("Accept", accept)], b"")
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
 
 fn encode(q: &str) -> String {
     q.bytes()
@@ -286,4 +232,45 @@ fn bad_data_and_addresses_exit_with_status_2() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
+}
+
+/// Headless Chromium (installed by .ci/run) loads the page with `?query=`, whose script runs
+/// the query through the endpoint and fills the results table.
+#[test]
+fn the_pages_query_box_gets_an_answer_in_a_browser() {
+    let Some(chromium) = ["/usr/bin/chromium", "/usr/bin/chromium-browser", "/usr/bin/google-chrome"]
+        .into_iter()
+        .find(|p| Path::new(p).exists())
+    else {
+        eprintln!("no Chromium installed (.ci/run installs it): skipped");
+        return;
+    };
+    let t = tempfile::tempdir().unwrap();
+    let server = Server::start(&dataset(t.path(), 30), &["--quiet"]);
+    let url = format!("http://{}/?query={}", server.addr, encode(COUNT_CORRIDORS));
+    let profile = t.path().join("profile");
+    let o = Command::new(chromium)
+        .args(["--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run"])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .args(["--virtual-time-budget=10000", "--dump-dom", &url])
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        dom.contains("data-done=\"yes\""),
+        "the script ran the query: {dom}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(dom.contains("<th>n</th>") && dom.contains("<td>10</td>"), "{dom}");
+    assert!(dom.contains("1 row ("), "{dom}");
+}
+
+#[test]
+fn ctrl_c_stops_the_server_cleanly() {
+    let t = tempfile::tempdir().unwrap();
+    let mut server = Server::start(&dataset(t.path(), 5), &["--quiet"]);
+    assert_eq!(server.get("/health", "*/*").0, 200);
+    let status = server.interrupt();
+    assert!(status.success(), "{status:?}");
+    assert!(std::net::TcpStream::connect(&server.addr).is_err(), "no longer listening");
 }
