@@ -575,14 +575,14 @@ fn query_cmd(a: &QueryArgs) -> Result<(), Failure> {
         Some(f) => bad_input(format!("{}: {e}", f.display())),
         None => bad_input(format!("the query: {e}")),
     })?;
-    let output = match (a.format, q.form) {
-        (QueryFormat::Table, _) => Output::Table,
-        (QueryFormat::Json, _) => Output::Results(R::Json),
-        (QueryFormat::Xml, _) => Output::Results(R::Xml),
-        (QueryFormat::Csv, _) => Output::Results(R::Csv),
-        (QueryFormat::Tsv, _) => Output::Results(R::Tsv),
-        (QueryFormat::Turtle, _) => Output::Graph(oxigraph::io::RdfFormat::Turtle),
-        (QueryFormat::Ntriples, _) => Output::Graph(oxigraph::io::RdfFormat::NTriples),
+    let output = match a.format {
+        QueryFormat::Table => Output::Table,
+        QueryFormat::Json => Output::Results(R::Json),
+        QueryFormat::Xml => Output::Results(R::Xml),
+        QueryFormat::Csv => Output::Results(R::Csv),
+        QueryFormat::Tsv => Output::Results(R::Tsv),
+        QueryFormat::Turtle => Output::Graph(oxigraph::io::RdfFormat::Turtle),
+        QueryFormat::Ntriples => Output::Graph(oxigraph::io::RdfFormat::NTriples),
     };
     if matches!(
         (output, q.form),

@@ -199,9 +199,7 @@ fn negotiate(headers: &HeaderMap, form: Form) -> Result<Output, HttpError> {
         let wildcard = range == "*/*" || range == "application/*" || range == "text/*";
         let found = match form {
             Form::Graph if wildcard => Some(Output::Graph(RdfFormat::Turtle)),
-            Form::Graph => RdfFormat::from_media_type(&range)
-                .filter(|f| !f.supports_datasets() || *f == RdfFormat::NQuads || *f == RdfFormat::TriG)
-                .map(Output::Graph),
+            Form::Graph => RdfFormat::from_media_type(&range).map(Output::Graph),
             _ if wildcard => Some(Output::Results(QueryResultsFormat::Json)),
             _ => QueryResultsFormat::from_media_type(&range).map(Output::Results),
         };

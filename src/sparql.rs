@@ -221,44 +221,31 @@ pub fn evaluate(
     let results = prepared.on_store(store).execute().map_err(eval_error)?;
     let io = |e: std::io::Error| SparqlError::Evaluation(e.to_string());
     let mut body = Vec::new();
-    let (mut rows, mut truncated) = (0, false);
+    let (rows, truncated);
     match (results, output) {
         (QueryResults::Boolean(b), Output::Results(f)) => {
             body = QueryResultsSerializer::from_format(f).serialize_boolean_to_writer(body, b).map_err(io)?;
-            rows = 1;
+            (rows, truncated) = (1, false);
         }
         (QueryResults::Boolean(b), _) => {
             body = format!("{b}\n").into_bytes();
-            rows = 1;
+            (rows, truncated) = (1, false);
         }
         (QueryResults::Solutions(solutions), Output::Results(f)) => {
             let vars = solutions.variables().to_vec();
             let mut w = QueryResultsSerializer::from_format(f).serialize_solutions_to_writer(body, vars).map_err(io)?;
-            for s in solutions {
-                let s = s.map_err(eval_error)?;
-                if rows == limits.max_rows {
-                    truncated = true;
-                    break;
-                }
-                w.serialize(&s).map_err(io)?;
-                rows += 1;
-            }
+            (rows, truncated) = capped(solutions, limits.max_rows, |s| w.serialize(&s).map_err(io))?;
             body = w.finish().map_err(io)?;
         }
         (QueryResults::Solutions(solutions), _) => {
             let vars: Vec<String> = solutions.variables().iter().map(|v| v.as_str().to_string()).collect();
             let mut table = Vec::new();
-            for s in solutions {
-                let s = s.map_err(eval_error)?;
-                if rows == limits.max_rows {
-                    truncated = true;
-                    break;
-                }
+            (rows, truncated) = capped(solutions, limits.max_rows, |s| {
                 table.push(
                     vars.iter().map(|v| s.get(v.as_str()).map_or(String::new(), |t| compact(t, prefixes))).collect(),
                 );
-                rows += 1;
-            }
+                Ok(())
+            })?;
             body = text_table(&vars, &table).into_bytes();
         }
         (QueryResults::Graph(triples), out) => {
@@ -271,19 +258,30 @@ pub fn evaluate(
                 ser = ser.with_prefix(p, iri).map_err(|e| SparqlError::Evaluation(e.to_string()))?;
             }
             let mut w = ser.for_writer(body);
-            for t in triples {
-                let t = t.map_err(eval_error)?;
-                if rows == limits.max_rows {
-                    truncated = true;
-                    break;
-                }
-                w.serialize_triple(&t).map_err(io)?;
-                rows += 1;
-            }
+            (rows, truncated) = capped(triples, limits.max_rows, |t| w.serialize_triple(&t).map_err(io))?;
             body = w.finish().map_err(io)?;
         }
     }
     Ok(Answer { body, rows, truncated })
+}
+
+/// Feeds at most `max` items of an evaluation to `write`: how many it wrote and whether more
+/// were left.
+fn capped<T>(
+    items: impl Iterator<Item = Result<T, QueryEvaluationError>>,
+    max: usize,
+    mut write: impl FnMut(T) -> Result<(), SparqlError>,
+) -> Result<(usize, bool), SparqlError> {
+    let mut rows = 0;
+    for item in items {
+        let item = item.map_err(eval_error)?;
+        if rows == max {
+            return Ok((rows, true));
+        }
+        write(item)?;
+        rows += 1;
+    }
+    Ok((rows, false))
 }
 
 /// `sm:route(from, to)`: the shortest drivable route between two faces as their IRIs, space
