@@ -22,7 +22,7 @@ fn main() {
     let (s, d, mut t) = decompose_map(&map.grid, &params, &mut |_| {});
     let places = categorise_map(&map.grid, &d, &params, program.categories, &mut |_| {}, &mut t).expect("categories");
     let base = "https://example.org/bench/";
-    let quads = map_facts(&d, &s, &places, base);
+    let quads = map_facts(&semmap::products::DecompositionDoc::of(&d, &s, &params), &places, base);
     println!(
         "map {} x {} px, {} faces, {} edges, {} facts; {} rules",
         map.grid.width(),

@@ -3,11 +3,10 @@
 //! map-frame metres, loaded into an in-memory oxigraph store or written as TriG, Turtle,
 //! N-Triples or N-Quads.
 
-use crate::decomposition::{Carrier, Decomposition, Place};
-use crate::pipeline::{Categorised, RegionStructure, Structure};
+use crate::decomposition::Place;
+use crate::pipeline::Categorised;
 use crate::places::{FaceCategories, PlaceCategories};
-use crate::products::{rect_polygon, round6};
-use crate::structure::Orientations;
+use crate::products::{round6, DecompositionDoc, EdgeCarrier};
 use oxigraph::io::{RdfFormat, RdfSerializer};
 use oxigraph::model::vocab::{rdf, xsd};
 use oxigraph::model::{GraphName, Literal, NamedNode, Quad, Term};
@@ -88,6 +87,9 @@ struct Emitter {
 }
 
 impl Emitter {
+    fn new(base: &str) -> Self {
+        Self { base: base.to_string(), quads: Vec::new(), crs: format!("{base}crs") }
+    }
     fn iri(&self, path: &str) -> NamedNode {
         NamedNode::new_unchecked(format!("{}{path}", self.base))
     }
@@ -114,52 +116,53 @@ fn coords(points: &[[f64; 2]]) -> String {
 ///
 /// WKT literals name the map's own frame, `<base>crs` (map-frame metres), as their
 /// coordinate reference system, so that no GeoSPARQL engine reads them as longitude and
-/// latitude.
-pub fn decomposition_facts(d: &Decomposition, o: &Orientations, base: &str) -> Vec<Quad> {
-    let mut e = Emitter { base: base.to_string(), quads: Vec::new(), crs: format!("{base}crs") };
-    let fr = &d.frame;
-    let s = &d.subdivision;
-    let w = |p: [f64; 2]| fr.to_world(p);
+/// latitude. The document must have passed [`DecompositionDoc::from_json`]'s checks (as every
+/// document made by [`DecompositionDoc::new`] does).
+pub fn decomposition_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
+    let mut e = Emitter::new(base);
     let type_ = || rdf::TYPE.into_owned();
     let map = e.iri("");
     e.add(&map, type_(), sm("Map"));
-    e.add(&map, sm("resolution"), double(fr.resolution));
-    e.add(&map, sm("widthPx"), integer(fr.width));
-    e.add(&map, sm("heightPx"), integer(fr.height));
-    for &a in &o.angles {
-        e.add(&map, sm("dominantOrientation"), double(fr.orientation_to_world(a).to_degrees()));
+    e.add(&map, sm("resolution"), double(doc.map.resolution));
+    e.add(&map, sm("widthPx"), integer(doc.map.width));
+    e.add(&map, sm("heightPx"), integer(doc.map.height));
+    for &a in &doc.orientations_deg {
+        e.add(&map, sm("dominantOrientation"), double(a));
     }
-    for (k, l) in d.lines.iter().enumerate() {
+    for (k, l) in doc.lines.iter().enumerate() {
         let n = e.iri(&format!("line/{k}"));
         e.add(&n, type_(), sm("Line"));
         e.add(&n, sm("inMap"), map.clone());
-        let theta = fr.orientation_to_world(l.theta);
-        e.add(&n, sm("orientation"), double(theta.to_degrees()));
-        let [p0, p1] = d.line_chord(k);
-        let (a, b) = (w(p0), w(p1));
-        e.add(&n, sm("offset"), double(-theta.sin() * a[0] + theta.cos() * a[1]));
+        e.add(&n, sm("orientation"), double(l.orientation_deg));
+        let (sin, cos) = l.orientation_deg.to_radians().sin_cos();
+        e.add(&n, sm("offset"), double(-sin * l.p0[0] + cos * l.p0[1]));
         e.add(&n, sm("importance"), double(l.importance));
-        e.add(&n, sm("waveletWidth"), double(l.width));
-        e.geometry(&n, format!("LINESTRING({})", coords(&[a, b])));
+        e.add(&n, sm("waveletWidth"), double(l.width_px));
+        e.geometry(&n, format!("LINESTRING({})", coords(&[l.p0, l.p1])));
     }
-    for (k, v) in s.vertices.iter().enumerate() {
+    for (k, v) in doc.vertices.iter().enumerate() {
         let n = e.iri(&format!("vertex/{k}"));
         e.add(&n, type_(), sm("Vertex"));
         e.add(&n, sm("inMap"), map.clone());
-        e.geometry(&n, format!("POINT({})", coords(&[w(*v)])));
+        e.geometry(&n, format!("POINT({})", coords(&[*v])));
     }
-    for f in 0..s.faces.len() {
-        let st = &d.face_stats[f];
+    let mut adjacent = vec![Vec::new(); doc.faces.len()];
+    for l in &doc.links {
+        let [a, b] = l.nodes;
+        adjacent[a].push(b);
+        adjacent[b].push(a);
+    }
+    for (f, face) in doc.faces.iter().enumerate() {
         let n = e.iri(&format!("face/{f}"));
         e.add(&n, type_(), sm("Face"));
         e.add(&n, sm("inMap"), map.clone());
-        e.add(&n, sm("occupancy"), double(st.occupancy));
-        e.add(&n, sm("unknownFraction"), double(st.unknown));
-        e.add(&n, sm("area"), double(st.area_m2));
-        e.add(&n, sm("pixelCount"), integer(st.pixels));
-        e.add(&n, sm("elongation"), double(st.elongation));
-        e.add(&n, sm("isOpen"), boolean(d.open[f]));
-        let place = match d.places[f] {
+        e.add(&n, sm("occupancy"), double(face.occupancy));
+        e.add(&n, sm("unknownFraction"), double(face.unknown));
+        e.add(&n, sm("area"), double(face.area));
+        e.add(&n, sm("pixelCount"), integer(face.pixels));
+        e.add(&n, sm("elongation"), double(face.elongation));
+        e.add(&n, sm("isOpen"), boolean(face.open));
+        let place = match face.place {
             Place::TJunction => Some("T"),
             Place::XJunction => Some("X"),
             Place::Corridor => Some("corridor"),
@@ -169,36 +172,36 @@ pub fn decomposition_facts(d: &Decomposition, o: &Orientations, base: &str) -> V
             e.add(&n, sm("templateMatch"), string(p));
         }
         e.add(&n, sm("dualNode"), e.iri(&format!("node/{f}")));
-        for &edge in &s.faces[f].edges {
+        for &edge in &face.edges {
             e.add(&n, sm("boundedBy"), e.iri(&format!("edge/{edge}")));
         }
-        let mut adjacent: Vec<usize> =
-            d.graph.neighbors(petgraph::graph::NodeIndex::new(f)).map(|x| x.index()).collect();
-        adjacent.sort_unstable();
-        adjacent.dedup();
-        for g in adjacent {
+        let near = &mut adjacent[f];
+        near.sort_unstable();
+        near.dedup();
+        for &g in near.iter() {
             e.add(&n, sm("adjacentTo"), e.iri(&format!("face/{g}")));
         }
-        let mut poly: Vec<[f64; 2]> = s.polygon(f).into_iter().map(w).collect();
+        let mut poly = face.polygon.clone();
         poly.push(poly[0]);
         e.geometry(&n, format!("POLYGON(({}))", coords(&poly)));
         let node = e.iri(&format!("node/{f}"));
         e.add(&node, type_(), sm("Node"));
         e.add(&node, sm("inMap"), map.clone());
         e.add(&node, sm("dualFace"), n.clone());
-        e.geometry(&node, format!("POINT({})", coords(&[w(st.centroid)])));
+        e.geometry(&node, format!("POINT({})", coords(&[face.centroid])));
     }
-    for (k, edge) in s.edges.iter().enumerate() {
+    let edge_link = doc.edge_links();
+    for (k, edge) in doc.edges.iter().enumerate() {
         let n = e.iri(&format!("edge/{k}"));
         e.add(&n, type_(), sm("Edge"));
         e.add(&n, sm("inMap"), map.clone());
-        match edge.carrier {
-            Carrier::Line(id) => {
+        match (edge.carrier, edge.line) {
+            (EdgeCarrier::Line, Some(id)) => {
                 e.add(&n, sm("onLine"), e.iri(&format!("line/{id}")));
                 e.add(&n, sm("onBoundary"), boolean(false));
             }
-            Carrier::Boundary(_) => e.add(&n, sm("onBoundary"), boolean(true)),
-            Carrier::Cut(_) => {
+            (EdgeCarrier::Boundary, _) => e.add(&n, sm("onBoundary"), boolean(true)),
+            _ => {
                 e.add(&n, sm("onBoundary"), boolean(false));
                 e.add(&n, sm("onRegionCut"), boolean(true));
             }
@@ -209,49 +212,50 @@ pub fn decomposition_facts(d: &Decomposition, o: &Orientations, base: &str) -> V
         for f in edge.faces.iter().flatten() {
             e.add(&n, sm("separates"), e.iri(&format!("face/{f}")));
         }
-        e.add(&n, sm("occupancy"), double(d.edge_stats[k].occupancy));
-        e.add(&n, sm("length"), double(d.edge_stats[k].length_m));
-        e.add(&n, sm("occupancyCogent"), boolean(d.cogent[k]));
-        if let Some(l) = d.edge_link[k] {
+        e.add(&n, sm("occupancy"), double(edge.occupancy));
+        e.add(&n, sm("length"), double(edge.length));
+        e.add(&n, sm("occupancyCogent"), boolean(edge.cogent));
+        if let Some(l) = edge_link[k] {
             e.add(&n, sm("dualLink"), e.iri(&format!("link/{l}")));
         }
-        let (a, b) = (w(s.vertices[edge.vertices[0]]), w(s.vertices[edge.vertices[1]]));
-        e.geometry(&n, format!("LINESTRING({})", coords(&[a, b])));
+        e.geometry(&n, format!("LINESTRING({})", coords(&[edge.p0, edge.p1])));
     }
-    for (l, &edge) in d.link_edge.iter().enumerate() {
+    for (l, link) in doc.links.iter().enumerate() {
         let n = e.iri(&format!("link/{l}"));
-        let [Some(fa), Some(fb)] = s.edges[edge].faces else { unreachable!("links join two faces") };
         e.add(&n, type_(), sm("Link"));
         e.add(&n, sm("inMap"), map.clone());
-        e.add(&n, sm("dualEdge"), e.iri(&format!("edge/{edge}")));
-        for f in [fa, fb] {
+        e.add(&n, sm("dualEdge"), e.iri(&format!("edge/{}", link.edge)));
+        for f in link.nodes {
             e.add(&n, sm("linksNode"), e.iri(&format!("node/{f}")));
         }
-        let (ca, cb) = (w(d.face_stats[fa].centroid), w(d.face_stats[fb].centroid));
+        let [ca, cb] = link.nodes.map(|f| doc.faces[f].centroid);
         e.geometry(&n, format!("LINESTRING({})", coords(&[ca, cb])));
     }
     e.quads
 }
 
 /// The regions (Paper C II-D): `region/N` with its rectangle, index and dominant
-/// orientations, and `face/F sm:inRegion` for every face.
-pub fn region_facts(d: &Decomposition, regions: &[RegionStructure], base: &str) -> Vec<Quad> {
-    let mut e = Emitter { base: base.to_string(), quads: Vec::new(), crs: format!("{base}crs") };
+/// orientations, and `face/F sm:inRegion` for every face (none when the document has no
+/// regions).
+pub fn region_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
+    let mut e = Emitter::new(base);
     let map = e.iri("");
-    for (k, r) in regions.iter().enumerate() {
+    for (k, r) in doc.regions.iter().enumerate() {
         let n = e.iri(&format!("region/{k}"));
         e.add(&n, rdf::TYPE.into_owned(), sm("Region"));
         e.add(&n, sm("inMap"), map.clone());
         e.add(&n, sm("regionIndex"), integer(k));
-        for &a in &r.orientations.angles {
-            e.add(&n, sm("dominantOrientation"), double(d.frame.orientation_to_world(a).to_degrees()));
+        for &a in &r.orientations_deg {
+            e.add(&n, sm("dominantOrientation"), double(a));
         }
-        let mut poly: Vec<[f64; 2]> = rect_polygon(r.rect).into_iter().map(|p| d.frame.to_world(p)).collect();
+        let mut poly = r.polygon.clone();
         poly.push(poly[0]);
         e.geometry(&n, format!("POLYGON(({}))", coords(&poly)));
     }
-    for (f, &r) in d.face_region.iter().enumerate() {
-        e.add(&e.iri(&format!("face/{f}")), sm("inRegion"), e.iri(&format!("region/{r}")));
+    if !doc.regions.is_empty() {
+        for (f, face) in doc.faces.iter().enumerate() {
+            e.add(&e.iri(&format!("face/{f}")), sm("inRegion"), e.iri(&format!("region/{}", face.region)));
+        }
     }
     e.quads
 }
@@ -281,7 +285,7 @@ pub const CATEGORY_STATISTICS: [(&str, &str); 15] = [
 /// with its statistics, `face/F sm:hasCategory` its mode and `sm:categoryShare` the mode's
 /// share of the votes, and one `vote/F-N` per category a face's pixels voted for.
 pub fn category_facts(c: &PlaceCategories, fc: &FaceCategories, base: &str) -> Vec<Quad> {
-    let mut e = Emitter { base: base.to_string(), quads: Vec::new(), crs: format!("{base}crs") };
+    let mut e = Emitter::new(base);
     let map = e.iri("");
     let total = c.category.len().max(1) as f64;
     for k in 0..c.count() {
@@ -316,11 +320,17 @@ pub fn category_facts(c: &PlaceCategories, fc: &FaceCategories, base: &str) -> V
     e.quads
 }
 
+/// The facts of a decomposition document: the decomposition and its regions.
+pub fn document_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
+    let mut quads = decomposition_facts(doc, base);
+    quads.extend(region_facts(doc, base));
+    quads
+}
+
 /// Every fact `semmap run` emits for a map: the decomposition, its regions and its place
 /// categories.
-pub fn map_facts(d: &Decomposition, s: &Structure, c: &Categorised, base: &str) -> Vec<Quad> {
-    let mut quads = decomposition_facts(d, &s.orientations, base);
-    quads.extend(region_facts(d, &s.regions, base));
+pub fn map_facts(doc: &DecompositionDoc, c: &Categorised, base: &str) -> Vec<Quad> {
+    let mut quads = document_facts(doc, base);
     quads.extend(category_facts(&c.categories, &c.faces, base));
     quads
 }

@@ -5,7 +5,7 @@ use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use semmap::output::{write_atomically, OutputDir};
-use semmap::products::{decomposition_json, render_decomposition};
+use semmap::products::{render_decomposition, DecompositionDoc};
 use semmap::structure::Level;
 use semmap::synth::{self, LidarParams, ScannerHeight, Survey};
 use semmap::{facts, load_map, rules, LoadOptions, Params};
@@ -29,7 +29,8 @@ enum Command {
     Synth(SynthArgs),
     /// Decompose a map: decomposition.json and decomposition.png.
     Decompose(DecomposeArgs),
-    /// Decompose a map and write the decomposition as RDF facts (TriG, Turtle, N-Triples, N-Quads).
+    /// Decompose a map (or read a decomposition.json) and write its RDF facts (TriG, Turtle,
+    /// N-Triples, N-Quads).
     Facts(FactsArgs),
     /// Decompose a map, emit its facts, run a rule file on them and write the semantic map.
     Run(RunArgs),
@@ -469,8 +470,7 @@ fn categorise(
 fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
     let (grid, params, structure, dec, _) = load_and_decompose(&a.input)?;
     let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let json = decomposition_json(&dec, &structure, &params);
-    out.write("decomposition.json", serde_json::to_string_pretty(&json)? + "\n")?;
+    out.write("decomposition.json", DecompositionDoc::of(&dec, &structure, &params).to_json())?;
     out.write("decomposition.png", render_decomposition(&grid, &dec, 1600.0))?;
     let dir = out.commit().with_context(|| format!("writing {}", a.out.display()))?;
     let degs: Vec<String> = structure
@@ -502,9 +502,15 @@ fn facts_cmd(a: &FactsArgs) -> Result<(), Failure> {
         });
     };
     let base = base_iri(a.base.as_deref(), &a.input.map)?;
-    let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input)?;
-    let places = categorise(&grid, &dec, &params, None, &mut timings)?;
-    let quads = facts::map_facts(&dec, &structure, &places, &base);
+    let quads = if a.input.map.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+        // a decomposition already made (or written by hand): its facts, without categories
+        let doc = DecompositionDoc::read(&a.input.map).map_err(|e| anyhow::anyhow!(e)).bad_input()?;
+        facts::document_facts(&doc, &base)
+    } else {
+        let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input)?;
+        let places = categorise(&grid, &dec, &params, None, &mut timings)?;
+        facts::map_facts(&DecompositionDoc::of(&dec, &structure, &params), &places, &base)
+    };
     let bytes = facts::serialize(&quads, format, &base)?;
     write_atomically(&a.out, &bytes).with_context(|| format!("writing {}", a.out.display()))?;
     println!("{}: {} triples -> {}", a.input.map.display(), quads.len(), a.out.display());
@@ -725,7 +731,8 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input)?;
     let places = categorise(&grid, &dec, &params, program.categories, &mut timings)?;
     let t = std::time::Instant::now();
-    let quads = facts::map_facts(&dec, &structure, &places, &base);
+    let doc = DecompositionDoc::of(&dec, &structure, &params);
+    let quads = facts::map_facts(&doc, &places, &base);
     let store = facts::store_of(&quads)?;
     timings.0.push(("facts".into(), t.elapsed().as_secs_f64()));
     let report = rules::run(&program, &store)?;
@@ -753,8 +760,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     };
     out.write("semantic-map.png", picture)?;
     out.write("semantic-map.svg", semmap::products::semantic_svg(&dec, &program, &inferred))?;
-    let json = decomposition_json(&dec, &structure, &params);
-    out.write("decomposition.json", serde_json::to_string_pretty(&json)? + "\n")?;
+    out.write("decomposition.json", doc.to_json())?;
     timings.0.push(("products".into(), t.elapsed().as_secs_f64()));
     let cell = grid.frame().cell_area();
     let counts: serde_json::Map<String, serde_json::Value> = program

@@ -237,7 +237,8 @@ pub fn semantic_map(
 ) -> Result<SemanticMap, PipelineError> {
     let (structure, decomposition, mut timings) = decompose_map(grid, params, &mut |_| {});
     let places = categorise_map(grid, &decomposition, params, program.categories, &mut |_| {}, &mut timings)?;
-    let facts = crate::facts::map_facts(&decomposition, &structure, &places, base);
+    let doc = crate::products::DecompositionDoc::of(&decomposition, &structure, params);
+    let facts = crate::facts::map_facts(&doc, &places, base);
     let store = crate::facts::store_of(&facts)?;
     let report = crate::rules::run(program, &store)?;
     Ok(SemanticMap { structure, decomposition, places, facts, store, report, timings })

@@ -6,7 +6,9 @@ mod decomposition_png;
 mod semantic;
 
 pub use canvas::{Canvas, Rgba};
-pub use decomposition_json::{decomposition_json, rect_polygon, round6};
+pub use decomposition_json::{
+    rect_polygon, round6, DecompositionDoc, EdgeCarrier, EdgeDoc, FaceDoc, LineDoc, LinkDoc, RegionDoc,
+};
 pub use decomposition_png::render_decomposition;
 pub use semantic::{
     labels_json, labels_raster, read_inferred, render_categories, render_semantic, semantic_svg, Inferred,

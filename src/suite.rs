@@ -1,5 +1,5 @@
 //! Regression suites on inferred triples (`semmap test SUITE.toml`): each case names a map (a
-//! map YAML, a synthetic map, or a file of facts), a rule file and what must follow from them:
+//! map YAML, a synthetic map, a decomposition JSON or a file of facts), a rule file and what must follow from them:
 //! triples that must and must not be inferred, ASK queries that must hold, SELECT queries with
 //! their rows, face counts per label, and a golden TriG of every inferred triple compared as
 //! graphs (blank nodes matched by canonicalisation). Paths are relative to the suite file.
@@ -58,6 +58,9 @@ struct Case {
     map: Option<PathBuf>,
     /// A synthetic map made for the case.
     synth: Option<SynthSpec>,
+    /// A `decomposition.json` (`semmap decompose`, or written by hand): its facts, without
+    /// place categories, are what the rules run on.
+    decomposition: Option<PathBuf>,
     /// TriG, Turtle, N-Triples or N-Quads of facts (`semmap facts`): the rules run on them.
     facts: Option<PathBuf>,
     rules: PathBuf,
@@ -160,6 +163,14 @@ fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(Stri
         crate::rules::run(program, &data.store).map_err(|e| e.to_string())?;
         return Ok((data.store, data.prefixes));
     }
+    if let Some(json) = &case.decomposition {
+        let path = dir.join(json);
+        let doc = crate::products::DecompositionDoc::read(&path)?;
+        let base = default_base(&path);
+        let store = crate::facts::store_of(&crate::facts::document_facts(&doc, &base)).map_err(|e| e.to_string())?;
+        crate::rules::run(program, &store).map_err(|e| e.to_string())?;
+        return Ok((store, crate::facts::prefixes(&base)));
+    }
     let (grid, base) = match (&case.map, &case.synth) {
         (Some(m), _) => {
             let m = dir.join(m);
@@ -215,9 +226,9 @@ fn run_case(
     extra: &BTreeMap<String, String>,
     bless: bool,
 ) -> Result<(Vec<String>, bool), String> {
-    let sources = [case.map.is_some(), case.synth.is_some(), case.facts.is_some()];
+    let sources = [case.map.is_some(), case.synth.is_some(), case.decomposition.is_some(), case.facts.is_some()];
     if sources.iter().filter(|&&s| s).count() != 1 {
-        return Err("give exactly one of `map`, `synth` and `facts`".into());
+        return Err("give exactly one of `map`, `synth`, `decomposition` and `facts`".into());
     }
     let program = crate::rules::load(&dir.join(&case.rules)).map_err(|d| d.to_string())?;
     let (store, mut prefixes) = infer(case, dir, &program)?;

@@ -8,6 +8,7 @@ use oxigraph::io::{RdfFormat, RdfParser};
 use oxigraph::model::Term;
 use oxigraph::sparql::{QueryResults, SparqlEvaluator};
 use semmap::facts::{decomposition_facts, store_of, SM};
+use semmap::products::DecompositionDoc;
 use semmap::synth::Survey;
 use std::collections::BTreeSet;
 use std::process::Command;
@@ -73,8 +74,8 @@ fn every_emitted_term_is_declared() {
     let map = semmap::synth::warehouse(&p, 61);
     let (s, d) = common::run(&map);
     let base = "https://example.org/w61/";
-    let mut quads = decomposition_facts(&d, &s.orientations, base);
-    quads.extend(semmap::facts::region_facts(&d, &s.regions, base));
+    let doc = DecompositionDoc::of(&d, &s, &semmap::Params::default());
+    let mut quads = semmap::facts::document_facts(&doc, base);
     let cats = semmap::places::categorise(&map.grid, &semmap::places::PlaceParams::default(), 6).unwrap();
     quads.extend(semmap::facts::category_facts(&cats, &semmap::places::annotate(&d, &cats), base));
     assert!(s.regions.len() == 2, "two regions");
@@ -97,10 +98,60 @@ fn every_emitted_term_is_declared() {
 }
 
 #[test]
+fn a_decomposition_read_back_from_its_json_gives_the_same_facts() {
+    let p = semmap::synth::WarehouseParams { second_hall_deg: Some(30.0), ..Default::default() };
+    let map = semmap::synth::warehouse(&p, 63);
+    let (s, d) = common::run(&map);
+    let doc = DecompositionDoc::of(&d, &s, &semmap::Params::default());
+    let back = DecompositionDoc::from_json(&doc.to_json()).unwrap();
+    assert_eq!(back, doc);
+    let base = "https://example.org/w63/";
+    assert_eq!(semmap::facts::document_facts(&back, base), semmap::facts::document_facts(&doc, base));
+    assert!(doc.regions.len() == 2 && doc.edges.iter().any(|e| e.carrier == semmap::products::EdgeCarrier::RegionCut));
+    // what the facts say agrees with the decomposition they were made of
+    assert_eq!(doc.faces.len(), d.subdivision.faces.len());
+    for (f, face) in doc.faces.iter().enumerate() {
+        let w = d.frame.to_world(d.face_stats[f].centroid);
+        assert!((face.centroid[0] - w[0]).abs() < 1e-6 && (face.centroid[1] - w[1]).abs() < 1e-6);
+        assert_eq!(face.edges, d.subdivision.faces[f].edges);
+    }
+    for (k, l) in doc.links.iter().enumerate() {
+        assert_eq!(l.edge, d.link_edge[k]);
+        assert_eq!(d.edge_link[l.edge], Some(k));
+    }
+}
+
+#[test]
+fn a_bad_decomposition_json_says_where() {
+    let doc = |faces: &str| {
+        format!(
+            r#"{{"map": {{"width": 10, "height": 10, "resolution": 0.05, "origin": [0, 0, 0]}},
+"vertices": [[0, 0], [1, 0], [1, 1]], "edges": [], "faces": [{faces}]}}"#
+        )
+    };
+    let face = |vertices: &str| {
+        format!(
+            r#"{{"id": 0, "polygon": [[0, 0], [1, 0], [1, 1]], "vertices": {vertices}, "edges": [], "occupancy": 0,
+"unknown": 0, "area": 0.5, "pixels": 200, "centroid": [0.6, 0.3], "elongation": 1, "open": true,
+"place": "open", "region": 0}}"#
+        )
+    };
+    assert!(DecompositionDoc::from_json(&doc(&face("[0, 1, 2]"))).is_ok());
+    let e = DecompositionDoc::from_json(&doc(&face("[0, 1, 7]"))).unwrap_err();
+    assert_eq!(e, "face 0 refers to vertex 7, but there are 3");
+    let e = DecompositionDoc::from_json(&doc(&face("[0, 1, 2]").replace("\"place\": \"open\"", "\"place\": \"hall\"")))
+        .unwrap_err();
+    assert!(e.starts_with("4:") && e.contains("unknown variant `hall`") && !e.contains("at line"), "{e}");
+    let e = DecompositionDoc::from_json(&doc(&face("[0, 1, 2]").replace("\"area\"", "\"areas\""))).unwrap_err();
+    assert!(e.contains("unknown field `areas`"), "{e}");
+}
+
+#[test]
 fn facts_answer_sparql() {
     let map = common::warehouse(62, 0.0, Survey::Ideal);
     let (s, d) = common::run(&map);
-    let store = store_of(&decomposition_facts(&d, &s.orientations, "https://example.org/w62/")).unwrap();
+    let doc = DecompositionDoc::of(&d, &s, &semmap::Params::default());
+    let store = store_of(&decomposition_facts(&doc, "https://example.org/w62/")).unwrap();
     let count = |q: &str| -> usize {
         let rows =
             select(&store, &format!("PREFIX sm: <{SM}> PREFIX geo: <http://www.opengis.net/ont/geosparql#> {q}"));

@@ -23,7 +23,8 @@ fn the_projects_suites_pass() {
     assert!(out.status.success(), "{}", text(&out));
     let t = text(&out);
     assert!(t.contains("case small warehouse, goods height ... ok"), "{t}");
-    assert!(t.contains("test result: ok. 2 passed; 0 failed"), "{t}");
+    assert!(t.contains("case hand-made corridor between two cells ... ok"), "{t}");
+    assert!(t.contains("test result: ok. 3 passed; 0 failed"), "{t}");
 }
 
 #[test]
@@ -91,11 +92,15 @@ fn wrong_expectations_fail_with_a_diff_and_bless_writes_goldens() {
 fn bad_suite_files_are_bad_input() {
     let t = tempfile::tempdir().unwrap();
     let suite = t.path().join("bad.toml");
+    let rules = Path::new(env!("CARGO_MANIFEST_DIR")).join("rules/warehouse.rules");
+    std::fs::write(t.path().join("d.json"), "{\"map\": {\"width\": 10,\n  \"height\": ]}}").unwrap();
+    let with_decomposition = format!("[[case]]\nname = \"x\"\nrules = {rules:?}\ndecomposition = \"d.json\"\n");
     for (body, wanted) in [
         ("[[case]]\nname = \"x\"\nrules = \n", "3:"),
         ("[[case]]\nname = \"x\"\nrules = \"r.rules\"\nmaps = \"m.yaml\"\n", "unknown field"),
         ("[[case]]\nname = \"x\"\nrules = \"missing.rules\"\nmap = \"m.yaml\"\n", "missing.rules"),
         ("[[case]]\nname = \"x\"\nrules = \"../r.rules\"\n", "exactly one of"),
+        (&with_decomposition, "d.json:2:13: expected value"),
     ] {
         std::fs::write(&suite, body).unwrap();
         let o = semmap(&["test", suite.to_str().unwrap()]);

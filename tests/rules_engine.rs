@@ -4,6 +4,7 @@
 
 use semmap::facts::{decomposition_facts, store_of};
 use semmap::grid::{MapFrame, OccupancyGrid, FREE, OCCUPIED};
+use semmap::products::DecompositionDoc;
 use semmap::{decompose, DecompositionParams, Line, Orientations};
 
 fn chain(n: usize) -> (OccupancyGrid, Vec<Line>) {
@@ -31,7 +32,8 @@ fn labelled(rules: &str, n: usize) -> (usize, Vec<semmap::rules::RuleRun>) {
     let d = decompose(&g, &lines, &DecompositionParams { clip_to_known: false, ..Default::default() });
     let o = Orientations { angles: vec![], strengths: vec![], histogram: vec![], smoothed: vec![] };
     let base = "https://example.org/chain/";
-    let store = store_of(&decomposition_facts(&d, &o, base)).unwrap();
+    let doc = DecompositionDoc::new(&d, &o, &[], &semmap::Params::default());
+    let store = store_of(&decomposition_facts(&doc, base)).unwrap();
     let program = semmap::rules::load_str("chain.rules", rules).unwrap();
     let report = semmap::rules::run(&program, &store).unwrap();
     let inf = semmap::products::read_inferred(&store, &d, &program, base).unwrap();

@@ -6,6 +6,7 @@
 
 use semmap::facts::{decomposition_facts, store_of, SM};
 use semmap::grid::{MapFrame, OccupancyGrid, FREE, OCCUPIED};
+use semmap::products::DecompositionDoc;
 use semmap::{decompose, DecompositionParams, Line, Orientations};
 use std::collections::BTreeSet;
 
@@ -78,7 +79,8 @@ fn run_program(
     let (g, lines) = case(name);
     let d = decompose(&g, &lines, &DecompositionParams { clip_to_known: false, ..Default::default() });
     let o = Orientations { angles: vec![], strengths: vec![], histogram: vec![], smoothed: vec![] };
-    let store = store_of(&decomposition_facts(&d, &o, BASE)).unwrap();
+    let doc = DecompositionDoc::new(&d, &o, &[], &semmap::Params::default());
+    let store = store_of(&decomposition_facts(&doc, BASE)).unwrap();
     let report = semmap::rules::run(program, &store).unwrap();
     (store, d, report)
 }

@@ -28,7 +28,7 @@ impl Default for AbstractionParams {
 }
 
 /// What the templates of Algorithm 1 make of a face.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Place {
     /// Occupied or unexplored: not open space.

@@ -1,10 +1,11 @@
 //! `decomposition.json`, the contract of `semmap decompose` (DESIGN.md §3): coordinates in
-//! map-frame metres, orientations in degrees in [−90, 90).
+//! map-frame metres, orientations in degrees in [−90, 90). The facts are made of it.
 
 use crate::decomposition::{Carrier, Decomposition, Place};
 use crate::params::Params;
-use crate::pipeline::Structure;
-use serde::Serialize;
+use crate::pipeline::{RegionStructure, Structure};
+use crate::structure::Orientations;
+use serde::{Deserialize, Serialize};
 
 /// Rounds to six decimals so that outputs stay short and stable.
 pub fn round6(v: f64) -> f64 {
@@ -25,206 +26,357 @@ fn pt(p: [f64; 2]) -> [f64; 2] {
     [round6(p[0]), round6(p[1])]
 }
 
-#[derive(Serialize)]
-struct MapInfo {
-    width: usize,
-    height: usize,
-    resolution: f64,
-    origin: [f64; 3],
+/// The map a decomposition was made of.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapInfo {
+    pub width: usize,
+    pub height: usize,
+    pub resolution: f64,
+    pub origin: [f64; 3],
     /// The rectangle that was subdivided (map metres, counter-clockwise); the faces cover it.
-    clip: Vec<[f64; 2]>,
+    #[serde(default)]
+    pub clip: Vec<[f64; 2]>,
 }
 
-#[derive(Serialize)]
-struct LineOut {
-    id: usize,
-    p0: [f64; 2],
-    p1: [f64; 2],
-    orientation_deg: f64,
-    importance: f64,
-    width_px: f64,
+/// A line of the decomposition, clipped to its region.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LineDoc {
+    pub id: usize,
+    pub p0: [f64; 2],
+    pub p1: [f64; 2],
+    pub orientation_deg: f64,
+    pub importance: f64,
+    pub width_px: f64,
 }
 
-#[derive(Serialize)]
-struct FaceOut {
-    id: usize,
-    polygon: Vec<[f64; 2]>,
-    occupancy: f64,
-    unknown: f64,
-    area: f64,
-    pixels: usize,
-    centroid: [f64; 2],
-    elongation: f64,
-    open: bool,
-    place: Place,
+/// A face with its statistics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaceDoc {
+    pub id: usize,
+    pub polygon: Vec<[f64; 2]>,
+    /// Indices into `vertices`, counter-clockwise (the corners of `polygon`).
+    pub vertices: Vec<usize>,
+    /// The edges around the face, in the order of its vertices.
+    pub edges: Vec<usize>,
+    pub occupancy: f64,
+    pub unknown: f64,
+    pub area: f64,
+    pub pixels: usize,
+    pub centroid: [f64; 2],
+    pub elongation: f64,
+    pub open: bool,
+    pub place: Place,
     /// The region the face lies in.
-    region: usize,
+    pub region: usize,
 }
 
-#[derive(Serialize)]
-struct EdgeOut {
-    id: usize,
-    faces: [Option<usize>; 2],
-    p0: [f64; 2],
-    p1: [f64; 2],
-    occupancy: f64,
-    cogent: bool,
-    line: Option<usize>,
-    length: f64,
+/// What an edge lies on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EdgeCarrier {
+    Line,
+    /// The subdivided rectangle's side.
+    Boundary,
+    /// A cut between two regions.
+    RegionCut,
 }
 
-#[derive(Serialize)]
-struct LinkOut {
-    id: usize,
-    edge: usize,
-    nodes: [usize; 2],
-    connected: bool,
+/// An edge with its statistics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EdgeDoc {
+    pub id: usize,
+    /// The faces beside it; the second is null on the map's boundary.
+    pub faces: [Option<usize>; 2],
+    /// Indices into `vertices`.
+    pub vertices: [usize; 2],
+    pub p0: [f64; 2],
+    pub p1: [f64; 2],
+    pub occupancy: f64,
+    pub cogent: bool,
+    pub carrier: EdgeCarrier,
+    /// The line it lies on, when `carrier` is `line`.
+    pub line: Option<usize>,
+    pub length: f64,
 }
 
-#[derive(Serialize)]
-struct JunctionOut {
-    face: usize,
+/// A link of the adjacency graph: the dual of an interior edge.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkDoc {
+    pub id: usize,
+    pub edge: usize,
+    pub nodes: [usize; 2],
+    pub connected: bool,
+}
+
+/// A face that matched a junction template.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JunctionDoc {
+    pub face: usize,
+    /// "T" or "X".
     #[serde(rename = "type")]
-    kind: &'static str,
+    pub kind: String,
 }
 
-#[derive(Serialize)]
-struct DecompositionOut {
-    map: MapInfo,
-    orientations_deg: Vec<f64>,
-    /// Smoothed histogram height of each orientation relative to the strongest.
-    orientation_strengths: Vec<f64>,
-    lines: Vec<LineOut>,
-    faces: Vec<FaceOut>,
-    edges: Vec<EdgeOut>,
-    links: Vec<LinkOut>,
-    junctions: Vec<JunctionOut>,
-    corridors: Vec<Vec<usize>>,
-    /// The regions (Paper C II-D), each decomposed by its own lines.
-    regions: Vec<RegionOut>,
-    parameters: Params,
-}
-
-#[derive(Serialize)]
-struct RegionOut {
-    id: usize,
+/// A region (Paper C II-D), decomposed by its own lines.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionDoc {
+    pub id: usize,
     /// Rectangle, map metres, counter-clockwise.
-    polygon: Vec<[f64; 2]>,
-    orientations_deg: Vec<f64>,
+    pub polygon: Vec<[f64; 2]>,
+    pub orientations_deg: Vec<f64>,
 }
 
-/// The decomposition as the JSON document of DESIGN.md §3.
-pub fn decomposition_json(d: &Decomposition, st: &Structure, p: &Params) -> serde_json::Value {
-    let o = &st.orientations;
-    let fr = &d.frame;
-    let s = &d.subdivision;
-    let w = |q: [f64; 2]| pt(fr.to_world(q));
-    let deg = |t: f64| round6(fr.orientation_to_world(t).to_degrees());
-    let lines = d
-        .lines
-        .iter()
-        .enumerate()
-        .map(|(id, l)| {
-            let [p0, p1] = d.line_chord(id);
-            LineOut {
+/// `decomposition.json` (DESIGN.md §3): everything the facts are made of, in map-frame metres,
+/// rounded to six decimals. `semmap run` emits its facts from this document, so a
+/// decomposition read back from its JSON gives the same facts. A document written by hand may
+/// leave out orientations, lines, links, junctions, corridors, regions and parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DecompositionDoc {
+    pub map: MapInfo,
+    #[serde(default)]
+    pub orientations_deg: Vec<f64>,
+    /// Smoothed histogram height of each orientation relative to the strongest.
+    #[serde(default)]
+    pub orientation_strengths: Vec<f64>,
+    #[serde(default)]
+    pub lines: Vec<LineDoc>,
+    /// The subdivision's vertices, map metres.
+    pub vertices: Vec<[f64; 2]>,
+    pub faces: Vec<FaceDoc>,
+    pub edges: Vec<EdgeDoc>,
+    #[serde(default)]
+    pub links: Vec<LinkDoc>,
+    #[serde(default)]
+    pub junctions: Vec<JunctionDoc>,
+    #[serde(default)]
+    pub corridors: Vec<Vec<usize>>,
+    /// The regions (Paper C II-D), each decomposed by its own lines.
+    #[serde(default)]
+    pub regions: Vec<RegionDoc>,
+    #[serde(default)]
+    pub parameters: Params,
+}
+
+impl DecompositionDoc {
+    /// The document of a decomposition made with orientations `o`, tiled by `regions`, with
+    /// parameters `p`.
+    pub fn new(d: &Decomposition, o: &Orientations, regions: &[RegionStructure], p: &Params) -> Self {
+        let fr = &d.frame;
+        let s = &d.subdivision;
+        let w = |q: [f64; 2]| pt(fr.to_world(q));
+        let deg = |t: f64| round6(fr.orientation_to_world(t).to_degrees());
+        let lines = d
+            .lines
+            .iter()
+            .enumerate()
+            .map(|(id, l)| {
+                let [p0, p1] = d.line_chord(id);
+                LineDoc {
+                    id,
+                    p0: w(p0),
+                    p1: w(p1),
+                    orientation_deg: deg(l.theta),
+                    importance: round6(l.importance),
+                    width_px: round6(l.width),
+                }
+            })
+            .collect();
+        let faces = (0..s.faces.len())
+            .map(|f| {
+                let st = &d.face_stats[f];
+                FaceDoc {
+                    id: f,
+                    polygon: s.polygon(f).into_iter().map(w).collect(),
+                    vertices: s.faces[f].vertices.clone(),
+                    edges: s.faces[f].edges.clone(),
+                    occupancy: round6(st.occupancy),
+                    unknown: round6(st.unknown),
+                    area: round6(st.area_m2),
+                    pixels: st.pixels,
+                    centroid: w(st.centroid),
+                    elongation: round6(st.elongation),
+                    open: d.open[f],
+                    place: d.places[f],
+                    region: d.face_region[f],
+                }
+            })
+            .collect();
+        let regions = regions
+            .iter()
+            .enumerate()
+            .map(|(id, r)| RegionDoc {
                 id,
-                p0: w(p0),
-                p1: w(p1),
-                orientation_deg: deg(l.theta),
-                importance: round6(l.importance),
-                width_px: round6(l.width),
+                polygon: rect_polygon(r.rect).into_iter().map(w).collect(),
+                orientations_deg: r.orientations.angles.iter().map(|&a| deg(a)).collect(),
+            })
+            .collect();
+        let edges = s
+            .edges
+            .iter()
+            .enumerate()
+            .map(|(e, edge)| {
+                let faces = match edge.faces {
+                    [None, Some(b)] => [Some(b), None],
+                    other => other,
+                };
+                let (carrier, line) = match edge.carrier {
+                    Carrier::Line(i) => (EdgeCarrier::Line, Some(i)),
+                    Carrier::Boundary(_) => (EdgeCarrier::Boundary, None),
+                    Carrier::Cut(_) => (EdgeCarrier::RegionCut, None),
+                };
+                EdgeDoc {
+                    id: e,
+                    faces,
+                    vertices: edge.vertices,
+                    p0: w(s.vertices[edge.vertices[0]]),
+                    p1: w(s.vertices[edge.vertices[1]]),
+                    occupancy: round6(d.edge_stats[e].occupancy),
+                    cogent: d.cogent[e],
+                    carrier,
+                    line,
+                    length: round6(d.edge_stats[e].length_m),
+                }
+            })
+            .collect();
+        let links = d
+            .link_edge
+            .iter()
+            .enumerate()
+            .map(|(l, &e)| {
+                let [a, b] = s.edges[e].faces;
+                LinkDoc {
+                    id: l,
+                    edge: e,
+                    nodes: [a.expect("interior"), b.expect("interior")],
+                    connected: d.connected[l],
+                }
+            })
+            .collect();
+        let junctions = d
+            .places
+            .iter()
+            .enumerate()
+            .filter_map(|(f, pl)| match pl {
+                Place::TJunction => Some(JunctionDoc { face: f, kind: "T".into() }),
+                Place::XJunction => Some(JunctionDoc { face: f, kind: "X".into() }),
+                _ => None,
+            })
+            .collect();
+        Self {
+            map: MapInfo {
+                width: fr.width,
+                height: fr.height,
+                resolution: fr.resolution,
+                origin: fr.origin,
+                clip: rect_polygon(s.bounds).into_iter().map(w).collect(),
+            },
+            orientations_deg: o.angles.iter().map(|&a| deg(a)).collect(),
+            orientation_strengths: o.strengths.iter().map(|&v| round6(v)).collect(),
+            lines,
+            vertices: s.vertices.iter().map(|&v| w(v)).collect(),
+            faces,
+            edges,
+            links,
+            junctions,
+            corridors: d.corridors.clone(),
+            regions,
+            parameters: p.clone(),
+        }
+    }
+
+    /// The document of a pipeline's decomposition.
+    pub fn of(d: &Decomposition, st: &Structure, p: &Params) -> Self {
+        Self::new(d, &st.orientations, &st.regions, p)
+    }
+
+    /// Pretty JSON with a final newline.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("decomposition serialises") + "\n"
+    }
+
+    /// Reads a document back, checking that every index it holds points at something, so that
+    /// what is made of it never indexes out of range. Errors name the line and column.
+    pub fn from_json(text: &str) -> Result<Self, String> {
+        let doc: Self = serde_json::from_str(text).map_err(|e| {
+            let message = e.to_string();
+            let at = format!(" at line {} column {}", e.line(), e.column());
+            format!("{}:{}: {}", e.line(), e.column(), message.strip_suffix(&at).unwrap_or(&message))
+        })?;
+        doc.check().map(|()| doc)
+    }
+
+    /// [`Self::from_json`] of a file; errors start with the file's path.
+    pub fn read(path: &std::path::Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        Self::from_json(&text).map_err(|e| format!("{}:{e}", path.display()))
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let (nv, nf, ne, nl) = (self.vertices.len(), self.faces.len(), self.edges.len(), self.lines.len());
+        let within = |what: &str, i: usize, n: usize, of: &str| {
+            if i < n {
+                Ok(())
+            } else {
+                Err(format!("{what} refers to {of} {i}, but there are {n}"))
             }
-        })
-        .collect();
-    let faces = (0..s.faces.len())
-        .map(|f| {
-            let st = &d.face_stats[f];
-            FaceOut {
-                id: f,
-                polygon: s.polygon(f).into_iter().map(w).collect(),
-                occupancy: round6(st.occupancy),
-                unknown: round6(st.unknown),
-                area: round6(st.area_m2),
-                pixels: st.pixels,
-                centroid: w(st.centroid),
-                elongation: round6(st.elongation),
-                open: d.open[f],
-                place: d.places[f],
-                region: d.face_region[f],
+        };
+        for (k, f) in self.faces.iter().enumerate() {
+            if f.id != k {
+                return Err(format!("faces[{k}] has id {}: ids must count from 0 in order", f.id));
             }
-        })
-        .collect();
-    let regions = st
-        .regions
-        .iter()
-        .enumerate()
-        .map(|(id, r)| RegionOut {
-            id,
-            polygon: rect_polygon(r.rect).into_iter().map(w).collect(),
-            orientations_deg: r.orientations.angles.iter().map(|&a| deg(a)).collect(),
-        })
-        .collect();
-    let edges = s
-        .edges
-        .iter()
-        .enumerate()
-        .map(|(e, edge)| {
-            let faces = match edge.faces {
-                [None, Some(b)] => [Some(b), None],
-                other => other,
-            };
-            EdgeOut {
-                id: e,
-                faces,
-                p0: w(s.vertices[edge.vertices[0]]),
-                p1: w(s.vertices[edge.vertices[1]]),
-                occupancy: round6(d.edge_stats[e].occupancy),
-                cogent: d.cogent[e],
-                line: match edge.carrier {
-                    Carrier::Line(i) => Some(i),
-                    Carrier::Boundary(_) | Carrier::Cut(_) => None,
-                },
-                length: round6(d.edge_stats[e].length_m),
+            let me = format!("face {k}");
+            f.vertices.iter().try_for_each(|&v| within(&me, v, nv, "vertex"))?;
+            f.edges.iter().try_for_each(|&e| within(&me, e, ne, "edge"))?;
+            if f.polygon.len() < 3 {
+                return Err(format!("{me}: a polygon needs at least 3 corners"));
             }
-        })
-        .collect();
-    let links = d
-        .link_edge
-        .iter()
-        .enumerate()
-        .map(|(l, &e)| {
-            let [a, b] = s.edges[e].faces;
-            LinkOut { id: l, edge: e, nodes: [a.expect("interior"), b.expect("interior")], connected: d.connected[l] }
-        })
-        .collect();
-    let junctions = d
-        .places
-        .iter()
-        .enumerate()
-        .filter_map(|(f, pl)| match pl {
-            Place::TJunction => Some(JunctionOut { face: f, kind: "T" }),
-            Place::XJunction => Some(JunctionOut { face: f, kind: "X" }),
-            _ => None,
-        })
-        .collect();
-    let out = DecompositionOut {
-        map: MapInfo {
-            width: fr.width,
-            height: fr.height,
-            resolution: fr.resolution,
-            origin: fr.origin,
-            clip: rect_polygon(s.bounds).into_iter().map(w).collect(),
-        },
-        orientations_deg: o.angles.iter().map(|&a| deg(a)).collect(),
-        orientation_strengths: o.strengths.iter().map(|&v| round6(v)).collect(),
-        lines,
-        faces,
-        edges,
-        links,
-        regions,
-        junctions,
-        corridors: d.corridors.clone(),
-        parameters: p.clone(),
-    };
-    serde_json::to_value(out).expect("decomposition serialises")
+            if !self.regions.is_empty() {
+                within(&me, f.region, self.regions.len(), "region")?;
+            }
+        }
+        for (k, e) in self.edges.iter().enumerate() {
+            if e.id != k {
+                return Err(format!("edges[{k}] has id {}: ids must count from 0 in order", e.id));
+            }
+            let me = format!("edge {k}");
+            e.vertices.iter().try_for_each(|&v| within(&me, v, nv, "vertex"))?;
+            e.faces.iter().flatten().try_for_each(|&f| within(&me, f, nf, "face"))?;
+            match (e.carrier, e.line) {
+                (EdgeCarrier::Line, Some(l)) => within(&me, l, nl, "line")?,
+                (EdgeCarrier::Line, None) => return Err(format!("{me} lies on a line but names none")),
+                (_, Some(_)) => return Err(format!("{me} names a line but does not lie on one")),
+                _ => {}
+            }
+        }
+        let mut seen = vec![false; ne];
+        for (k, l) in self.links.iter().enumerate() {
+            if l.id != k {
+                return Err(format!("links[{k}] has id {}: ids must count from 0 in order", l.id));
+            }
+            let me = format!("link {k}");
+            within(&me, l.edge, ne, "edge")?;
+            l.nodes.iter().try_for_each(|&f| within(&me, f, nf, "face"))?;
+            if std::mem::replace(&mut seen[l.edge], true) {
+                return Err(format!("{me}: edge {} already has a link", l.edge));
+            }
+        }
+        Ok(())
+    }
+
+    /// D(e): the link of each edge.
+    pub fn edge_links(&self) -> Vec<Option<usize>> {
+        let mut out = vec![None; self.edges.len()];
+        for l in &self.links {
+            out[l.edge] = Some(l.id);
+        }
+        out
+    }
 }
