@@ -135,7 +135,7 @@ pub fn decomposition_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
         e.add(&n, sm("inMap"), map.clone());
         e.add(&n, sm("orientation"), double(l.orientation_deg));
         let (sin, cos) = l.orientation_deg.to_radians().sin_cos();
-        e.add(&n, sm("offset"), double(-sin * l.p0[0] + cos * l.p0[1]));
+        e.add(&n, sm("offset"), double(l.offset.unwrap_or(-sin * l.p0[0] + cos * l.p0[1])));
         e.add(&n, sm("importance"), double(l.importance));
         e.add(&n, sm("waveletWidth"), double(l.width_px));
         e.geometry(&n, format!("LINESTRING({})", coords(&[l.p0, l.p1])));

@@ -47,6 +47,10 @@ pub struct LineDoc {
     pub p0: [f64; 2],
     pub p1: [f64; 2],
     pub orientation_deg: f64,
+    /// Signed distance of the line from the map frame's origin along its normal (metres);
+    /// taken from `p0` and the orientation when left out.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
     pub importance: f64,
     pub width_px: f64,
 }
@@ -179,11 +183,13 @@ impl DecompositionDoc {
             .enumerate()
             .map(|(id, l)| {
                 let [p0, p1] = d.line_chord(id);
+                let (a, theta) = (fr.to_world(p0), fr.orientation_to_world(l.theta));
                 LineDoc {
                     id,
                     p0: w(p0),
                     p1: w(p1),
                     orientation_deg: deg(l.theta),
+                    offset: Some(round6(-theta.sin() * a[0] + theta.cos() * a[1])),
                     importance: round6(l.importance),
                     width_px: round6(l.width),
                 }

@@ -500,12 +500,19 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
         }
     }
 
-    // cogency C(e): the map's boundary, the file's clauses, then the table's defaults
+    // cogency C(e): the map's boundary, the file's clauses, then the table's defaults. The
+    // clauses about the two sides' labels share one temporary graph of (edge, label, label):
+    // the first clause fills it, the last drops it, so the edges are paired with their sides'
+    // labels once rather than once per clause.
+    let sides = format!("{ns}cogency-sides");
     let edge_head = |g: &str, v: &str| {
         format!(
-            "INSERT {{ GRAPH <{g}> {{ ?e sm:hasCogency <{ns}{v}> }} }}\nWHERE {{\n  ?e a sm:Edge ; sm:separates ?a , ?b . FILTER(STR(?a) < STR(?b))\n  GRAPH ?ga {{ ?a sm:hasLabel ?la }} GRAPH ?gb {{ ?b sm:hasLabel ?lb }}\n  FILTER NOT EXISTS {{ GRAPH ?gc {{ ?e sm:hasCogency ?c }} }}\n"
+            "INSERT {{ GRAPH <{g}> {{ ?e sm:hasCogency <{ns}{v}> }} }}\nWHERE {{\n  GRAPH <{sides}> {{ ?e rules:sideLabel ?la ; rules:otherSideLabel ?lb }}\n  FILTER NOT EXISTS {{ GRAPH ?gc {{ ?e sm:hasCogency ?c }} }}\n"
         )
     };
+    let fill_sides = format!(
+        "INSERT {{ GRAPH <{sides}> {{ ?e rules:sideLabel ?la ; rules:otherSideLabel ?lb }} }}\nWHERE {{\n  ?e a sm:Edge ; sm:separates ?a , ?b . FILTER(STR(?a) < STR(?b))\n  GRAPH ?ga {{ ?a sm:hasLabel ?la }} GRAPH ?gb {{ ?b sm:hasLabel ?lb }}\n  FILTER NOT EXISTS {{ GRAPH ?gc {{ ?e sm:hasCogency ?c }} }}\n}} ;\n"
+    );
     let boundary = format!(
         "{pro}# the map's boundary is cogent\nINSERT {{ GRAPH <{g}> {{ ?e sm:hasCogency <{ns}cogent> }} }}\nWHERE {{\n  ?e a sm:Edge .\n  FILTER(EXISTS {{ ?e sm:onBoundary true }} || NOT EXISTS {{ ?e sm:separates ?a , ?b FILTER(?a != ?b) }})\n  FILTER NOT EXISTS {{ GRAPH ?gc {{ ?e sm:hasCogency ?c }} }}\n}}\n",
         g = graph(rules.len())
@@ -523,6 +530,8 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
                 .push(Diagnostic::new(&n.span, format!("unknown value `{}` (one of: {})", n.text, allowed.join(", "))));
         }
     };
+    // (title, value, condition on ?la and ?lb, origin)
+    let mut pairs: Vec<(String, String, String, Option<Span>)> = Vec::new();
     for cl in &f.cogency {
         check_value(&mut c, &cl.value, &COGENCY_VALUES);
         let cond = match &cl.condition {
@@ -543,15 +552,7 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
             }
             PairCond::NotConnectable => not_connectable(),
         };
-        let g = graph(rules.len());
-        let sparql = format!("{pro}# {}\n{}{cond}}}\n", cl.span.location(), edge_head(&g, &cl.value.text));
-        rules.push(CompiledRule {
-            title: one_line(cl.span.text()),
-            graph: g,
-            sparql,
-            origin: Some(cl.span.clone()),
-            recursive: false,
-        });
+        pairs.push((one_line(cl.span.text()), cl.value.text.clone(), cond, Some(cl.span.clone())));
     }
     let mut defaults: Vec<(String, &str, String)> = vec![
         (
@@ -577,14 +578,21 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
         defaults.push((format!("{fallback} otherwise"), "", String::new()));
     }
     for (title, v, cond) in defaults {
-        let v = if v.is_empty() { fallback.as_str() } else { v };
-        let g = graph(rules.len());
-        let sparql = format!("{pro}# {title}\n{}{cond}}}\n", edge_head(&g, v));
+        let v = if v.is_empty() { fallback.clone() } else { v.to_string() };
         let origin = f
             .cogency_otherwise
             .as_ref()
             .filter(|_| title.ends_with("otherwise") && !title.starts_with("invalid otherwise"))
             .map(|n| n.span.clone());
+        pairs.push((title, v, cond, origin));
+    }
+    let last = pairs.len() - 1;
+    for (k, (title, v, cond, origin)) in pairs.into_iter().enumerate() {
+        let g = graph(rules.len());
+        let fill = if k == 0 { fill_sides.as_str() } else { "" };
+        let drop = if k == last { format!(" ;\nDROP SILENT GRAPH <{sides}>") } else { String::new() };
+        let comment = origin.as_ref().filter(|_| !title.ends_with("otherwise")).map_or(title.clone(), Span::location);
+        let sparql = format!("{pro}# {comment}\n{fill}{}{cond}}}{drop}\n", edge_head(&g, &v));
         rules.push(CompiledRule { title, graph: g, sparql, origin, recursive: false });
     }
 
