@@ -780,6 +780,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         "rules": { "file": program.files.first(), "files": program.files, "namespace": program.namespace },
         "labels": counts,
         "categories": category_summary(&places),
+        "regions": region_summary(&doc, &program, &inferred.face_label),
         "facts": fact_count,
         "inferred": report.inferred,
         "rule_runs": report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "origin": r.origin, "graph": r.graph, "triples": r.triples, "iterations": r.iterations })).collect::<Vec<_>>(),
@@ -810,6 +811,29 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         dir.display()
     );
     Ok(dir)
+}
+
+/// Each region's rectangle, orientations and faces per label, for summary.json.
+fn region_summary(doc: &DecompositionDoc, program: &rules::Program, label: &[Option<usize>]) -> Vec<serde_json::Value> {
+    doc.regions
+        .iter()
+        .map(|r| {
+            let faces: Vec<usize> = (0..doc.faces.len()).filter(|&f| doc.faces[f].region == r.id).collect();
+            let labels: serde_json::Map<String, serde_json::Value> = program
+                .labels
+                .iter()
+                .enumerate()
+                .map(|(k, l)| (l.name.clone(), faces.iter().filter(|&&f| label[f] == Some(k)).count().into()))
+                .collect();
+            serde_json::json!({
+                "index": r.id,
+                "polygon": r.polygon,
+                "orientations_deg": r.orientations_deg,
+                "faces": faces.len(),
+                "labels": labels,
+            })
+        })
+        .collect()
 }
 
 /// Each place category's statistics (the same values as its facts) for summary.json.

@@ -42,6 +42,16 @@ fn run_writes_the_semantic_map() {
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(a.join("summary.json")).unwrap()).unwrap();
     assert!(summary["labels"]["pallet_cell"]["faces"].as_u64().unwrap() > 20);
     assert!(summary["inferred"].as_u64().unwrap() > 100);
+    // one hall, one region holding every face; its faces per label add up to the map's
+    let regions = summary["regions"].as_array().unwrap();
+    assert_eq!(regions.len(), 1);
+    let faces: u64 = summary["labels"].as_object().unwrap().values().map(|v| v["faces"].as_u64().unwrap()).sum();
+    assert_eq!(regions[0]["faces"].as_u64(), Some(faces));
+    let by_label: u64 = regions[0]["labels"].as_object().unwrap().values().map(|v| v.as_u64().unwrap()).sum();
+    assert_eq!(by_label, faces);
+    assert_eq!(regions[0]["polygon"].as_array().unwrap().len(), 4);
+    assert!(!regions[0]["orientations_deg"].as_array().unwrap().is_empty());
+    assert!(summary["categories"].as_array().unwrap().len() >= 2);
     // every rule's conclusions sit in its own named graph, with provenance
     let trig = std::fs::read(a.join("semantic-map.trig")).unwrap();
     let quads: Vec<_> = oxigraph::io::RdfParser::from_format(oxigraph::io::RdfFormat::TriG)
