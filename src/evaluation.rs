@@ -20,6 +20,32 @@ pub struct Score {
     pub office_rate: f64,
 }
 
+/// The share of a (convex, map-metre) polygon's pixels whose predicted label is `want`.
+fn share(frame: &MapFrame, poly: &[[f64; 2]], predicted: &[u8], names: &[&str], want: &str) -> f64 {
+    let g: Vec<[f64; 2]> = poly.iter().map(|&p| frame.to_grid(p)).collect();
+    let (mut n, mut hit) = (0usize, 0usize);
+    for s in convex_spans(&polygon_edges(&g), frame.height, frame.width) {
+        for c in s.cols.0..s.cols.1 {
+            n += 1;
+            let v = predicted[s.row * frame.width + c];
+            if v > 0 && names.get(v as usize - 1) == Some(&want) {
+                hit += 1;
+            }
+        }
+    }
+    if n == 0 {
+        0.0
+    } else {
+        hit as f64 / n as f64
+    }
+}
+
+/// Whether each of the truth's pallet cells is detected: most of its area labelled
+/// `pallet_cell` (`predicted` as for [`score`]).
+pub fn detected_cells(frame: &MapFrame, truth: &GroundTruth, predicted: &[u8], names: &[&str]) -> Vec<bool> {
+    truth.pallet_cells.iter().map(|p| share(frame, p, predicted, names, "pallet_cell") > 0.5).collect()
+}
+
 /// Compares predicted label names per pixel (`predicted[i]` indexes `names`, 0 = none) with
 /// the truth raster and polygons. `drivable` names the labels that count as drivable.
 pub fn score(
@@ -31,25 +57,8 @@ pub fn score(
     drivable: &[&str],
 ) -> Score {
     let name_of = |v: u8| if v == 0 { "" } else { names.get(v as usize - 1).copied().unwrap_or("") };
-    let share = |poly: &[[f64; 2]], want: &str| -> f64 {
-        let g: Vec<[f64; 2]> = poly.iter().map(|&p| frame.to_grid(p)).collect();
-        let (mut n, mut hit) = (0usize, 0usize);
-        for s in convex_spans(&polygon_edges(&g), frame.height, frame.width) {
-            for c in s.cols.0..s.cols.1 {
-                n += 1;
-                if name_of(predicted[s.row * frame.width + c]) == want {
-                    hit += 1;
-                }
-            }
-        }
-        if n == 0 {
-            0.0
-        } else {
-            hit as f64 / n as f64
-        }
-    };
-    let detected = truth.pallet_cells.iter().filter(|p| share(p, "pallet_cell") > 0.5).count();
-    let offices = truth.rooms.iter().filter(|p| share(p, "office") > 0.5).count();
+    let detected = detected_cells(frame, truth, predicted, names).iter().filter(|&&d| d).count();
+    let offices = truth.rooms.iter().filter(|p| share(frame, p, predicted, names, "office") > 0.5).count();
     let (mut inter, mut union) = (0usize, 0usize);
     for (t, p) in truth_raster.iter().zip(predicted) {
         let a = *t == label::CORRIDOR || *t == label::JUNCTION;

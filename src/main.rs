@@ -45,6 +45,8 @@ enum Command {
     Query(QueryArgs),
     /// Serve a `semmap run` folder or an RDF file as a SPARQL 1.1 Protocol endpoint.
     Serve(ServeArgs),
+    /// Export a semantic map for fleets and GIS: a VDMA LIF layout, a nav2 route graph, GeoJSON.
+    Export(ExportArgs),
     /// Run regression suites on inferred triples (exit status 1 when a case fails).
     Test {
         /// Suite files (TOML; see tests/regression/).
@@ -67,6 +69,37 @@ enum Command {
         #[arg(long, default_value = "semmap-demo")]
         out: PathBuf,
     },
+}
+
+#[derive(Args)]
+struct ExportArgs {
+    /// What to write.
+    #[arg(value_enum)]
+    format: ExportFormat,
+    /// A `semmap run` folder (its semantic-map.trig) or a .trig, .ttl, .nt or .nq file.
+    data: PathBuf,
+    /// File to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// LIF: a vehicle type every node and edge is for (repeat for more).
+    #[arg(long = "vehicle-type", default_value = "forklift")]
+    vehicle_types: Vec<String>,
+    /// LIF: the project's name (default: the map's name).
+    #[arg(long)]
+    project: Option<String>,
+    /// LIF: the export timestamp, ISO 8601 UTC (default: SOURCE_DATE_EPOCH if set, else now).
+    #[arg(long)]
+    timestamp: Option<String>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ExportFormat {
+    /// VDMA LIF 1.0 layout (JSON).
+    Lif,
+    /// nav2 Route Server graph (GeoJSON).
+    Nav2Route,
+    /// Faces and walls as GeoJSON features.
+    Geojson,
 }
 
 #[derive(Args)]
@@ -296,6 +329,7 @@ fn main() -> ExitCode {
         Command::Query(a) => query_cmd(&a),
         Command::Test { suites, bless } => test_cmd(&suites, bless),
         Command::Serve(a) => serve_cmd(&a),
+        Command::Export(a) => export_cmd(&a),
         Command::Params => {
             print!("{}", Params::default().to_toml());
             Ok(())
@@ -566,6 +600,88 @@ fn load_dataset(path: &Path) -> Result<semmap::sparql::Dataset, Failure> {
     let d = semmap::sparql::load(path).map_err(bad_input)?;
     pb.finish_and_clear();
     Ok(d)
+}
+
+fn export_cmd(a: &ExportArgs) -> Result<(), Failure> {
+    use semmap::products::{self as p, RouteGraph};
+    let data = load_dataset(&a.data)?;
+    let internal = |e: String| Failure { code: 1, error: anyhow::anyhow!(e) };
+    let (doc, what) = match a.format {
+        ExportFormat::Geojson => {
+            let doc = p::geojson(&data.store).map_err(internal)?;
+            let n = doc["features"].as_array().map_or(0, Vec::len);
+            (doc, format!("{n} features"))
+        }
+        format => {
+            let graph = RouteGraph::from_store(&data.store).map_err(internal)?;
+            if graph.nodes.is_empty() {
+                return Err(bad_input(format!(
+                    "{}: no face has a label with the functionality `drivable`: is this the output of `semmap run`?",
+                    a.data.display()
+                )));
+            }
+            if graph.dropped > 0 {
+                eprintln!(
+                    "semmap: {} drivable faces that the main network of their region does not reach were left out",
+                    graph.dropped
+                );
+            }
+            let what =
+                format!("{} nodes, {} edges, {} stations", graph.nodes.len(), graph.edges.len(), graph.stations.len());
+            let doc = match format {
+                ExportFormat::Lif => {
+                    let name = map_name(&data);
+                    let options = p::LifOptions {
+                        project: a.project.clone().unwrap_or_else(|| name.clone()),
+                        layout_id: name,
+                        timestamp: export_timestamp(a.timestamp.as_deref())?,
+                        vehicle_types: a.vehicle_types.clone(),
+                    };
+                    p::lif(&graph, &options)
+                }
+                _ => p::nav2_route(&graph),
+            };
+            (doc, what)
+        }
+    };
+    let text = serde_json::to_string_pretty(&doc)? + "\n";
+    write_atomically(&a.out, text.as_bytes()).with_context(|| format!("writing {}", a.out.display()))?;
+    println!("{}: {what} -> {}", a.data.display(), a.out.display());
+    Ok(())
+}
+
+/// The map's name: the last segment of the base IRI its `map:` prefix names, else "map".
+fn map_name(data: &semmap::sparql::Dataset) -> String {
+    data.prefixes
+        .iter()
+        .find(|(p, _)| p == "map")
+        .and_then(|(_, iri)| iri.trim_end_matches(['/', '#']).rsplit(['/', '#']).next().map(str::to_string))
+        .filter(|n| !n.is_empty())
+        .unwrap_or_else(|| "map".into())
+}
+
+/// An ISO 8601 UTC timestamp: the one given (checked), else SOURCE_DATE_EPOCH's (for
+/// reproducible files), else now.
+fn export_timestamp(given: Option<&str>) -> Result<String, Failure> {
+    if let Some(t) = given {
+        let ok = t.len() >= 20
+            && t.ends_with('Z')
+            && t.as_bytes().get(10) == Some(&b'T')
+            && t[..10].chars().enumerate().all(|(i, c)| if i == 4 || i == 7 { c == '-' } else { c.is_ascii_digit() });
+        return if ok {
+            Ok(t.to_string())
+        } else {
+            Err(bad_input(format!("--timestamp {t:?}: not ISO 8601 UTC, e.g. 2026-12-16T12:00:00.00Z")))
+        };
+    }
+    let secs = match std::env::var("SOURCE_DATE_EPOCH") {
+        Ok(v) => v
+            .trim()
+            .parse::<i64>()
+            .map_err(|_| bad_input(format!("SOURCE_DATE_EPOCH={v:?} is not a number of seconds")))?,
+        Err(_) => std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs() as i64),
+    };
+    Ok(semmap::products::iso8601_utc(secs))
 }
 
 fn query_cmd(a: &QueryArgs) -> Result<(), Failure> {

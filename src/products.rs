@@ -1,8 +1,11 @@
-//! What leaves the pipeline: the decomposition as JSON, labels rasters and pictures.
+//! What leaves the pipeline: the decomposition as JSON, labels rasters, pictures, and the
+//! exports for fleets and GIS (LIF, nav2 route graph, GeoJSON).
 
 mod canvas;
 mod decomposition_json;
 mod decomposition_png;
+mod export;
+mod route;
 mod semantic;
 
 pub use canvas::{Canvas, Rgba};
@@ -10,6 +13,8 @@ pub use decomposition_json::{
     rect_polygon, round6, DecompositionDoc, EdgeCarrier, EdgeDoc, FaceDoc, LineDoc, LinkDoc, RegionDoc,
 };
 pub use decomposition_png::render_decomposition;
+pub use export::{geojson, iso8601_utc, lif, nav2_route, LifOptions};
+pub use route::{wkt_points, RouteEdge, RouteGraph, RouteNode, Station};
 pub use semantic::{
     labels_json, labels_raster, read_inferred, render_categories, render_semantic, semantic_svg, Inferred,
 };

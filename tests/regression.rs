@@ -61,7 +61,7 @@ fn wrong_expectations_fail_with_a_diff_and_bless_writes_goldens() {
         .unwrap()
     };
     // the same facts as the project's suite, from a facts file: the same junction
-    write("must = \"face:115 sm:hasLabel rules:junction .\"\n");
+    write("must = \"face:135 sm:hasLabel rules:junction .\"\n");
     let o = semmap(&["test", suite.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "no golden yet: {}", text(&o));
     assert!(text(&o).contains("--bless"));
@@ -71,20 +71,20 @@ fn wrong_expectations_fail_with_a_diff_and_bless_writes_goldens() {
     assert!(o.status.success(), "{}", text(&o));
     // now wrong: a missing triple, an unexpected one, a count, a golden with a line removed
     write(
-        "must = \"face:115 sm:hasLabel rules:corridor .\"\nmust_not = \"face:115 sm:hasLabel rules:junction .\"\n\
+        "must = \"face:135 sm:hasLabel rules:corridor .\"\nmust_not = \"face:135 sm:hasLabel rules:junction .\"\n\
          counts = { junction = 99 }\n",
     );
     let golden = std::fs::read_to_string(t.path().join("g.trig")).unwrap();
-    let removed = golden.lines().find(|l| l.contains("face:115 sm:hasLabel")).unwrap().to_string();
+    let removed = golden.lines().find(|l| l.contains("face:135 sm:hasLabel")).unwrap().to_string();
     std::fs::write(t.path().join("g.trig"), golden.replace(&format!("{removed}\n"), "")).unwrap();
     let o = semmap(&["test", suite.to_str().unwrap()]);
     let out = text(&o);
     assert_eq!(o.status.code(), Some(1), "{out}");
     assert!(out.contains("case from facts ... FAILED"), "{out}");
-    assert!(out.contains("missing triples (must):\n  - face:115 sm:hasLabel rules:corridor"), "{out}");
-    assert!(out.contains("unexpected triples (must_not):\n  + face:115 sm:hasLabel rules:junction"), "{out}");
-    assert!(out.contains("faces labelled junction: expected 99, got 7"), "{out}");
-    assert!(out.contains("+ face:115 sm:hasLabel rules:junction"), "the golden diff: {out}");
+    assert!(out.contains("missing triples (must):\n  - face:135 sm:hasLabel rules:corridor"), "{out}");
+    assert!(out.contains("unexpected triples (must_not):\n  + face:135 sm:hasLabel rules:junction"), "{out}");
+    assert!(out.contains("faces labelled junction: expected 99, got 4"), "{out}");
+    assert!(out.contains("+ face:135 sm:hasLabel rules:junction"), "the golden diff: {out}");
     assert!(out.contains("test result: FAILED. 0 passed; 1 failed"), "{out}");
 }
 

@@ -1,0 +1,222 @@
+//! The semantic map for the tools its users run (DESIGN.md §6): a VDMA LIF 1.0 layout for
+//! fleet managers, a nav2 Route Server graph, and GeoJSON features for GIS. Coordinates are
+//! map-frame metres throughout.
+
+use super::round6;
+use super::route::{local_number, wkt_points, RouteGraph, PREFIXES};
+use crate::facts::select_rows;
+use oxigraph::store::Store;
+use serde_json::{json, Value};
+
+/// What a LIF file says about itself and the vehicles it is for.
+#[derive(Debug, Clone)]
+pub struct LifOptions {
+    /// `metaInformation.projectIdentification`, and the layout's name.
+    pub project: String,
+    /// The layout's id, unique in the file.
+    pub layout_id: String,
+    /// ISO 8601 in UTC (`2026-12-16T12:00:00.00Z`).
+    pub timestamp: String,
+    /// Every node and edge gets properties for each of these vehicle types.
+    pub vehicle_types: Vec<String>,
+}
+
+/// Seconds since 1970 as `YYYY-MM-DDThh:mm:ss.00Z` (proleptic Gregorian, UTC).
+pub fn iso8601_utc(secs: i64) -> String {
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // civil from days (Howard Hinnant's algorithm)
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}.00Z", rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
+fn point(p: [f64; 2]) -> [f64; 2] {
+    [round6(p[0]), round6(p[1])]
+}
+
+/// The route graph as one LIF 1.0 layout: nodes (drivable faces' centroids and stations'
+/// interaction nodes), directed edges, and a station per storage cell facing it.
+pub fn lif(g: &RouteGraph, o: &LifOptions) -> Value {
+    let node_props: Vec<Value> = o.vehicle_types.iter().map(|v| json!({ "vehicleTypeId": v })).collect();
+    let edge_props: Vec<Value> =
+        o.vehicle_types.iter().map(|v| json!({ "vehicleTypeId": v, "rotationAllowed": true })).collect();
+    let nodes: Vec<Value> = g
+        .nodes
+        .iter()
+        .map(|n| {
+            let [x, y] = point(n.position);
+            json!({
+                "nodeId": n.id,
+                "nodeName": n.id,
+                "nodeDescription": format!("{} ({})", n.label, n.face),
+                "nodePosition": { "x": x, "y": y },
+                "vehicleTypeNodeProperties": node_props,
+            })
+        })
+        .collect();
+    let edges: Vec<Value> = g
+        .edges
+        .iter()
+        .enumerate()
+        .map(|(k, e)| {
+            json!({
+                "edgeId": format!("edge-{k}"),
+                "edgeDescription": format!("{} via {}", e.class, e.via),
+                "startNodeId": g.nodes[e.from].id,
+                "endNodeId": g.nodes[e.to].id,
+                "vehicleTypeEdgeProperties": edge_props,
+            })
+        })
+        .collect();
+    let stations: Vec<Value> = g
+        .stations
+        .iter()
+        .map(|s| {
+            let [x, y] = point(s.position);
+            json!({
+                "stationId": s.id,
+                "stationName": format!("{} {}", s.label, local_number(&s.cell)),
+                "stationDescription": s.cell,
+                "interactionNodeIds": [g.nodes[s.node].id],
+                "stationPosition": { "x": x, "y": y, "theta": round6(s.theta) },
+            })
+        })
+        .collect();
+    json!({
+        "metaInformation": {
+            "projectIdentification": o.project,
+            "creator": concat!("semmap ", env!("CARGO_PKG_VERSION")),
+            "exportTimestamp": o.timestamp,
+            "lifVersion": "1.0.0",
+        },
+        "layouts": [{
+            "layoutId": o.layout_id,
+            "layoutName": o.project,
+            "layoutVersion": "1",
+            "layoutDescription": "Route graph of a semantic map made by semmap: nodes at drivable faces and where storage cells are served, edges along connected links",
+            "nodes": nodes,
+            "edges": edges,
+            "stations": stations,
+        }],
+    })
+}
+
+/// The route graph as a nav2 Route Server GeoJSON graph: Points with `id` and `frame`, one-way
+/// LineStrings with `id`, `startid`, `endid`, `cost` (length) and `metadata.class` (the
+/// labels). Ids are unique across nodes and edges, as the Route Server requires: nodes count
+/// from 0, edges after them. Each feature's `metadata.name` is its LIF id.
+pub fn nav2_route(g: &RouteGraph) -> Value {
+    let n = g.nodes.len();
+    let mut features: Vec<Value> = g
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(k, node)| {
+            json!({
+                "type": "Feature",
+                "properties": { "id": k, "frame": "map", "metadata": { "name": node.id, "class": node.label } },
+                "geometry": { "type": "Point", "coordinates": point(node.position) },
+            })
+        })
+        .collect();
+    features.extend(g.edges.iter().enumerate().map(|(k, e)| {
+        json!({
+            "type": "Feature",
+            "properties": {
+                "id": n + k,
+                "startid": e.from,
+                "endid": e.to,
+                "cost": round6(e.length),
+                "metadata": { "name": format!("edge-{k}"), "class": e.class },
+            },
+            "geometry": {
+                "type": "LineString",
+                "coordinates": [point(g.nodes[e.from].position), point(g.nodes[e.to].position)],
+            },
+        })
+    }));
+    json!({ "type": "FeatureCollection", "name": "graph", "features": features })
+}
+
+/// Faces as polygons (label, its colour, category, region, occupancy, area) and walls — the
+/// edges the rules found cogent — as lines, read from the store by SPARQL.
+pub fn geojson(store: &Store) -> Result<Value, String> {
+    let prefixes = PREFIXES;
+    let mut faces = select_rows(
+        store,
+        &format!(
+            "{prefixes}SELECT ?f ?wkt ?name ?colour ?cat ?region ?occ ?area WHERE {{
+  ?f a sm:Face ; geo:hasGeometry ?gm ; sm:occupancy ?occ ; sm:area ?area . ?gm geo:asWKT ?wkt .
+  OPTIONAL {{ GRAPH ?g {{ ?f sm:hasLabel ?l }} GRAPH ?t {{ ?l rdfs:label ?name ; sm:colour ?colour }} }}
+  OPTIONAL {{ ?f sm:hasCategory ?c . ?c sm:categoryIndex ?cat }}
+  OPTIONAL {{ ?f sm:inRegion ?r . ?r sm:regionIndex ?region }}
+}}"
+        ),
+        &["f", "wkt", "name", "colour", "cat", "region", "occ", "area"],
+    )?;
+    faces.sort_by_key(|r| local_number(&r[0]));
+    let mut walls = select_rows(
+        store,
+        &format!(
+            "{prefixes}SELECT ?e ?wkt WHERE {{
+  GRAPH ?g {{ ?e sm:hasCogency ?c }} GRAPH ?t {{ ?c rdfs:label \"cogent\" }}
+  ?e geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
+}}"
+        ),
+        &["e", "wkt"],
+    )?;
+    walls.sort_by_key(|r| local_number(&r[0]));
+    let number = |s: &str| s.parse::<f64>().ok().map(round6);
+    let index = |s: &str| s.parse::<usize>().ok();
+    let text = |s: &str| (!s.is_empty()).then(|| s.to_string());
+    let mut features: Vec<Value> = faces
+        .iter()
+        .map(|r| {
+            let ring: Vec<[f64; 2]> = wkt_points(&r[1]).into_iter().map(point).collect();
+            json!({
+                "type": "Feature",
+                "id": format!("face-{}", local_number(&r[0])),
+                "properties": {
+                    "kind": "face",
+                    "iri": r[0],
+                    "label": text(&r[2]),
+                    "colour": text(&r[3]),
+                    "category": index(&r[4]),
+                    "region": index(&r[5]),
+                    "occupancy": number(&r[6]),
+                    "area_m2": number(&r[7]),
+                },
+                "geometry": { "type": "Polygon", "coordinates": [ring] },
+            })
+        })
+        .collect();
+    features.extend(walls.iter().map(|r| {
+        let line: Vec<[f64; 2]> = wkt_points(&r[1]).into_iter().map(point).collect();
+        json!({
+            "type": "Feature",
+            "id": format!("edge-{}", local_number(&r[0])),
+            "properties": { "kind": "wall", "iri": r[0] },
+            "geometry": { "type": "LineString", "coordinates": line },
+        })
+    }));
+    Ok(json!({ "type": "FeatureCollection", "features": features }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timestamps_are_iso_8601_utc() {
+        assert_eq!(iso8601_utc(0), "1970-01-01T00:00:00.00Z");
+        assert_eq!(iso8601_utc(951_782_400), "2000-02-29T00:00:00.00Z");
+        assert_eq!(iso8601_utc(1_797_422_461), "2026-12-16T12:01:01.00Z");
+    }
+}

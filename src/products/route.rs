@@ -1,0 +1,363 @@
+//! The route graph a fleet drives on, read from a semantic map's inferred triples by SPARQL
+//! (issue #7): the rule file decides which labels are drivable and which links connect, so a
+//! new rule file changes the exports without a change here.
+//!
+//! Names are those of the label table (`rdfs:label` of its terms), as Paper C writes them:
+//! faces whose label has the functionality `drivable` get a node at their centroid; links
+//! whose connectivity is `connected` between two such faces become edges both ways (one way
+//! where the rules infer `sm:oneWayFrom`); a face whose label has the functionality `storage`
+//! gets a station, served from one `storage_access` link to a face whose label gives
+//! `storage_access`: its interaction node lies inside that face, a little way from the middle
+//! of the edge they share. Each region keeps its main network only: fragments it does not
+//! reach (floor the rules call corridor inside a rack, say) are left out, and so are the
+//! stations they would serve.
+
+use crate::facts::select_rows;
+use oxigraph::store::Store;
+use std::collections::{BTreeMap, BTreeSet};
+
+/// How far into the serving face (metres) a station's interaction node lies from the shared
+/// edge, at most; never more than half way to the face's centroid.
+const ACCESS_DEPTH_M: f64 = 0.5;
+
+/// A node: a drivable face's centroid, or where a storage cell is served from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RouteNode {
+    /// `face-17`, or `access-42` for the node serving a cell across link 42.
+    pub id: String,
+    /// Map-frame metres.
+    pub position: [f64; 2],
+    /// The face the node lies in (IRI).
+    pub face: String,
+    /// That face's label.
+    pub label: String,
+    pub region: Option<usize>,
+}
+
+/// A directed edge between two nodes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RouteEdge {
+    pub from: usize,
+    pub to: usize,
+    /// Metres.
+    pub length: f64,
+    /// The labels of the faces at its two ends (`corridor`, or `corridor/junction`).
+    pub class: String,
+    /// The link it follows (IRI), or the serving face for the edges to a station's node.
+    pub via: String,
+}
+
+/// A storage face and the node it is served from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Station {
+    /// `station-17` for face 17.
+    pub id: String,
+    /// The storage face (IRI) and its label.
+    pub cell: String,
+    pub label: String,
+    /// The face's centroid, map-frame metres.
+    pub position: [f64; 2],
+    /// Heading from the interaction node towards the cell, radians in [−π, π].
+    pub theta: f64,
+    /// Index of the interaction node.
+    pub node: usize,
+}
+
+/// Nodes, directed edges and stations, each in a deterministic order (faces by number).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RouteGraph {
+    pub nodes: Vec<RouteNode>,
+    pub edges: Vec<RouteEdge>,
+    pub stations: Vec<Station>,
+    /// Drivable faces left out: fragments the main network of their region does not reach.
+    pub dropped: usize,
+}
+
+pub(super) const PREFIXES: &str = "PREFIX sm: <https://w3id.org/semmap#>\nPREFIX geo: <http://www.opengis.net/ont/geosparql#>\nPREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>\n";
+
+/// The points of a WKT literal (`<crs> POINT(1 2)`, `LINESTRING(…)`, `POLYGON((…))`, one ring).
+pub fn wkt_points(wkt: &str) -> Vec<[f64; 2]> {
+    let body = match wkt.trim_start().strip_prefix('<') {
+        Some(rest) => rest.split_once('>').map_or("", |(_, b)| b),
+        None => wkt,
+    };
+    let inner = body.trim_start_matches(|c: char| c.is_ascii_alphabetic() || c.is_whitespace());
+    inner
+        .split(',')
+        .filter_map(|p| {
+            let mut xy = p.trim_matches(|c: char| c == '(' || c == ')' || c.is_whitespace()).split_whitespace();
+            Some([xy.next()?.parse().ok()?, xy.next()?.parse().ok()?])
+        })
+        .collect()
+}
+
+/// The number at the end of an IRI (`…/face/17` → 17), for ordering and ids.
+pub fn local_number(iri: &str) -> usize {
+    iri.rsplit(['/', '#']).next().and_then(|s| s.parse().ok()).unwrap_or(usize::MAX)
+}
+
+fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// A labelled face as the route graph sees it.
+#[derive(Debug, Clone)]
+struct FaceInfo {
+    label: String,
+    functions: BTreeSet<String>,
+    centroid: [f64; 2],
+    region: Option<usize>,
+}
+
+/// Every labelled face with its label's functionalities, centroid and region.
+fn faces(store: &Store) -> Result<BTreeMap<usize, (String, FaceInfo)>, String> {
+    let rows = select_rows(
+        store,
+        &format!(
+            "{PREFIXES}SELECT ?f ?name ?wkt ?region ?fn WHERE {{
+  GRAPH ?g {{ ?f sm:hasLabel ?l }}
+  GRAPH ?t {{ ?l rdfs:label ?name }}
+  ?f sm:dualNode ?n . ?n geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
+  OPTIONAL {{ ?f sm:inRegion ?r . ?r sm:regionIndex ?region }}
+  OPTIONAL {{ GRAPH ?t2 {{ ?l sm:hasFunctionality ?x . ?x rdfs:label ?fn }} }}
+}}"
+        ),
+        &["f", "name", "wkt", "region", "fn"],
+    )?;
+    let mut out: BTreeMap<usize, (String, FaceInfo)> = BTreeMap::new();
+    for r in rows {
+        let centroid = *wkt_points(&r[2]).first().ok_or_else(|| format!("{}: a node without a point", r[0]))?;
+        let entry = out.entry(local_number(&r[0])).or_insert_with(|| {
+            let info =
+                FaceInfo { label: r[1].clone(), functions: BTreeSet::new(), centroid, region: r[3].parse().ok() };
+            (r[0].clone(), info)
+        });
+        if !r[4].is_empty() {
+            entry.1.functions.insert(r[4].clone());
+        }
+    }
+    Ok(out)
+}
+
+/// A link with its inferred connectivity.
+struct LinkRow {
+    iri: String,
+    faces: [usize; 2],
+    connectivity: String,
+    /// The end points of its dual edge.
+    edge: Vec<[f64; 2]>,
+    /// The face it may be driven from, when the rules made it one-way.
+    one_way_from: Option<usize>,
+}
+
+fn links(store: &Store) -> Result<Vec<LinkRow>, String> {
+    let rows = select_rows(
+        store,
+        &format!(
+            "{PREFIXES}SELECT ?l ?a ?b ?conn ?wkt ?from WHERE {{
+  ?l a sm:Link ; sm:dualEdge ?e ; sm:linksNode ?na , ?nb . FILTER(STR(?na) < STR(?nb))
+  ?na sm:dualFace ?a . ?nb sm:dualFace ?b .
+  GRAPH ?g {{ ?l sm:hasConnectivity ?c }} GRAPH ?t {{ ?c rdfs:label ?conn }}
+  ?e geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
+  OPTIONAL {{ GRAPH ?g2 {{ ?l sm:oneWayFrom ?from0 }} ?from0 sm:dualFace ?from }}
+}}"
+        ),
+        &["l", "a", "b", "conn", "wkt", "from"],
+    )?;
+    let mut out: Vec<LinkRow> = rows
+        .into_iter()
+        .map(|r| LinkRow {
+            iri: r[0].clone(),
+            faces: [local_number(&r[1]), local_number(&r[2])],
+            connectivity: r[3].clone(),
+            edge: wkt_points(&r[4]),
+            one_way_from: (!r[5].is_empty()).then(|| local_number(&r[5])),
+        })
+        .collect();
+    out.sort_by_key(|l| (local_number(&l.iri), l.iri.clone()));
+    Ok(out)
+}
+
+impl RouteGraph {
+    /// Reads the route graph from a store holding a semantic map (facts in the default graph,
+    /// the rules' conclusions in named graphs).
+    pub fn from_store(store: &Store) -> Result<Self, String> {
+        let faces = faces(store)?;
+        let links = links(store)?;
+        let has = |f: usize, function: &str| faces.get(&f).is_some_and(|(_, i)| i.functions.contains(function));
+        let mut g = RouteGraph::default();
+        let mut node_of: BTreeMap<usize, usize> = BTreeMap::new();
+        for (&f, (iri, info)) in &faces {
+            if info.functions.contains("drivable") {
+                node_of.insert(f, g.nodes.len());
+                g.nodes.push(RouteNode {
+                    id: format!("face-{f}"),
+                    position: info.centroid,
+                    face: iri.clone(),
+                    label: info.label.clone(),
+                    region: info.region,
+                });
+            }
+        }
+        let class = |a: &str, b: &str| if a == b { a.to_string() } else { format!("{}/{}", a.min(b), a.max(b)) };
+        for l in &links {
+            let [a, b] = l.faces;
+            if l.connectivity == "connected" && has(a, "drivable") && has(b, "drivable") {
+                let (na, nb) = (node_of[&a], node_of[&b]);
+                let length = distance(g.nodes[na].position, g.nodes[nb].position);
+                let c = class(&g.nodes[na].label, &g.nodes[nb].label);
+                for (s, t, sf) in [(na, nb, a), (nb, na, b)] {
+                    if l.one_way_from.is_none_or(|x| x == sf) {
+                        g.edges.push(RouteEdge { from: s, to: t, length, class: c.clone(), via: l.iri.clone() });
+                    }
+                }
+            }
+        }
+        g.dropped = g.keep_main_networks();
+        // cells are served only from the main networks
+        let node_of: BTreeMap<usize, usize> =
+            g.nodes.iter().enumerate().map(|(k, n)| (local_number(&n.face), k)).collect();
+        // each storage face: the storage-access link with the longest shared edge serves it;
+        // face → (edge length, link number, serving face, edge midpoint)
+        let mut serving: BTreeMap<usize, (f64, usize, usize, [f64; 2])> = BTreeMap::new();
+        for l in links.iter().filter(|l| l.connectivity == "storage_access") {
+            let gives = |f: usize| has(f, "storage_access") && node_of.contains_key(&f);
+            let [a, b] = l.faces;
+            let (cell, from_face) = match (has(a, "storage") && gives(b), has(b, "storage") && gives(a)) {
+                (true, _) => (a, b),
+                (_, true) => (b, a),
+                _ => continue,
+            };
+            let [p, q] = match l.edge.as_slice() {
+                [p, q, ..] => [*p, *q],
+                _ => continue,
+            };
+            let (length, number) = (distance(p, q), local_number(&l.iri));
+            if serving.get(&cell).is_none_or(|s| length > s.0 || (length == s.0 && number < s.1)) {
+                serving.insert(cell, (length, number, from_face, [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0]));
+            }
+        }
+        for (cell, (_, link_number, from_face, mid)) in serving {
+            let serve = node_of[&from_face];
+            let centre = g.nodes[serve].position;
+            let reach = distance(mid, centre);
+            let t = if reach > 0.0 { (ACCESS_DEPTH_M / reach).min(0.5) } else { 0.0 };
+            let position = [mid[0] + t * (centre[0] - mid[0]), mid[1] + t * (centre[1] - mid[1])];
+            let access = g.nodes.len();
+            g.nodes.push(RouteNode {
+                id: format!("access-{link_number}"),
+                position,
+                face: g.nodes[serve].face.clone(),
+                label: g.nodes[serve].label.clone(),
+                region: g.nodes[serve].region,
+            });
+            let length = distance(position, centre);
+            let c = g.nodes[serve].label.clone();
+            let via = g.nodes[serve].face.clone();
+            g.edges.push(RouteEdge { from: serve, to: access, length, class: c.clone(), via: via.clone() });
+            g.edges.push(RouteEdge { from: access, to: serve, length, class: c, via });
+            let (cell_iri, cell_info) = &faces[&cell];
+            let heading = [cell_info.centroid[0] - position[0], cell_info.centroid[1] - position[1]];
+            g.stations.push(Station {
+                id: format!("station-{cell}"),
+                cell: cell_iri.clone(),
+                label: cell_info.label.clone(),
+                position: cell_info.centroid,
+                theta: heading[1].atan2(heading[0]),
+                node: access,
+            });
+        }
+        Ok(g)
+    }
+
+    /// The component of each node when edges within a region join nodes (weakly: either
+    /// direction), named by its smallest node.
+    fn region_components(&self) -> Vec<usize> {
+        fn root(p: &mut [usize], mut i: usize) -> usize {
+            while p[i] != i {
+                p[i] = p[p[i]];
+                i = p[i];
+            }
+            i
+        }
+        let mut parent: Vec<usize> = (0..self.nodes.len()).collect();
+        for e in &self.edges {
+            if self.nodes[e.from].region == self.nodes[e.to].region {
+                let (a, b) = (root(&mut parent, e.from), root(&mut parent, e.to));
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+        (0..self.nodes.len()).map(|i| root(&mut parent, i)).collect()
+    }
+
+    /// How many parts that do not reach each other the graph of each region has (region
+    /// `None`: nodes of faces in no region).
+    pub fn components_per_region(&self) -> BTreeMap<Option<usize>, usize> {
+        let mut parts: BTreeMap<Option<usize>, BTreeSet<usize>> = BTreeMap::new();
+        for (i, c) in self.region_components().into_iter().enumerate() {
+            parts.entry(self.nodes[i].region).or_default().insert(c);
+        }
+        parts.into_iter().map(|(k, v)| (k, v.len())).collect()
+    }
+
+    /// Keeps each region's main network — its largest part, the first on a tie — and drops
+    /// the fragments no vehicle on it can reach (a patch of floor the rules call corridor in
+    /// the middle of a rack, say), with their stations. Returns the nodes dropped.
+    fn keep_main_networks(&mut self) -> usize {
+        let comp = self.region_components();
+        let mut size: BTreeMap<usize, usize> = BTreeMap::new();
+        for &c in &comp {
+            *size.entry(c).or_default() += 1;
+        }
+        let mut main: BTreeMap<Option<usize>, usize> = BTreeMap::new();
+        for (i, &c) in comp.iter().enumerate() {
+            let best = main.entry(self.nodes[i].region).or_insert(c);
+            if size[&c] > size[best] || (size[&c] == size[best] && c < *best) {
+                *best = c;
+            }
+        }
+        let keep: Vec<bool> = comp.iter().enumerate().map(|(i, c)| main[&self.nodes[i].region] == *c).collect();
+        let mut index = vec![usize::MAX; self.nodes.len()];
+        let mut k = 0;
+        for (i, &kept) in keep.iter().enumerate() {
+            if kept {
+                index[i] = k;
+                k += 1;
+            }
+        }
+        let dropped = self.nodes.len() - k;
+        let mut i = 0;
+        self.nodes.retain(|_| {
+            i += 1;
+            keep[i - 1]
+        });
+        self.edges.retain(|e| keep[e.from] && keep[e.to]);
+        for e in &mut self.edges {
+            (e.from, e.to) = (index[e.from], index[e.to]);
+        }
+        self.stations.retain(|s| keep[s.node]);
+        for s in &mut self.stations {
+            s.node = index[s.node];
+        }
+        dropped
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wkt_points_read_points_lines_and_polygons() {
+        assert_eq!(wkt_points("<https://x/crs> POINT(1.5 -2)"), vec![[1.5, -2.0]]);
+        assert_eq!(wkt_points("LINESTRING(0 0, 3 4)"), vec![[0.0, 0.0], [3.0, 4.0]]);
+        assert_eq!(wkt_points("<c> POLYGON((0 0, 1 0, 1 1, 0 0))").len(), 4);
+        assert!(wkt_points("<c> POINT EMPTY").is_empty());
+    }
+
+    #[test]
+    fn local_numbers_order_faces_by_number() {
+        assert_eq!(local_number("https://w3id.org/semmap/map/w/face/17"), 17);
+        assert!(local_number("https://x/face/9") < local_number("https://x/face/10"));
+    }
+}

@@ -1,0 +1,257 @@
+//! Exports for fleets and GIS (issue #7): on synthetic warehouses the LIF layout validates
+//! against the official schema, every detected pallet cell has one station served from inside
+//! a corridor face, each hall's route graph is one network, the nav2 graph has the LIF
+//! layout's nodes and edges, and the GeoJSON is valid RFC 7946; the exports follow the rule
+//! file (a one-way rule gives one direction) and come from the command line.
+
+mod common;
+
+use semmap::products::{self, DecompositionDoc, LifOptions, RouteGraph};
+use semmap::synth::{self, ScannerHeight, WarehouseParams};
+use serde_json::Value;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+use std::process::Command;
+
+const EXE: &str = env!("CARGO_BIN_EXE_semmap");
+
+fn lif_schema() -> Value {
+    let ours = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/formats/LIF.schema")).unwrap();
+    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/formats/lif_1.0_official/LIF.schema");
+    if let Ok(official) = std::fs::read_to_string(shared) {
+        assert_eq!(ours, official, "tests/formats/LIF.schema is the official schema");
+    }
+    serde_json::from_str(&ours).unwrap()
+}
+
+fn validate_lif(lif: &Value) {
+    let schema = lif_schema();
+    let validator = jsonschema::validator_for(&schema).unwrap();
+    let errors: Vec<String> = validator.iter_errors(lif).map(|e| format!("{} at {}", e, e.instance_path())).collect();
+    assert!(errors.is_empty(), "LIF schema: {errors:?}");
+}
+
+fn options() -> LifOptions {
+    LifOptions {
+        project: "test".into(),
+        layout_id: "test".into(),
+        timestamp: "2026-12-16T12:00:00.00Z".into(),
+        vehicle_types: vec!["forklift".into(), "tugger".into()],
+    }
+}
+
+/// RFC 7946 beyond what the geojson crate's parser checks: closed linear rings of at least
+/// four positions with exterior rings counter-clockwise, finite coordinates, two-position
+/// lines, and a properties member on every feature.
+fn check_rfc7946(text: &str) -> usize {
+    let parsed: geojson::GeoJson = text.parse().expect("GeoJSON parses");
+    let geojson::GeoJson::FeatureCollection(fc) = parsed else { panic!("a FeatureCollection") };
+    for f in &fc.features {
+        assert!(f.properties.is_some(), "properties");
+        let g = f.geometry.as_ref().expect("geometry");
+        match &g.value {
+            geojson::GeometryValue::Polygon { coordinates: rings } => {
+                let ring = &rings[0];
+                assert!(ring.len() >= 4 && ring.first() == ring.last(), "closed ring {ring:?}");
+                let area2: f64 = ring.windows(2).map(|w| w[0][0] * w[1][1] - w[1][0] * w[0][1]).sum();
+                assert!(area2 > 0.0, "exterior ring counter-clockwise");
+                assert!(ring.iter().all(|p| p.as_slice().iter().all(|v| v.is_finite())));
+            }
+            geojson::GeometryValue::LineString { coordinates: line } => {
+                assert!(line.len() >= 2 && line.iter().all(|p| p.as_slice().iter().all(|v| v.is_finite())));
+            }
+            geojson::GeometryValue::Point { coordinates: p } => assert!(p.as_slice().iter().all(|v| v.is_finite())),
+            other => panic!("unexpected geometry {other:?}"),
+        }
+    }
+    fc.features.len()
+}
+
+/// The nav2 graph's nodes (name → position) and edges (start name, end name), and the LIF
+/// layout's.
+type Graph = (BTreeMap<String, [f64; 2]>, Vec<(String, String)>);
+
+fn nav2_graph(v: &Value) -> Graph {
+    let features = v["features"].as_array().unwrap();
+    let mut names = BTreeMap::new();
+    let mut nodes = BTreeMap::new();
+    let mut edges = Vec::new();
+    let mut ids = BTreeSet::new();
+    for f in features {
+        assert!(ids.insert(f["properties"]["id"].as_u64().unwrap()), "ids unique across nodes and edges");
+        if f["geometry"]["type"] == "Point" {
+            let c = &f["geometry"]["coordinates"];
+            let name = f["properties"]["metadata"]["name"].as_str().unwrap().to_string();
+            names.insert(f["properties"]["id"].as_u64().unwrap(), name.clone());
+            nodes.insert(name, [c[0].as_f64().unwrap(), c[1].as_f64().unwrap()]);
+        }
+    }
+    for f in features.iter().filter(|f| f["geometry"]["type"] == "LineString") {
+        let p = &f["properties"];
+        assert!(p["cost"].as_f64().unwrap() >= 0.0 && p["metadata"]["class"].is_string());
+        let end = |k: &str| names[&p[k].as_u64().unwrap()].clone();
+        edges.push((end("startid"), end("endid")));
+    }
+    edges.sort();
+    (nodes, edges)
+}
+
+fn lif_graph(v: &Value) -> Graph {
+    let layout = &v["layouts"][0];
+    let nodes = layout["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| {
+            let p = &n["nodePosition"];
+            (n["nodeId"].as_str().unwrap().to_string(), [p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()])
+        })
+        .collect();
+    let mut edges: Vec<(String, String)> = layout["edges"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| (e["startNodeId"].as_str().unwrap().to_string(), e["endNodeId"].as_str().unwrap().to_string()))
+        .collect();
+    edges.sort();
+    (nodes, edges)
+}
+
+#[test]
+fn exports_hold_up_on_synthetic_warehouses() {
+    let rules = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"));
+    let program = semmap::rules::load(rules).unwrap();
+    let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
+    let cases = [
+        (81, WarehouseParams::default()),
+        (82, WarehouseParams { scanner: ScannerHeight::Foot, rotation_deg: 17.0, ..WarehouseParams::default() }),
+        (83, WarehouseParams { second_hall_deg: Some(30.0), rotation_deg: 8.0, ..WarehouseParams::default() }),
+    ];
+    for (seed, p) in cases {
+        let split = p.scanner == ScannerHeight::Foot;
+        let map = synth::warehouse(&p, seed);
+        let base = format!("https://example.org/w{seed}/");
+        let sm = semmap::semantic_map(&map.grid, &semmap::Params::default(), &program, &base).unwrap();
+        let g = RouteGraph::from_store(&sm.store).unwrap();
+        let face_nodes = g.nodes.iter().filter(|n| n.id.starts_with("face-")).count();
+        // each hall's drivable route graph is one network, and pruning left out little
+        let halls = sm.structure.regions.len();
+        let parts = g.components_per_region();
+        assert_eq!(parts.len(), halls, "seed {seed}: a network per hall: {parts:?}");
+        assert!(parts.values().all(|&n| n == 1), "seed {seed}: {parts:?}");
+        assert!(g.dropped * 20 <= face_nodes, "seed {seed}: {} drivable faces were fragments", g.dropped);
+        let lif = products::lif(&g, &options());
+        validate_lif(&lif);
+        // every detected pallet cell: exactly one station, served from inside a corridor face
+        let doc = DecompositionDoc::of(&sm.decomposition, &sm.structure, &semmap::Params::default());
+        let inf = products::read_inferred(&sm.store, &sm.decomposition, &program, &base).unwrap();
+        let raster = products::labels_raster(&sm.decomposition, &inf.face_label);
+        let detected = semmap::evaluation::detected_cells(map.grid.frame(), &map.truth, &raster, &names);
+        let corridor = program.labels.iter().position(|l| l.name == "corridor").unwrap();
+        let (mut cells, mut served) = (0, 0);
+        for (cell, _) in map.truth.pallet_cells.iter().zip(&detected).filter(|(_, d)| **d) {
+            cells += 1;
+            let here: Vec<_> = g.stations.iter().filter(|s| common::inside(cell, s.position)).collect();
+            // at pallet-foot height rows of feet cut a cell into several faces, each a station
+            assert!(split || here.len() <= 1, "seed {seed}: {} stations in one cell {cell:?}", here.len());
+            if here.is_empty() {
+                continue;
+            }
+            served += 1;
+            for s in here {
+                let node = &g.nodes[s.node];
+                let face = route_face(&node.face);
+                assert_eq!(inf.face_label[face], Some(corridor), "seed {seed}: {} serves from a corridor", s.id);
+                assert!(common::inside(&doc.faces[face].polygon, node.position), "seed {seed}: {} in its face", s.id);
+                let stations = lif["layouts"][0]["stations"].as_array().unwrap();
+                let lif_station = stations.iter().find(|x| x["stationId"] == s.id).unwrap();
+                assert_eq!(lif_station["interactionNodeIds"], serde_json::json!([node.id]));
+            }
+        }
+        assert!(served * 100 >= cells * 95, "seed {seed}: {served} of {cells} detected cells have a station");
+        // the nav2 graph has the same nodes and edges as the LIF layout
+        let nav2 = products::nav2_route(&g);
+        assert_eq!(nav2_graph(&nav2), lif_graph(&lif), "seed {seed}");
+        // GeoJSON: every face and the walls, valid RFC 7946
+        let geo = products::geojson(&sm.store).unwrap();
+        let n = check_rfc7946(&serde_json::to_string(&geo).unwrap());
+        assert!(n > sm.decomposition.subdivision.faces.len(), "faces and walls");
+    }
+}
+
+/// The face number of a face IRI.
+fn route_face(iri: &str) -> usize {
+    iri.rsplit('/').next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn a_one_way_rule_gives_one_direction() {
+    let rules = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules")).unwrap();
+    // links into a junction may only be driven towards it: from the other face's node
+    let one_way = format!(
+        "{rules}\nsparql into_junctions \"\"\"\nINSERT {{ ?l sm:oneWayFrom ?from }}\nWHERE {{\n  ?l a sm:Link ; sm:linksNode ?from , ?to .\n  ?to sm:dualFace ?j . GRAPH ?g {{ ?j sm:hasLabel rules:junction }}\n  ?from sm:dualFace ?c . GRAPH ?h {{ ?c sm:hasLabel rules:corridor }}\n}}\n\"\"\"\n"
+    );
+    let both = semmap::rules::load_str("warehouse.rules", &rules).unwrap();
+    let one = semmap::rules::load_str("one-way.rules", &one_way).unwrap();
+    let map = synth::warehouse(&WarehouseParams { width_m: 40.0, length_m: 30.0, ..WarehouseParams::default() }, 3);
+    let base = "https://example.org/w3/";
+    let graph = |program| {
+        let sm = semmap::semantic_map(&map.grid, &semmap::Params::default(), program, base).unwrap();
+        RouteGraph::from_store(&sm.store).unwrap()
+    };
+    let (a, b) = (graph(&both), graph(&one));
+    assert_eq!(a.nodes, b.nodes);
+    let pairs = |g: &RouteGraph| -> BTreeSet<(String, String)> {
+        g.edges.iter().map(|e| (g.nodes[e.from].label.clone(), g.nodes[e.to].label.clone())).collect()
+    };
+    assert!(pairs(&a).contains(&("junction".into(), "corridor".into())));
+    assert!(!pairs(&b).contains(&("junction".into(), "corridor".into())), "no edge leaves a junction for a corridor");
+    assert!(pairs(&b).contains(&("corridor".into(), "junction".into())));
+    let into = |g: &RouteGraph| g.edges.iter().filter(|e| g.nodes[e.to].label == "junction").count();
+    assert_eq!(into(&a), into(&b), "edges into junctions stay");
+    assert!(b.edges.len() < a.edges.len());
+}
+
+#[test]
+fn export_from_the_command_line() {
+    let t = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| Command::new(EXE).args(args).env("SOURCE_DATE_EPOCH", "1797422400").output().unwrap();
+    let map = t.path().join("w");
+    let out =
+        run(&["synth", "warehouse", "--seed", "3", "--width", "40", "--length", "30", "--out", map.to_str().unwrap()]);
+    assert!(out.status.success());
+    let dir = t.path().join("run");
+    let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules");
+    let out = run(&["run", map.join("map.yaml").to_str().unwrap(), "--rules", rules, "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for (format, file) in [("lif", "layout.json"), ("nav2-route", "graph.geojson"), ("geojson", "map.geojson")] {
+        let f = t.path().join(file);
+        let out =
+            run(&["export", format, dir.to_str().unwrap(), "--out", f.to_str().unwrap(), "--vehicle-type", "agv"]);
+        assert!(out.status.success(), "{format}: {}", String::from_utf8_lossy(&out.stderr));
+        let first = std::fs::read(&f).unwrap();
+        assert!(run(&["export", format, dir.to_str().unwrap(), "--out", f.to_str().unwrap(), "--vehicle-type", "agv"])
+            .status
+            .success());
+        assert_eq!(first, std::fs::read(&f).unwrap(), "{format} is deterministic");
+    }
+    let lif: Value = serde_json::from_slice(&std::fs::read(t.path().join("layout.json")).unwrap()).unwrap();
+    validate_lif(&lif);
+    assert_eq!(lif["metaInformation"]["exportTimestamp"], "2026-12-16T12:00:00.00Z");
+    assert_eq!(lif["layouts"][0]["layoutId"], "w");
+    assert_eq!(lif["layouts"][0]["nodes"][0]["vehicleTypeNodeProperties"][0]["vehicleTypeId"], "agv");
+    let nav2: Value = serde_json::from_slice(&std::fs::read(t.path().join("graph.geojson")).unwrap()).unwrap();
+    assert_eq!(nav2_graph(&nav2), lif_graph(&lif));
+    check_rfc7946(&std::fs::read_to_string(t.path().join("map.geojson")).unwrap());
+    // bad input: facts without inferred labels, a bad timestamp; nothing written
+    let facts = t.path().join("facts.trig");
+    assert!(run(&["facts", map.join("map.yaml").to_str().unwrap(), "--out", facts.to_str().unwrap()]).status.success());
+    let none = t.path().join("none.json");
+    let out = run(&["export", "lif", facts.to_str().unwrap(), "--out", none.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("drivable"), "{}", String::from_utf8_lossy(&out.stderr));
+    let out =
+        run(&["export", "lif", dir.to_str().unwrap(), "--out", none.to_str().unwrap(), "--timestamp", "yesterday"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!none.exists());
+}
