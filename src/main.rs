@@ -874,7 +874,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         View::Labels => semmap::products::render_semantic(&grid, &dec, &program, &inferred, 1600.0),
         View::Categories => semmap::products::render_categories(&grid, &places, 1600.0),
     };
-    out.write("semantic-map.png", picture)?;
+    out.write("semantic-map.png", picture.clone())?;
     out.write("semantic-map.svg", semmap::products::semantic_svg(&dec, &program, &inferred))?;
     out.write("decomposition.json", doc.to_json())?;
     timings.0.push(("products".into(), t.elapsed().as_secs_f64()));
@@ -910,6 +910,30 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         serde_json::json!(report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "seconds": semmap::products::round6(r.seconds), "iterations": r.iterations })).collect::<Vec<_>>()),
     );
     out.write("timings.json", serde_json::to_string_pretty(&timing_json)? + "\n")?;
+    let rule_files: Vec<(String, String)> = program
+        .files
+        .iter()
+        .map(|f| {
+            let text = match builtin {
+                Some((name, text)) if name == f => text.to_string(),
+                _ => std::fs::read_to_string(f).unwrap_or_else(|e| format!("({e})")),
+            };
+            (f.clone(), text)
+        })
+        .collect();
+    let map_png = semmap::products::Canvas::with_map(&grid, 1600.0).png();
+    let rule_runs: Vec<(String, f64)> = report.rules.iter().map(|r| (r.title.clone(), r.seconds)).collect();
+    let page = semmap::products::report_html(&semmap::products::ReportInput {
+        map_png: &map_png,
+        semantic_png: &picture,
+        labels: &semmap::products::labels_json(&program),
+        summary: &summary,
+        timings: &timings.0,
+        rule_runs: &rule_runs,
+        parameters: &params.to_toml(),
+        rule_files: &rule_files,
+    });
+    out.write("report.html", page)?;
     let dir = out.commit().with_context(|| format!("writing {}", a.out.display()))?;
     let parts: Vec<String> = program
         .labels

@@ -5,6 +5,7 @@ mod canvas;
 mod decomposition_json;
 mod decomposition_png;
 mod export;
+mod report;
 mod route;
 mod semantic;
 
@@ -14,6 +15,7 @@ pub use decomposition_json::{
 };
 pub use decomposition_png::render_decomposition;
 pub use export::{geojson, iso8601_utc, lif, nav2_route, LifOptions};
+pub use report::{escape_html, legend_html, report_html, ReportInput};
 pub use route::{wkt_points, RouteEdge, RouteGraph, RouteNode, Station};
 pub use semantic::{
     labels_json, labels_raster, read_inferred, render_categories, render_semantic, semantic_svg, Inferred,

@@ -470,38 +470,14 @@ async fn picture(State(state): State<Arc<AppState>>) -> Handled {
     }
 }
 
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
-/// The legend of a `semmap run` folder: each label's colour, name, faces and area.
+/// The legend of a `semmap run` folder, from its labels.json and summary.json.
 fn legend_html(dir: &std::path::Path) -> String {
     let read =
         |f: &str| -> Option<serde_json::Value> { serde_json::from_slice(&std::fs::read(dir.join(f)).ok()?).ok() };
-    let (Some(labels), Some(summary)) = (read("labels.json"), read("summary.json")) else { return String::new() };
-    let mut rows: Vec<(u64, String)> = labels
-        .as_object()
-        .into_iter()
-        .flatten()
-        .filter_map(|(k, v)| {
-            let n: u64 = k.parse().ok()?;
-            let name = v["name"].as_str()?;
-            let colour = v["colour"].as_str()?;
-            let counts = &summary["labels"][name];
-            Some((
-                n,
-                format!(
-                    "<li><span class=\"swatch\" style=\"background:{}\"></span>{} — {} faces, {:.0} m²</li>",
-                    escape(colour),
-                    escape(name),
-                    counts["faces"].as_u64().unwrap_or(0),
-                    counts["area_m2"].as_f64().unwrap_or(0.0)
-                ),
-            ))
-        })
-        .collect();
-    rows.sort();
-    format!("<ul class=\"legend\">{}</ul>", rows.into_iter().map(|(_, r)| r).collect::<String>())
+    match (read("labels.json"), read("summary.json")) {
+        (Some(labels), Some(summary)) => crate::products::legend_html(&labels, &summary),
+        _ => String::new(),
+    }
 }
 
 const DEFAULT_QUERY: &str = "PREFIX sm: <https://w3id.org/semmap#>
@@ -571,9 +547,9 @@ if (given !== null) {{ box.value = given; run(); }}
 </script>
 </body></html>
 "##,
-        source = escape(&dataset.source.display().to_string()),
+        source = crate::products::escape_html(&dataset.source.display().to_string()),
         quads = dataset.quads,
         update = if updates { ", <code>/update</code> (bearer token)" } else { "" },
-        query = escape(DEFAULT_QUERY),
+        query = crate::products::escape_html(DEFAULT_QUERY),
     )
 }

@@ -125,3 +125,51 @@ fn labels_hold_up_on_synthetic_warehouses() {
         assert!(halls.iter().all(|e| e.is_some_and(|e| e <= 1.0)), "seed {seed}: {halls:?}");
     }
 }
+
+#[test]
+fn the_report_page_renders_in_headless_chromium() {
+    let t = tempfile::tempdir().unwrap();
+    let map = t.path().join("w");
+    let ok = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_semmap")).args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    ok(&["synth", "warehouse", "--seed", "6", "--width", "40", "--length", "30", "--out", map.to_str().unwrap()]);
+    let dir = t.path().join("run");
+    let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules");
+    ok(&["run", map.join("map.yaml").to_str().unwrap(), "--rules", rules, "--out", dir.to_str().unwrap()]);
+    // one self-contained file: pictures embedded, the legend, counts, timings, rules
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 2);
+    assert!(!html.contains("src=\"http") && !html.contains("href=\""), "nothing outside the file");
+    for text in [
+        "corridor — ",
+        "pallet_cell — ",
+        "<h2>Timings</h2>",
+        "place categories",
+        "label pallet_cell",
+        "[places.raycast]",
+    ] {
+        assert!(html.contains(text), "{text}");
+    }
+    let Some(chromium) = common::chromium() else { return };
+    let shot = t.path().join("report.png");
+    let o = common::headless(chromium, t.path())
+        .args(["--window-size=1400,1000", "--hide-scrollbars"])
+        .arg(format!("--screenshot={}", shot.display()))
+        .arg(format!("file://{}", dir.join("report.html").display()))
+        .output()
+        .unwrap();
+    assert!(shot.is_file(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&shot).unwrap().to_rgb8();
+    assert_eq!((img.width(), img.height()), (1400, 1000));
+    let colours: std::collections::HashSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();
+    assert!(colours.len() > 50, "not blank: {} colours", colours.len());
+    // the legend's swatches, in the rule file's colours, are on screen
+    let count = |c: [u8; 3]| img.pixels().filter(|p| p.0 == c).count();
+    for (name, rgb) in
+        [("corridor", [0x2c, 0xa0, 0x2c]), ("pallet_cell", [0xff, 0x7f, 0x0e]), ("unidentified", [0x9a, 0x9a, 0x9a])]
+    {
+        assert!(count(rgb) >= 100, "{name}'s swatch colour {rgb:?}: {} pixels", count(rgb));
+    }
+}

@@ -238,20 +238,11 @@ fn bad_data_and_addresses_exit_with_status_2() {
 /// the query through the endpoint and fills the results table.
 #[test]
 fn the_pages_query_box_gets_an_answer_in_a_browser() {
-    let Some(chromium) = ["/usr/bin/chromium", "/usr/bin/chromium-browser", "/usr/bin/google-chrome"]
-        .into_iter()
-        .find(|p| Path::new(p).exists())
-    else {
-        eprintln!("no Chromium installed (.ci/run installs it): skipped");
-        return;
-    };
+    let Some(chromium) = common::chromium() else { return };
     let t = tempfile::tempdir().unwrap();
     let server = Server::start(&dataset(t.path(), 30), &["--quiet"]);
     let url = format!("http://{}/?query={}", server.addr, encode(COUNT_CORRIDORS));
-    let profile = t.path().join("profile");
-    let o = Command::new(chromium)
-        .args(["--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run"])
-        .arg(format!("--user-data-dir={}", profile.display()))
+    let o = common::headless(chromium, t.path())
         .args(["--virtual-time-budget=10000", "--dump-dom", &url])
         .output()
         .unwrap();

@@ -43,6 +43,25 @@ pub fn inside(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
     true
 }
 
+/// Headless Chromium, when installed (`.ci/run` installs Debian's package).
+pub fn chromium() -> Option<&'static str> {
+    let found = ["/usr/bin/chromium", "/usr/bin/chromium-browser", "/usr/bin/google-chrome"]
+        .into_iter()
+        .find(|p| std::path::Path::new(p).exists());
+    if found.is_none() {
+        eprintln!("no Chromium installed (.ci/run installs it): skipped");
+    }
+    found
+}
+
+/// A headless Chromium command with a fresh profile under `dir`.
+pub fn headless(chromium: &str, dir: &std::path::Path) -> std::process::Command {
+    let mut c = std::process::Command::new(chromium);
+    c.args(["--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run"])
+        .arg(format!("--user-data-dir={}", dir.join("profile").display()));
+    c
+}
+
 /// Path of the shared data folder's maps, when present.
 pub fn shared_maps() -> Option<std::path::PathBuf> {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/maps");
