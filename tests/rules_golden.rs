@@ -244,3 +244,25 @@ classify {
     assert_eq!(name(face_at("x_junction", [30.0, 5.0])), "arm", "one open neighbour, the hub");
     assert_eq!(name(face_at("x_junction", [5.0, 5.0])), "other");
 }
+
+#[test]
+fn no_neighbour_is_a_label() {
+    // `no … neighbour is L` as a top-level condition (compiled to MINUS) and inside `not` and
+    // `or` (compiled to NOT EXISTS) give the same faces
+    let program = |cond: &str| {
+        let text = format!(
+            "label hub connects hub, arm;\nlabel arm connects hub, arm;\nlabel lone connects none;\nlabel other connects none;\nclassify {{\n  hub when open and at least 4 open neighbours;\n  {cond};\n  otherwise other;\n}}\n"
+        );
+        semmap::rules::load_str("no.rules", &text).unwrap()
+    };
+    let labels = |p: &semmap::rules::Program| {
+        let (store, d, _) = run_program("x_junction", p);
+        let inf = semmap::products::read_inferred(&store, &d, p, BASE).unwrap();
+        inf.face_label.iter().map(|k| k.map(|k| p.labels[k].name.clone())).collect::<Vec<_>>()
+    };
+    let minus = labels(&program("lone when no neighbour is hub"));
+    let exists = labels(&program("lone when (no neighbour is hub or area < 0)"));
+    assert_eq!(minus, exists);
+    assert_eq!(minus[face_at("x_junction", [30.0, 5.0])].as_deref(), Some("other"), "beside the hub");
+    assert_eq!(minus[face_at("x_junction", [5.0, 5.0])].as_deref(), Some("lone"), "a corner, away from the hub");
+}
