@@ -320,6 +320,25 @@ pub fn category_facts(c: &PlaceCategories, fc: &FaceCategories, base: &str) -> V
     e.quads
 }
 
+/// Rack models (Paper A) as facts: `model/K` a `sm:RackModel` with its five parameters (the
+/// start point is its geometry's first point) and the line from its first pillar to its last.
+pub fn rack_model_facts(models: &[crate::landmarks::RackModel], base: &str) -> Vec<Quad> {
+    let mut e = Emitter::new(base);
+    let map = e.iri("");
+    for (k, m) in models.iter().enumerate() {
+        let n = e.iri(&format!("model/{k}"));
+        e.add(&n, rdf::TYPE.into_owned(), sm("RackModel"));
+        e.add(&n, sm("inMap"), map.clone());
+        e.add(&n, sm("pillarCount"), integer(m.n));
+        e.add(&n, sm("spacing"), double(m.d));
+        e.add(&n, sm("angle"), double(m.theta_rad));
+        let pts = m.points();
+        let ends = [pts[0], pts[pts.len() - 1]];
+        e.geometry(&n, format!("LINESTRING({})", coords(&ends)));
+    }
+    e.quads
+}
+
 /// The facts of a decomposition document: the decomposition and its regions.
 pub fn document_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
     let mut quads = decomposition_facts(doc, base);
@@ -353,7 +372,8 @@ pub fn format_for(path: &Path) -> Option<RdfFormat> {
 }
 
 /// The kinds of instance IRIs under a map's base, each written with its own prefix.
-const KINDS: [&str; 10] = ["line", "vertex", "face", "node", "edge", "link", "geometry", "category", "vote", "region"];
+const KINDS: [&str; 11] =
+    ["line", "vertex", "face", "node", "edge", "link", "geometry", "category", "vote", "region", "model"];
 
 /// The vocabularies' prefixes.
 pub const STANDARD_PREFIXES: [(&str, &str); 5] = [

@@ -15,6 +15,7 @@ pub mod explain;
 pub mod facts;
 pub mod geometry;
 pub mod grid;
+pub mod landmarks;
 pub mod output;
 pub mod params;
 pub mod pipeline;

@@ -47,6 +47,17 @@ enum Command {
     Serve(ServeArgs),
     /// Export a semantic map for fleets and GIS: a VDMA LIF layout, a nav2 route graph, GeoJSON.
     Export(ExportArgs),
+    /// Model a landmark map of rack pillars (CSV or JSON) as lines of pillars (Paper A).
+    Landmarks {
+        /// CSV with the header x,y,cov_xx,cov_xy,cov_yy (metres, m²), or a JSON array of such objects.
+        file: PathBuf,
+        /// Folder to write models.json and models.ttl to.
+        #[arg(long)]
+        out: PathBuf,
+        /// Base IRI of the models (default: https://w3id.org/semmap/map/<file stem>/).
+        #[arg(long)]
+        base: Option<String>,
+    },
     /// Run regression suites on inferred triples (exit status 1 when a case fails).
     Test {
         /// Suite files (TOML; see tests/regression/).
@@ -330,6 +341,7 @@ fn main() -> ExitCode {
         Command::Test { suites, bless } => test_cmd(&suites, bless),
         Command::Serve(a) => serve_cmd(&a),
         Command::Export(a) => export_cmd(&a),
+        Command::Landmarks { file, out, base } => landmarks_cmd(&file, &out, base.as_deref()),
         Command::Params => {
             print!("{}", Params::default().to_toml());
             Ok(())
@@ -600,6 +612,29 @@ fn load_dataset(path: &Path) -> Result<semmap::sparql::Dataset, Failure> {
     let d = semmap::sparql::load(path).map_err(bad_input)?;
     pb.finish_and_clear();
     Ok(d)
+}
+
+fn landmarks_cmd(file: &Path, out_dir: &Path, base: Option<&str>) -> Result<(), Failure> {
+    let base = base_iri(base, file)?;
+    let lms = semmap::landmarks::read(file).bad_input()?;
+    let t = std::time::Instant::now();
+    let models = semmap::landmarks::model(&lms, &semmap::landmarks::LandmarkParams::default());
+    let seconds = t.elapsed().as_secs_f64();
+    let out = OutputDir::create(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+    out.write("models.json", serde_json::to_string_pretty(&models)? + "\n")?;
+    let quads = facts::rack_model_facts(&models, &base);
+    out.write("models.ttl", facts::serialize(&quads, oxigraph::io::RdfFormat::Turtle, &base)?)?;
+    let dir = out.commit().with_context(|| format!("writing {}", out_dir.display()))?;
+    let modelled: usize = models.iter().map(|m| m.landmarks.len()).sum();
+    println!(
+        "{}: {} landmarks, {} models ({} landmarks in them) in {seconds:.2}s -> {}",
+        file.display(),
+        lms.len(),
+        models.len(),
+        modelled,
+        dir.display()
+    );
+    Ok(())
 }
 
 fn export_cmd(a: &ExportArgs) -> Result<(), Failure> {

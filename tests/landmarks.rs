@@ -1,0 +1,112 @@
+//! Landmark maps (Paper A): the synthesized test of §2 — three crossing lines of pillars with
+//! uniform noise and 10% of the pillars missing — and the command line.
+
+use rand::{Rng, SeedableRng};
+use semmap::landmarks::{self, Landmark, LandmarkParams, RackModel};
+use std::process::Command;
+
+/// Paper A's three models (n, d, x, y, θ).
+const TRUTH: [(usize, f64, f64, f64, f64); 3] =
+    [(20, 2.12, -0.1, 0.0, 0.78), (20, 1.50, 0.0, 23.0, 0.00), (15, 2.80, 0.0, 28.5, -0.78)];
+
+/// The pillars of the three models with uniform noise of ±`noise` metres, a tenth of each
+/// line's inner pillars removed.
+fn synthesized(seed: u64, noise: f64) -> Vec<Landmark> {
+    synthesized_lines(seed, noise).into_iter().map(|(l, _)| l).collect()
+}
+
+/// The same, each pillar with its line.
+fn synthesized_lines(seed: u64, noise: f64) -> Vec<(Landmark, usize)> {
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut out = Vec::new();
+    for (line, (n, d, x, y, theta)) in TRUTH.into_iter().enumerate() {
+        let model = RackModel { n, d, x, y, theta_rad: theta, landmarks: vec![] };
+        let pts = model.points();
+        let missing: Vec<usize> = {
+            let mut inner: Vec<usize> = (1..n - 1).collect();
+            for k in (1..inner.len()).rev() {
+                inner.swap(k, rng.gen_range(0..=k));
+            }
+            inner.truncate(n / 10);
+            inner
+        };
+        for (_, p) in pts.iter().enumerate().filter(|(j, _)| !missing.contains(j)) {
+            let l = Landmark {
+                x: p[0] + rng.gen_range(-noise..=noise),
+                y: p[1] + rng.gen_range(-noise..=noise),
+                cov_xx: noise * noise,
+                cov_xy: 0.0,
+                cov_yy: noise * noise,
+            };
+            out.push((l, line));
+        }
+    }
+    out
+}
+
+#[test]
+fn paper_a_synthesized_lines_are_recovered() {
+    for seed in 1..=12 {
+        let lines = synthesized_lines(seed, 0.05);
+        let lms: Vec<Landmark> = lines.iter().map(|(l, _)| *l).collect();
+        let models = landmarks::model(&lms, &LandmarkParams::default());
+        assert_eq!(models.len(), 3, "seed {seed}: {models:?}");
+        // each model holds one line's pillars, nearly all of them
+        for m in &models {
+            let line = lines[m.landmarks[0]].1;
+            assert!(m.landmarks.iter().all(|&i| lines[i].1 == line), "seed {seed}: a mixed set {:?}", m.landmarks);
+            let all = lines.iter().filter(|(_, l)| *l == line).count();
+            assert!(m.landmarks.len() * 10 >= all * 9, "seed {seed}: {} of {all}", m.landmarks.len());
+        }
+        for (n, d, x, y, theta) in TRUTH {
+            let m = models
+                .iter()
+                .min_by(|a, b| {
+                    let e = |m: &RackModel| (m.theta_rad - theta).abs() + (m.x - x).abs() + (m.y - y).abs();
+                    e(a).total_cmp(&e(b))
+                })
+                .unwrap();
+            assert_eq!(m.n, n, "seed {seed}: {m:?}");
+            assert!((m.d - d).abs() <= 0.02 * d, "seed {seed}: d {} for {d}", m.d);
+            assert!((m.theta_rad - theta).abs().to_degrees() <= 1.0, "seed {seed}: θ {} for {theta}", m.theta_rad);
+            assert!((m.x - x).abs() <= 0.1 && (m.y - y).abs() <= 0.1, "seed {seed}: ({}, {}) for ({x}, {y})", m.x, m.y);
+        }
+    }
+}
+
+#[test]
+fn the_landmarks_command_writes_models() {
+    let t = tempfile::tempdir().unwrap();
+    let csv = t.path().join("pillars.csv");
+    let mut text = String::from("x,y,cov_xx,cov_xy,cov_yy\n");
+    for l in synthesized(4, 0.05) {
+        text.push_str(&format!("{},{},{},{},{}\n", l.x, l.y, l.cov_xx, l.cov_xy, l.cov_yy));
+    }
+    std::fs::write(&csv, &text).unwrap();
+    let out = t.path().join("out");
+    let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_semmap")).args(args).output().unwrap();
+    let o = run(&["landmarks", csv.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let models: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("models.json")).unwrap()).unwrap();
+    let ns: Vec<u64> = models.as_array().unwrap().iter().map(|m| m["n"].as_u64().unwrap()).collect();
+    assert_eq!(ns.len(), 3);
+    assert!(models[0]["theta_rad"].is_f64() && models[0]["landmarks"].is_array());
+    let ttl = std::fs::read(out.join("models.ttl")).unwrap();
+    let quads: Vec<_> = oxigraph::io::RdfParser::from_format(oxigraph::io::RdfFormat::Turtle)
+        .for_slice(&ttl)
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert!(quads.iter().filter(|q| q.object.to_string().ends_with("#RackModel>")).count() == 3);
+    // bad input: a malformed row names its line; a covariance that is not positive definite
+    for (body, wanted) in [
+        ("x,y,cov_xx,cov_xy,cov_yy\n1,2,0.1,0,0.1\n3,oops,0.1,0,0.1\n", "pillars.csv:3"),
+        ("x,y,cov_xx,cov_xy,cov_yy\n1,2,0.1,0,0.1\n3,4,0.1,0.5,0.1\n5,6,1,0,1\n", "positive definite"),
+        ("x,y\n1,2\n", "header"),
+    ] {
+        std::fs::write(&csv, body).unwrap();
+        let o = run(&["landmarks", csv.to_str().unwrap(), "--out", t.path().join("bad").to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains(wanted), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(!t.path().join("bad").exists());
+    }
+}
