@@ -180,8 +180,7 @@ fn segment(lms: &[Landmark], p: &LandmarkParams) -> Vec<(Vec<usize>, f64)> {
     let mut inter = Vec::with_capacity(lms.len() * lms.len().saturating_sub(1) / 2);
     for i in 0..lms.len() {
         for j in i + 1..lms.len() {
-            let (phi, rho) = intersection(&lms[i], &lms[j]);
-            inter.push((phi, rho, i, j));
+            inter.push((intersection(&lms[i], &lms[j]).0, i, j));
         }
     }
     let phis: Vec<f64> = inter.iter().map(|t| t.0).collect();
@@ -190,25 +189,34 @@ fn segment(lms: &[Landmark], p: &LandmarkParams) -> Vec<(Vec<usize>, f64)> {
     // votes[landmark][cluster] over the clusters of every orientation, and each cluster's angles
     let mut votes: Vec<std::collections::BTreeMap<usize, usize>> = vec![Default::default(); lms.len()];
     let mut angles: Vec<(f64, Vec<f64>)> = Vec::new();
-    for dominant in dominant_orientations(&phis, window) {
-        // angles relative to the dominant one; a wrap past ±π/2 flips the sign of ρ
-        let near: Vec<(f64, f64, usize, usize)> = inter
-            .iter()
-            .filter_map(|&(phi, rho, i, j)| {
-                let d = phi - dominant;
-                let (d, rho) = if d > PI / 2.0 {
-                    (d - PI, -rho)
-                } else if d < -PI / 2.0 {
-                    (d + PI, -rho)
-                } else {
-                    (d, rho)
-                };
-                (d.abs() <= window).then_some((d, rho, i, j))
-            })
-            .collect();
-        if near.len() < min_points {
+    for coarse in dominant_orientations(&phis, window) {
+        let offsets = |centre: f64| -> Vec<(f64, usize, usize)> {
+            inter
+                .iter()
+                .filter_map(|&(phi, i, j)| {
+                    let d = fold(phi - centre);
+                    (d.abs() <= window).then_some((d, i, j))
+                })
+                .collect()
+        };
+        // the histogram's bin centre, refined to the median angle of the window
+        let mut ds: Vec<f64> = offsets(coarse).iter().map(|t| t.0).collect();
+        if ds.len() < min_points {
             continue;
         }
+        ds.sort_by(f64::total_cmp);
+        let dominant = fold(coarse + ds[ds.len() / 2]);
+        // each pair by its angle off the dominant one and by where its midpoint lies across
+        // the dominant direction: unlike ρ, that offset does not swing with the pair's angle
+        // error times its distance from the origin, so a long line of pillars stays compact
+        let (sin, cos) = dominant.sin_cos();
+        let near: Vec<(f64, f64, usize, usize)> = offsets(dominant)
+            .into_iter()
+            .map(|(d, i, j)| {
+                let mid = [(lms[i].x + lms[j].x) / 2.0, (lms[i].y + lms[j].y) / 2.0];
+                (d, mid[0] * cos + mid[1] * sin, i, j)
+            })
+            .collect();
         let obs = ndarray::Array2::from_shape_fn((near.len(), 2), |(k, c)| {
             if c == 0 {
                 near[k].0 * p.angle_scale_m
