@@ -57,6 +57,9 @@ enum Command {
         /// Base IRI of the models (default: https://w3id.org/semmap/map/<file stem>/).
         #[arg(long)]
         base: Option<String>,
+        /// Parameter file (TOML; its [landmarks] table).
+        #[arg(long)]
+        params: Option<PathBuf>,
     },
     /// Run regression suites on inferred triples (exit status 1 when a case fails).
     Test {
@@ -341,7 +344,9 @@ fn main() -> ExitCode {
         Command::Test { suites, bless } => test_cmd(&suites, bless),
         Command::Serve(a) => serve_cmd(&a),
         Command::Export(a) => export_cmd(&a),
-        Command::Landmarks { file, out, base } => landmarks_cmd(&file, &out, base.as_deref()),
+        Command::Landmarks { file, out, base, params } => {
+            landmarks_cmd(&file, &out, base.as_deref(), params.as_deref())
+        }
         Command::Params => {
             print!("{}", Params::default().to_toml());
             Ok(())
@@ -614,11 +619,12 @@ fn load_dataset(path: &Path) -> Result<semmap::sparql::Dataset, Failure> {
     Ok(d)
 }
 
-fn landmarks_cmd(file: &Path, out_dir: &Path, base: Option<&str>) -> Result<(), Failure> {
+fn landmarks_cmd(file: &Path, out_dir: &Path, base: Option<&str>, params: Option<&Path>) -> Result<(), Failure> {
     let base = base_iri(base, file)?;
+    let params = load_params(params)?;
     let lms = semmap::landmarks::read(file).bad_input()?;
     let t = std::time::Instant::now();
-    let models = semmap::landmarks::model(&lms, &semmap::landmarks::LandmarkParams::default());
+    let models = semmap::landmarks::model(&lms, &params.landmarks);
     let seconds = t.elapsed().as_secs_f64();
     let out = OutputDir::create(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
     out.write("models.json", serde_json::to_string_pretty(&models)? + "\n")?;

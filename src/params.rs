@@ -20,6 +20,8 @@ pub struct Params {
     pub regions: RegionParams,
     pub decomposition: DecompositionParams,
     pub places: PlaceParams,
+    /// `semmap landmarks` (Paper A).
+    pub landmarks: crate::landmarks::LandmarkParams,
 }
 
 /// A parameter file that does not parse, with its position.
