@@ -910,7 +910,8 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
     out.write("labels.png", png)?;
-    out.write("labels.json", serde_json::to_string_pretty(&semmap::products::labels_json(&program))? + "\n")?;
+    let legend = semmap::products::labels_json(&program);
+    out.write("labels.json", serde_json::to_string_pretty(&legend)? + "\n")?;
     let picture = match a.view {
         View::Labels => semmap::products::render_semantic(&grid, &dec, &program, &inferred, 1600.0),
         View::Categories => semmap::products::render_categories(&grid, &places, 1600.0),
@@ -967,7 +968,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let page = semmap::products::report_html(&semmap::products::ReportInput {
         map_png: &map_png,
         semantic_png: &picture,
-        labels: &semmap::products::labels_json(&program),
+        labels: &legend,
         summary: &summary,
         timings: &timings.0,
         rule_runs: &rule_runs,
