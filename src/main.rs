@@ -645,6 +645,11 @@ fn landmarks_cmd(file: &Path, out_dir: &Path, base: Option<&str>, params: Option
 
 fn export_cmd(a: &ExportArgs) -> Result<(), Failure> {
     use semmap::products::{self as p, RouteGraph};
+    // bad options are refused before the dataset is loaded
+    let timestamp = match a.format {
+        ExportFormat::Lif => export_timestamp(a.timestamp.as_deref())?,
+        _ => String::new(),
+    };
     let data = load_dataset(&a.data)?;
     let internal = |e: String| Failure { code: 1, error: anyhow::anyhow!(e) };
     let (doc, what) = match a.format {
@@ -675,7 +680,7 @@ fn export_cmd(a: &ExportArgs) -> Result<(), Failure> {
                     let options = p::LifOptions {
                         project: a.project.clone().unwrap_or_else(|| name.clone()),
                         layout_id: name,
-                        timestamp: export_timestamp(a.timestamp.as_deref())?,
+                        timestamp,
                         vehicle_types: a.vehicle_types.clone(),
                     };
                     p::lif(&graph, &options)

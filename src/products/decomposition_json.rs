@@ -327,6 +327,13 @@ impl DecompositionDoc {
 
     fn check(&self) -> Result<(), String> {
         let (nv, nf, ne, nl) = (self.vertices.len(), self.faces.len(), self.edges.len(), self.lines.len());
+        let in_order = |kind: &str, k: usize, id: usize| {
+            if id == k {
+                Ok(())
+            } else {
+                Err(format!("{kind}[{k}] has id {id}: ids must count from 0 in order"))
+            }
+        };
         let within = |what: &str, i: usize, n: usize, of: &str| {
             if i < n {
                 Ok(())
@@ -335,9 +342,7 @@ impl DecompositionDoc {
             }
         };
         for (k, f) in self.faces.iter().enumerate() {
-            if f.id != k {
-                return Err(format!("faces[{k}] has id {}: ids must count from 0 in order", f.id));
-            }
+            in_order("faces", k, f.id)?;
             let me = format!("face {k}");
             f.vertices.iter().try_for_each(|&v| within(&me, v, nv, "vertex"))?;
             f.edges.iter().try_for_each(|&e| within(&me, e, ne, "edge"))?;
@@ -349,9 +354,7 @@ impl DecompositionDoc {
             }
         }
         for (k, e) in self.edges.iter().enumerate() {
-            if e.id != k {
-                return Err(format!("edges[{k}] has id {}: ids must count from 0 in order", e.id));
-            }
+            in_order("edges", k, e.id)?;
             let me = format!("edge {k}");
             e.vertices.iter().try_for_each(|&v| within(&me, v, nv, "vertex"))?;
             e.faces.iter().flatten().try_for_each(|&f| within(&me, f, nf, "face"))?;
@@ -364,9 +367,7 @@ impl DecompositionDoc {
         }
         let mut seen = vec![false; ne];
         for (k, l) in self.links.iter().enumerate() {
-            if l.id != k {
-                return Err(format!("links[{k}] has id {}: ids must count from 0 in order", l.id));
-            }
+            in_order("links", k, l.id)?;
             let me = format!("link {k}");
             within(&me, l.edge, ne, "edge")?;
             l.nodes.iter().try_for_each(|&f| within(&me, f, nf, "face"))?;

@@ -148,11 +148,10 @@ pub fn nav2_route(g: &RouteGraph) -> Value {
 /// Faces as polygons (label, its colour, category, region, occupancy, area) and walls — the
 /// edges the rules found cogent — as lines, read from the store by SPARQL.
 pub fn geojson(store: &Store) -> Result<Value, String> {
-    let prefixes = PREFIXES;
     let mut faces = select_rows(
         store,
         &format!(
-            "{prefixes}SELECT ?f ?wkt ?name ?colour ?cat ?region ?occ ?area WHERE {{
+            "{PREFIXES}SELECT ?f ?wkt ?name ?colour ?cat ?region ?occ ?area WHERE {{
   ?f a sm:Face ; geo:hasGeometry ?gm ; sm:occupancy ?occ ; sm:area ?area . ?gm geo:asWKT ?wkt .
   OPTIONAL {{ GRAPH ?g {{ ?f sm:hasLabel ?l }} GRAPH ?t {{ ?l rdfs:label ?name ; sm:colour ?colour }} }}
   OPTIONAL {{ ?f sm:hasCategory ?c . ?c sm:categoryIndex ?cat }}
@@ -165,7 +164,7 @@ pub fn geojson(store: &Store) -> Result<Value, String> {
     let mut walls = select_rows(
         store,
         &format!(
-            "{prefixes}SELECT ?e ?wkt WHERE {{
+            "{PREFIXES}SELECT ?e ?wkt WHERE {{
   GRAPH ?g {{ ?e sm:hasCogency ?c }} GRAPH ?t {{ ?c rdfs:label \"cogent\" }}
   ?e geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
 }}"
