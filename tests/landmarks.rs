@@ -49,7 +49,8 @@ fn paper_a_synthesized_lines_are_recovered() {
     for seed in 1..=12 {
         let lines = synthesized_lines(seed, 0.05);
         let lms: Vec<Landmark> = lines.iter().map(|(l, _)| *l).collect();
-        let models = landmarks::model(&lms, &LandmarkParams::default());
+        // the lines cross: Paper A's §2 test is without the global constraints of §3.1
+        let models = landmarks::model(&lms, &LandmarkParams { global_constraints: false, ..Default::default() });
         assert_eq!(models.len(), 3, "seed {seed}: {models:?}");
         // each model holds one line's pillars, nearly all of them
         for m in &models {
@@ -85,7 +86,16 @@ fn the_landmarks_command_writes_models() {
     std::fs::write(&csv, &text).unwrap();
     let out = t.path().join("out");
     let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_semmap")).args(args).output().unwrap();
-    let o = run(&["landmarks", csv.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let params = t.path().join("params.toml");
+    std::fs::write(&params, "[landmarks]\nglobal_constraints = false\n").unwrap();
+    let o = run(&[
+        "landmarks",
+        csv.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--params",
+        params.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let models: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("models.json")).unwrap()).unwrap();
     let ns: Vec<u64> = models.as_array().unwrap().iter().map(|m| m["n"].as_u64().unwrap()).collect();
@@ -108,5 +118,50 @@ fn the_landmarks_command_writes_models() {
         assert_eq!(o.status.code(), Some(2));
         assert!(String::from_utf8_lossy(&o.stderr).contains(wanted), "{}", String::from_utf8_lossy(&o.stderr));
         assert!(!t.path().join("bad").exists());
+    }
+}
+
+/// Twelve lines of 15 pillars 2.7 m apart along y, in pairs (a rack's front and back 1.1 m
+/// apart, 5.4 m to the next pair), their first pillars on a slanted line, with noise; lines 2,
+/// 5 and 9 have lost their first pillar and every line a tenth of the rest.
+fn racks(seed: u64) -> (Vec<Landmark>, Vec<[f64; 2]>) {
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let (mut lms, mut starts) = (Vec::new(), Vec::new());
+    for line in 0..12 {
+        let x = 6.5 * (line / 2) as f64 + 1.1 * (line % 2) as f64;
+        let y0 = 2.0 + 0.05 * x;
+        starts.push([x, y0]);
+        for j in 0..15 {
+            if (j == 0 && [2, 5, 9].contains(&line)) || (j > 0 && rng.gen_bool(0.1)) {
+                continue;
+            }
+            let noise = |rng: &mut rand_xoshiro::Xoshiro256PlusPlus| rng.gen_range(-0.03..=0.03);
+            let (px, py) = (x + noise(&mut rng), y0 + 2.7 * j as f64 + noise(&mut rng));
+            lms.push(Landmark { x: px, y: py, cov_xx: 0.0009, cov_xy: 0.0, cov_yy: 0.0009 });
+        }
+    }
+    (lms, starts)
+}
+
+#[test]
+fn global_constraints_restore_missing_first_pillars() {
+    for seed in 1..=5 {
+        let (lms, starts) = racks(seed);
+        let models = landmarks::model(&lms, &LandmarkParams::default());
+        assert_eq!(models.len(), 12, "seed {seed}: {models:?}");
+        // one direction for all, the rows across the racks not taken for lines
+        assert!(models.iter().all(|m| m.theta_rad == models[0].theta_rad));
+        assert!((models[0].theta_rad.abs() - std::f64::consts::FRAC_PI_2).abs() < 0.01);
+        for m in &models {
+            assert_eq!(m.n, 15, "seed {seed}: {m:?}");
+            assert!((m.d - 2.7).abs() < 0.02, "seed {seed}: {m:?}");
+            // the model runs from one end of its line to the other, whichever end it names
+            let end = m.points()[m.n - 1];
+            let near = |p: [f64; 2]| starts.iter().any(|s| (s[0] - p[0]).hypot(s[1] - p[1]) < 0.1);
+            assert!(near([m.x, m.y]) || near(end), "seed {seed}: {m:?}");
+        }
+        // without them, at least the lines that lost their first pillar come out short
+        let free = landmarks::model(&lms, &LandmarkParams { global_constraints: false, ..Default::default() });
+        assert!(free.iter().filter(|m| m.n < 15).count() >= 3, "seed {seed}: {free:?}");
     }
 }

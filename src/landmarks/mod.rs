@@ -1,0 +1,172 @@
+//! Landmark maps of rack pillars modelled by repetitive canonical models (Paper A): each line of
+//! pillars is M(n, d, x, y, θ) — n pillars d metres apart from (x, y) along θ.
+//!
+//! 1. Segmentation by a closed-form Hough transform (§2.1, [`hough`]).
+//! 2. Spacing by Fourier transform and fitting by eq. 7 (§2.2–2.3, [`fit`]).
+//! 3. Global constraints (§3.1, [`global`]): one corridor orientation, the dominant spacing
+//!    and length, and initialisation lines for the lines' first pillars.
+//! 4. The sensor side (§3, [`bearing`]): a landmark map from bearings seen from known poses.
+
+mod bearing;
+mod fit;
+mod global;
+mod hough;
+
+pub use bearing::{map_bearings, read_observations, BearingParams, Observation};
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use std::path::Path;
+
+/// A pillar: position (metres) and covariance (m², eq. 1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Landmark {
+    pub x: f64,
+    pub y: f64,
+    pub cov_xx: f64,
+    pub cov_xy: f64,
+    pub cov_yy: f64,
+}
+
+/// A landmark map that cannot be used.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}{at}: {message}", at = line.map_or(String::new(), |l| format!(":{l}")))]
+pub struct LandmarkError {
+    pub path: String,
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+/// Parameters of the modelling.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LandmarkParams {
+    /// The fewest pillars a line may have (DBSCAN's minimum samples are n(n−1)/4 of it).
+    pub min_pillars: usize,
+    /// Intersections kept around each dominant orientation, degrees (Paper A: 5).
+    pub orientation_window_deg: f64,
+    /// DBSCAN's radius in (angle × `angle_scale_m`, ρ) space, metres.
+    pub cluster_radius_m: f64,
+    /// Metres per radian of Hough angle when clustering.
+    pub angle_scale_m: f64,
+    /// Paper A §3.1: one orientation for all lines (the corridors', where most Hough peaks
+    /// are), the dominant spacing and length, and initialisation lines. Off for maps whose
+    /// lines of pillars run several ways.
+    pub global_constraints: bool,
+}
+
+impl Default for LandmarkParams {
+    fn default() -> Self {
+        Self {
+            min_pillars: 6,
+            orientation_window_deg: 5.0,
+            cluster_radius_m: 0.15,
+            angle_scale_m: 10.0,
+            global_constraints: true,
+        }
+    }
+}
+
+/// One model M(n, d, x, y, θ) and the landmarks it was fitted to.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RackModel {
+    pub n: usize,
+    pub d: f64,
+    pub x: f64,
+    pub y: f64,
+    /// Direction, radians in [−π/2, π/2).
+    pub theta_rad: f64,
+    /// Indices into the landmark map.
+    pub landmarks: Vec<usize>,
+}
+
+impl RackModel {
+    /// The model's points p_j = (x, y) + j·d·(cos θ, sin θ), 0 ≤ j < n (eq. 3).
+    pub fn points(&self) -> Vec<[f64; 2]> {
+        let (s, c) = self.theta_rad.sin_cos();
+        (0..self.n).map(|j| [self.x + j as f64 * self.d * c, self.y + j as f64 * self.d * s]).collect()
+    }
+}
+
+/// Reads a landmark map: CSV with the header `x,y,cov_xx,cov_xy,cov_yy`, or a JSON array of
+/// objects with those fields. Covariances must be positive definite.
+pub fn read(path: &Path) -> Result<Vec<Landmark>, LandmarkError> {
+    let err = |line: Option<usize>, message: String| LandmarkError { path: path.display().to_string(), line, message };
+    let text = std::fs::read_to_string(path).map_err(|e| err(None, e.to_string()))?;
+    let mut out = Vec::new();
+    if text.trim_start().starts_with('[') {
+        let items: Vec<Landmark> =
+            serde_json::from_str(&text).map_err(|e| err(Some(e.line()), format!("column {}: {e}", e.column())))?;
+        for (k, l) in items.into_iter().enumerate() {
+            check(&l).map_err(|m| err(None, format!("landmark {k}: {m}")))?;
+            out.push(l);
+        }
+    } else {
+        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+        let header: Vec<String> =
+            lines.next().map(|(_, h)| h.split(',').map(|s| s.trim().to_string()).collect()).unwrap_or_default();
+        if header != ["x", "y", "cov_xx", "cov_xy", "cov_yy"] {
+            return Err(err(Some(1), "the header must be x,y,cov_xx,cov_xy,cov_yy".into()));
+        }
+        for (i, line) in lines {
+            let v: Result<Vec<f64>, _> = line.split(',').map(|s| s.trim().parse::<f64>()).collect();
+            let v = v.map_err(|e| err(Some(i + 1), format!("{e}: {line:?}")))?;
+            let [x, y, cov_xx, cov_xy, cov_yy] = v[..] else {
+                return Err(err(Some(i + 1), format!("5 numbers expected, found {}", v.len())));
+            };
+            let l = Landmark { x, y, cov_xx, cov_xy, cov_yy };
+            check(&l).map_err(|m| err(Some(i + 1), m))?;
+            out.push(l);
+        }
+    }
+    if out.len() < 3 {
+        return Err(err(None, format!("{} landmarks: at least 3 are needed", out.len())));
+    }
+    Ok(out)
+}
+
+fn check(l: &Landmark) -> Result<(), String> {
+    let finite = [l.x, l.y, l.cov_xx, l.cov_xy, l.cov_yy].iter().all(|v| v.is_finite());
+    if !finite {
+        return Err("values must be finite".into());
+    }
+    if !(l.cov_xx > 0.0 && l.cov_xx * l.cov_yy - l.cov_xy * l.cov_xy > 0.0) {
+        return Err(format!(
+            "covariance [[{}, {}], [{}, {}]] is not positive definite",
+            l.cov_xx, l.cov_xy, l.cov_xy, l.cov_yy
+        ));
+    }
+    Ok(())
+}
+
+/// An angle folded into [−π/2, π/2).
+fn fold(a: f64) -> f64 {
+    (a + PI / 2.0).rem_euclid(PI) - PI / 2.0
+}
+
+/// Models every line of pillars in a landmark map, ordered by their first landmark. With the
+/// global constraints (§3.1) the models are fitted twice: first freely, then with the modes of
+/// their spacings and lengths and with their starts on the initialisation lines.
+pub fn model(lms: &[Landmark], p: &LandmarkParams) -> Vec<RackModel> {
+    let sets = hough::segment(lms, p);
+    let free: Vec<RackModel> = sets.iter().flat_map(|s| fit::fit(lms, &s.members, s.normal, None)).collect();
+    let constrained = p.global_constraints.then(|| global::constraints(&free)).flatten();
+    let mut models = match constrained {
+        Some(c) => sets.iter().flat_map(|s| fit::fit(lms, &s.members, s.normal, Some(&c))).collect(),
+        None => free,
+    };
+    models.sort_by(|a, b| a.landmarks.cmp(&b.landmarks));
+    models
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_covariances_are_refused() {
+        let ok = Landmark { x: 0.0, y: 0.0, cov_xx: 0.0025, cov_xy: 0.0, cov_yy: 0.0025 };
+        assert!(check(&Landmark { cov_xx: 1.0, cov_xy: 2.0, cov_yy: 1.0, ..ok }).is_err());
+        assert!(check(&ok).is_ok());
+    }
+}
