@@ -61,6 +61,19 @@ enum Command {
         #[arg(long)]
         params: Option<PathBuf>,
     },
+    /// Map pillars from bearings seen from known poses (Paper A §3: a bearing-only EKF with
+    /// constrained initialisation), for `semmap landmarks`.
+    Bearings {
+        /// CSV with the header x,y,theta,bearing,track (metres, radians; the track groups
+        /// sightings of one pillar).
+        file: PathBuf,
+        /// Landmark map to write (CSV: x,y,cov_xx,cov_xy,cov_yy).
+        #[arg(long)]
+        out: PathBuf,
+        /// Parameter file (TOML; its [bearings] table).
+        #[arg(long)]
+        params: Option<PathBuf>,
+    },
     /// Run regression suites on inferred triples (exit status 1 when a case fails).
     Test {
         /// Suite files (TOML; see tests/regression/).
@@ -264,6 +277,10 @@ struct SynthArgs {
     /// Polygon: number of sides.
     #[arg(long, default_value_t = 5)]
     sides: usize,
+    /// Warehouse: also write the racks' pillars (pillars.csv) and bearings to them seen along
+    /// the robot's path (observations.csv: pose, bearing with 0.5° noise, track).
+    #[arg(long)]
+    pillars: bool,
 }
 
 #[derive(Args)]
@@ -347,6 +364,7 @@ fn main() -> ExitCode {
         Command::Landmarks { file, out, base, params } => {
             landmarks_cmd(&file, &out, base.as_deref(), params.as_deref())
         }
+        Command::Bearings { file, out, params } => bearings_cmd(&file, &out, params.as_deref()),
         Command::Params => {
             print!("{}", Params::default().to_toml());
             Ok(())
@@ -442,8 +460,14 @@ fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
             synth::polygon_building(&p, a.seed)
         }
     };
+    let observations = if a.pillars {
+        check(!map.pillars.is_empty(), "--pillars: only warehouses have pillars")?;
+        synth::observe_pillars(&map, &synth::PillarSurvey::default(), a.seed)
+    } else {
+        Vec::new()
+    };
     spinner.finish_and_clear();
-    let dir = synth::write(&map, &a.out).with_context(|| format!("writing {}", a.out.display()))?;
+    let dir = synth::write(&map, &observations, &a.out).with_context(|| format!("writing {}", a.out.display()))?;
     println!(
         "wrote {} ({} x {} px at {} m/px)",
         dir.join("map.yaml").display(),
@@ -640,6 +664,19 @@ fn landmarks_cmd(file: &Path, out_dir: &Path, base: Option<&str>, params: Option
         modelled,
         dir.display()
     );
+    Ok(())
+}
+
+fn bearings_cmd(file: &Path, out: &Path, params: Option<&Path>) -> Result<(), Failure> {
+    let params = load_params(params)?;
+    let obs = semmap::landmarks::read_observations(file).bad_input()?;
+    let lms = semmap::landmarks::map_bearings(&obs, &params.bearings);
+    if lms.is_empty() {
+        return Err(bad_input(format!("{}: no track spans the parallax to place a pillar", file.display())));
+    }
+    semmap::output::write_atomically(out, semmap::landmarks::to_csv(&lms).as_bytes())
+        .with_context(|| format!("writing {}", out.display()))?;
+    println!("{}: {} observations, {} pillars -> {}", file.display(), obs.len(), lms.len(), out.display());
     Ok(())
 }
 
@@ -1062,6 +1099,7 @@ fn demo(out: &Path) -> Result<(), Failure> {
         range_noise: 0.01,
         cells_per_block: None,
         sides: 5,
+        pillars: false,
     })?;
     let input =
         || MapArgs { map: map_dir.join("map.yaml"), params: None, resolution: None, orientations: None, level: None };

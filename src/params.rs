@@ -22,6 +22,8 @@ pub struct Params {
     pub places: PlaceParams,
     /// `semmap landmarks` (Paper A).
     pub landmarks: crate::landmarks::LandmarkParams,
+    /// `semmap bearings` (Paper A §3).
+    pub bearings: crate::landmarks::BearingParams,
 }
 
 /// A parameter file that does not parse, with its position.

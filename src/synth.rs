@@ -8,12 +8,14 @@
 
 mod lidar;
 mod office;
+mod pillars;
 mod polygon;
 mod scene;
 mod warehouse;
 
 pub use lidar::LidarParams;
 pub use office::{office, OfficeParams};
+pub use pillars::{observe_pillars, PillarSurvey};
 pub use polygon::{polygon_building, PolygonParams};
 pub use scene::{Scene, Survey};
 pub use warehouse::{warehouse, ScannerHeight, WarehouseParams};
@@ -81,6 +83,15 @@ pub struct SynthMap {
     pub grid: OccupancyGrid,
     pub labels: Vec<u8>,
     pub truth: GroundTruth,
+    /// Centres of the racks' uprights (the pillars of Paper A), map metres.
+    pub pillars: Vec<[f64; 2]>,
+    /// The surveying robot's paths, map metres.
+    pub paths: Vec<Vec<[f64; 2]>>,
+}
+
+/// Micrometres (or microradians) are plenty, and keep the CSV files short and stable.
+fn round_um(v: f64) -> f64 {
+    (v * 1e6).round() / 1e6
 }
 
 /// A map as a PGM image in map_saver's trinary convention (254 free, 0 occupied, 205 unknown).
@@ -104,10 +115,28 @@ pub fn map_yaml(grid: &OccupancyGrid, image: &str) -> String {
     )
 }
 
-/// Writes `map.yaml`, `map.pgm`, `truth.png` (label raster) and `truth.json` into `dir`,
+/// Writes `map.yaml`, `map.pgm`, `truth.png` (label raster) and `truth.json` into `dir`, and
+/// with observations of pillars also `pillars.csv` (the true pillars) and `observations.csv`,
 /// all or nothing.
-pub fn write(map: &SynthMap, dir: &std::path::Path) -> std::io::Result<std::path::PathBuf> {
+pub fn write(
+    map: &SynthMap,
+    observations: &[crate::landmarks::Observation],
+    dir: &std::path::Path,
+) -> std::io::Result<std::path::PathBuf> {
     let out = OutputDir::create(dir)?;
+    if !observations.is_empty() {
+        let mut csv = String::from("x,y\n");
+        for p in &map.pillars {
+            csv.push_str(&format!("{},{}\n", round_um(p[0]), round_um(p[1])));
+        }
+        out.write("pillars.csv", csv)?;
+        let mut csv = String::from("x,y,theta,bearing,track\n");
+        for o in observations {
+            let [x, y, t, b] = [o.x, o.y, o.theta, o.bearing].map(round_um);
+            csv.push_str(&format!("{x},{y},{t},{b},{}\n", o.track));
+        }
+        out.write("observations.csv", csv)?;
+    }
     out.write("map.pgm", pgm_bytes(&map.grid))?;
     out.write("map.yaml", map_yaml(&map.grid, "map.pgm"))?;
     let (w, h) = (map.grid.width() as u32, map.grid.height() as u32);

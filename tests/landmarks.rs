@@ -165,3 +165,48 @@ fn global_constraints_restore_missing_first_pillars() {
         assert!(free.iter().filter(|m| m.n < 15).count() >= 3, "seed {seed}: {free:?}");
     }
 }
+
+/// The sensor side end to end: a synthetic warehouse's pillars seen along the robot's path
+/// with 0.5° of bearing noise, mapped by the bearing-only filter, then modelled.
+#[test]
+fn pillars_mapped_from_bearings_and_modelled() {
+    let t = tempfile::tempdir().unwrap();
+    let dir = t.path().join("w");
+    let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_semmap")).args(args).output().unwrap();
+    let path = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let o = run(&["synth", "warehouse", "--seed", "3", "--pillars", "--out", &path(&dir)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let map = dir.join("map.csv");
+    let o = run(&["bearings", &path(&dir.join("observations.csv")), "--out", &path(&map)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let truth: Vec<[f64; 2]> = std::fs::read_to_string(dir.join("pillars.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|s| s.parse().unwrap()).collect();
+            [v[0], v[1]]
+        })
+        .collect();
+    let lms = landmarks::read(&map).unwrap();
+    let mut dist: Vec<f64> = truth
+        .iter()
+        .map(|p| lms.iter().map(|l| (l.x - p[0]).hypot(l.y - p[1])).fold(f64::INFINITY, f64::min))
+        .collect();
+    dist.sort_by(f64::total_cmp);
+    assert!(dist[dist.len() / 2] < 0.1, "median {}", dist[dist.len() / 2]);
+    assert!(lms.len() >= truth.len() && lms.len() <= truth.len() * 21 / 20, "{} for {}", lms.len(), truth.len());
+    // every rack face of every block is a line of cells_per_block + 1 pillars
+    let models = landmarks::model(&lms, &LandmarkParams::default());
+    let lines = truth.len() / 6;
+    assert_eq!(models.len(), lines, "{models:?}");
+    assert!(models.iter().all(|m| m.n == 6 && (m.d - 2.7).abs() < 0.05), "{models:?}");
+    // a malformed observation names its line, and nothing is written
+    let bad = t.path().join("bad.csv");
+    std::fs::write(&bad, "x,y,theta,bearing,track\n0,0,0,0.5,1\n0,0,0,half,1\n").unwrap();
+    let out = t.path().join("bad-map.csv");
+    let o = run(&["bearings", &path(&bad), "--out", &path(&out)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("bad.csv:3"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!out.exists());
+}

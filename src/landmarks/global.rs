@@ -36,8 +36,9 @@ pub(super) fn constraints(free: &[RackModel]) -> Option<Constraints> {
 
 /// Initialisation lines `along = a + b · across` by linear regression of the models' starts
 /// (§3.1, Fig. 7c): the starts sorted along the direction fall into groups (racks beyond a
-/// cross aisle start on a line of their own), each of three or more gets a line; starts
-/// farther than d/4 from it (a line whose first pillar is missing) are left out of a refit.
+/// cross aisle start on a line of their own), each of three or more gets a line; the start
+/// farthest from it, while farther than d/4 (a line whose first pillar is missing), is left
+/// out and the line refitted.
 fn init_lines(free: &[RackModel], d: f64) -> Vec<[f64; 2]> {
     let (s, c) = free[0].theta_rad.sin_cos();
     let mut starts: Vec<[f64; 2]> = free.iter().map(|m| [m.x * c + m.y * s, -m.x * s + m.y * c]).collect();
@@ -51,11 +52,14 @@ fn init_lines(free: &[RackModel], d: f64) -> Vec<[f64; 2]> {
     }
     groups
         .into_iter()
-        .filter_map(|g| {
+        .filter_map(|mut g| loop {
             let line = regression(&g)?;
-            let close: Vec<[f64; 2]> =
-                g.into_iter().filter(|p| (p[0] - line[0] - line[1] * p[1]).abs() <= d / 4.0).collect();
-            regression(&close)
+            let residual = |p: &[f64; 2]| (p[0] - line[0] - line[1] * p[1]).abs();
+            let (worst, r) = g.iter().enumerate().map(|(k, p)| (k, residual(p))).max_by(|a, b| a.1.total_cmp(&b.1))?;
+            if r <= d / 4.0 {
+                return Some(line);
+            }
+            g.remove(worst);
         })
         .collect()
 }

@@ -77,7 +77,11 @@ fn pairs(lms: &[Landmark]) -> Vec<(f32, u32, u32)> {
     out
 }
 
-fn window(lms: &[Landmark], inter: &[(f32, u32, u32)], coarse: f64, p: &LandmarkParams) -> Window {
+/// The window of intersections around `coarse`. With `parallel` (the global constraints: every
+/// line runs at the dominant angle) a pair whose two landmarks lie apart across that angle by
+/// more than three standard deviations is not of one line: such pairs of two neighbouring
+/// lines would otherwise chain into a cluster between them.
+fn window(lms: &[Landmark], inter: &[(f32, u32, u32)], coarse: f64, parallel: bool, p: &LandmarkParams) -> Window {
     let half = p.orientation_window_deg.to_radians();
     let within = |centre: f64| {
         inter.iter().filter_map(move |&(phi, i, j)| {
@@ -94,11 +98,13 @@ fn window(lms: &[Landmark], inter: &[(f32, u32, u32)], coarse: f64, p: &Landmark
         fold(coarse + *ds.select_nth_unstable_by(mid, f64::total_cmp).1)
     };
     let (sin, cos) = dominant.sin_cos();
+    let sd = |l: &Landmark| (cos * cos * l.cov_xx + 2.0 * cos * sin * l.cov_xy + sin * sin * l.cov_yy).sqrt();
     let pairs = within(dominant)
-        .map(|(d, i, j)| {
+        .filter_map(|(d, i, j)| {
             let (a, b) = (&lms[i as usize], &lms[j as usize]);
-            let across = (a.x + b.x) / 2.0 * cos + (a.y + b.y) / 2.0 * sin;
-            ([d * p.angle_scale_m, across], i, j)
+            let (ca, cb) = (a.x * cos + a.y * sin, b.x * cos + b.y * sin);
+            let apart = (ca - cb).abs() > 3.0 * sd(a).hypot(sd(b)) + 0.02;
+            (!(parallel && apart)).then_some(([d * p.angle_scale_m, (ca + cb) / 2.0], i, j))
         })
         .collect();
     Window { dominant, pairs }
@@ -106,38 +112,44 @@ fn window(lms: &[Landmark], inter: &[(f32, u32, u32)], coarse: f64, p: &Landmark
 
 /// The normal angle of the corridors' lines: along a corridor every pillar stands midway
 /// between its two neighbours, d to either side, while across a rack (front and back pillars,
-/// then an aisle) and along the diagonals of the racks' grid its neighbours are one-sided.
-/// Each landmark votes with the nearest pair of its four nearest neighbours that it is the
-/// midpoint of (to within a tenth of their distance); the mode of the votes' 1° histogram,
-/// refined to their median, is the direction. `None` when no landmark has such a pair.
+/// then an aisle) and along the grid's diagonals its neighbours are one-sided. Each landmark
+/// votes with the closest pair of its eight nearest neighbours that it is the midpoint of (to
+/// within a tenth of their distance); the mode of the votes' 1° histogram, refined to their
+/// median, is the direction. `None` when fewer than a quarter of the landmarks vote.
 fn corridor_normal(lms: &[Landmark]) -> Option<f64> {
     const BINS: usize = 180;
+    const K: usize = 8;
     let mut votes: Vec<f64> = Vec::new();
     for (i, a) in lms.iter().enumerate() {
         let mut near: Vec<(f64, usize)> =
             lms.iter().enumerate().filter(|&(j, _)| j != i).map(|(j, b)| ((b.x - a.x).hypot(b.y - a.y), j)).collect();
-        let k = near.len().min(4);
+        let k = near.len().min(K);
         if k < 2 {
             return None;
         }
         near.select_nth_unstable_by(k - 1, |x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         near.truncate(k);
         near.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-        let pair = (0..k).flat_map(|u| (u + 1..k).map(move |v| (u, v))).find(|&(u, v)| {
+        let symmetric = (0..k).flat_map(|u| (u + 1..k).map(move |v| (u, v))).filter_map(|(u, v)| {
             let (b, c) = (&lms[near[u].1], &lms[near[v].1]);
+            let span = (b.x - c.x).hypot(b.y - c.y);
             let off = (b.x + c.x - 2.0 * a.x).hypot(b.y + c.y - 2.0 * a.y);
-            off <= 0.1 * (b.x - c.x).hypot(b.y - c.y) / 2.0
+            (off <= 0.1 * span / 2.0).then_some((span, fold((c.y - b.y).atan2(c.x - b.x) + PI / 2.0)))
         });
-        if let Some((u, v)) = pair {
-            let (b, c) = (&lms[near[u].1], &lms[near[v].1]);
-            votes.push(fold((c.y - b.y).atan2(c.x - b.x) + PI / 2.0));
+        if let Some((_, normal)) = symmetric.min_by(|x, y| x.0.total_cmp(&y.0)) {
+            votes.push(normal);
         }
+    }
+    if votes.len() * 4 < lms.len() {
+        return None;
     }
     let mut h = [0usize; BINS];
     for &v in &votes {
         h[(((v + PI / 2.0) / PI * BINS as f64) as usize).min(BINS - 1)] += 1;
     }
-    let peak = (0..BINS).max_by_key(|&i| (h[i], std::cmp::Reverse(i)))?;
+    // circular: a direction near ±90° straddles the first and the last bin
+    let at = |i: usize| h[(i + BINS - 1) % BINS] + h[i] + h[(i + 1) % BINS];
+    let peak = (0..BINS).max_by_key(|&i| (at(i), std::cmp::Reverse(i)))?;
     let centre = -PI / 2.0 + (peak as f64 + 0.5) * PI / BINS as f64;
     let mut near: Vec<f64> = votes.iter().map(|&v| fold(v - centre)).filter(|d| d.abs() <= PI / 90.0).collect();
     near.sort_by(f64::total_cmp);
@@ -151,13 +163,14 @@ pub(super) fn segment(lms: &[Landmark], p: &LandmarkParams) -> Vec<AlignedSet> {
     let inter = pairs(lms);
     let min_points = (p.min_pillars * p.min_pillars.saturating_sub(1) / 4).max(2);
     let window_rad = p.orientation_window_deg.to_radians();
-    let orientations = match p.global_constraints.then(|| corridor_normal(lms)).flatten() {
+    let corridors = p.global_constraints.then(|| corridor_normal(lms)).flatten();
+    let orientations = match corridors {
         Some(normal) => vec![normal],
         None => dominant_orientations(inter.iter().map(|t| f64::from(t.0)), window_rad),
     };
     let windows: Vec<Window> = orientations
         .into_iter()
-        .map(|coarse| window(lms, &inter, coarse, p))
+        .map(|coarse| window(lms, &inter, coarse, corridors.is_some(), p))
         .filter(|w| w.pairs.len() >= min_points)
         .collect();
     drop(inter);

@@ -125,6 +125,15 @@ pub fn read(path: &Path) -> Result<Vec<Landmark>, LandmarkError> {
     Ok(out)
 }
 
+/// A landmark map as CSV, the format [`read`] reads.
+pub fn to_csv(lms: &[Landmark]) -> String {
+    let mut out = String::from("x,y,cov_xx,cov_xy,cov_yy\n");
+    for l in lms {
+        out.push_str(&format!("{},{},{:e},{:e},{:e}\n", l.x, l.y, l.cov_xx, l.cov_xy, l.cov_yy));
+    }
+    out
+}
+
 fn check(l: &Landmark) -> Result<(), String> {
     let finite = [l.x, l.y, l.cov_xx, l.cov_xy, l.cov_yy].iter().all(|v| v.is_finite());
     if !finite {

@@ -141,7 +141,7 @@ pub fn office(p: &OfficeParams, seed: u64) -> SynthMap {
         truth.labels.insert(v as u8, name);
     }
     let (grid, labels) = s.survey(p.resolution, &p.survey, seed);
-    SynthMap { grid, labels, truth }
+    SynthMap { grid, labels, truth, pillars: Vec::new(), paths: s.paths }
 }
 
 /// Cabinets against the outer wall and desks (four legs) in a room.

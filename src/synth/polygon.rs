@@ -83,5 +83,5 @@ pub fn polygon_building(p: &PolygonParams, seed: u64) -> SynthMap {
         truth.labels.insert(v as u8, name);
     }
     let (grid, labels) = s.survey(p.resolution, &p.survey, seed);
-    SynthMap { grid, labels, truth }
+    SynthMap { grid, labels, truth, pillars: Vec::new(), paths: s.paths }
 }

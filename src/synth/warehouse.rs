@@ -75,6 +75,7 @@ struct HallTruth {
     junctions: Vec<Junction>,
     rack_faces: Vec<Segment>,
     rack_ends: Vec<Segment>,
+    pillars: Vec<[f64; 2]>,
 }
 
 /// Evenly centred positions of `n` items of `size` separated by `gap` in [lo, hi].
@@ -164,6 +165,7 @@ fn hall(p: &WarehouseParams, rng: &mut impl Rng) -> (Scene, HallTruth) {
                     for depth in [0.0, d - u] {
                         let (a, b) = (at(depth), at(depth + u));
                         s.solids.push(rect(a.min(b), y, a.max(b), y + u));
+                        truth.pillars.push([(a + b) / 2.0, y + u / 2.0]);
                     }
                 }
             }
@@ -204,6 +206,7 @@ fn transform_truth(t: &mut HallTruth, c: [f64; 2], a: f64, to: [f64; 2]) {
     t.junctions.iter_mut().flat_map(|j| j.polygon.iter_mut()).for_each(f);
     t.rack_faces.iter_mut().flatten().for_each(f);
     t.rack_ends.iter_mut().flatten().for_each(f);
+    t.pillars.iter_mut().for_each(f);
 }
 
 /// A synthetic warehouse for a seed.
@@ -222,6 +225,7 @@ pub fn warehouse(p: &WarehouseParams, seed: u64) -> SynthMap {
     let mut scene = Scene::default();
     let mut truth = GroundTruth { kind: "warehouse".into(), seed, ..GroundTruth::default() };
     let mut outlines = Vec::new();
+    let mut pillars = Vec::new();
     for (&deg, &to) in angles.iter().zip(&positions) {
         let a = deg.to_radians();
         let (s, mut ht) = hall(p, &mut rng);
@@ -237,6 +241,7 @@ pub fn warehouse(p: &WarehouseParams, seed: u64) -> SynthMap {
         truth.junctions.extend(ht.junctions);
         truth.rack_faces.extend(ht.rack_faces);
         truth.cross_aisle_boundaries.extend(ht.rack_ends);
+        pillars.extend(ht.pillars);
     }
     if outlines.len() == 2 {
         // a corridor from the first hall's right wall to the second's left wall along y = 0
@@ -273,5 +278,5 @@ pub fn warehouse(p: &WarehouseParams, seed: u64) -> SynthMap {
         truth.labels.insert(v as u8, name);
     }
     let (grid, labels) = scene.survey(p.resolution, &p.survey, seed);
-    SynthMap { grid, labels, truth }
+    SynthMap { grid, labels, truth, pillars, paths: scene.paths }
 }
