@@ -51,7 +51,7 @@ enum Command {
     Landmarks {
         /// CSV with the header x,y,cov_xx,cov_xy,cov_yy (metres, m²), or a JSON array of such objects.
         file: PathBuf,
-        /// Folder to write models.json and models.ttl to.
+        /// Folder to write models.json, models.ttl and models.svg to.
         #[arg(long)]
         out: PathBuf,
         /// Base IRI of the models (default: https://w3id.org/semmap/map/<file stem>/).
@@ -652,6 +652,7 @@ fn landmarks_cmd(file: &Path, out_dir: &Path, base: Option<&str>, params: Option
     let seconds = t.elapsed().as_secs_f64();
     let out = OutputDir::create(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
     out.write("models.json", serde_json::to_string_pretty(&models)? + "\n")?;
+    out.write("models.svg", semmap::products::landmarks_svg(&lms, &models))?;
     let quads = facts::rack_model_facts(&models, &base);
     out.write("models.ttl", facts::serialize(&quads, oxigraph::io::RdfFormat::Turtle, &base)?)?;
     let dir = out.commit().with_context(|| format!("writing {}", out_dir.display()))?;

@@ -5,6 +5,7 @@ mod canvas;
 mod decomposition_json;
 mod decomposition_png;
 mod export;
+mod landmarks_svg;
 mod report;
 mod route;
 mod semantic;
@@ -15,6 +16,7 @@ pub use decomposition_json::{
 };
 pub use decomposition_png::render_decomposition;
 pub use export::{geojson, iso8601_utc, lif, nav2_route, LifOptions};
+pub use landmarks_svg::landmarks_svg;
 pub use report::{escape_html, legend_html, report_html, ReportInput};
 pub use route::{wkt_points, RouteEdge, RouteGraph, RouteNode, Station};
 pub use semantic::{

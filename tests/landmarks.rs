@@ -101,6 +101,15 @@ fn the_landmarks_command_writes_models() {
     let ns: Vec<u64> = models.as_array().unwrap().iter().map(|m| m["n"].as_u64().unwrap()).collect();
     assert_eq!(ns.len(), 3);
     assert!(models[0]["theta_rad"].is_f64() && models[0]["landmarks"].is_array());
+    // the picture: a dot per landmark, coloured by model or black, and each model's line
+    let svg = std::fs::read_to_string(out.join("models.svg")).unwrap();
+    let dots = svg.matches("<circle").count();
+    assert_eq!(
+        dots,
+        models.as_array().unwrap().iter().map(|m| m["landmarks"].as_array().unwrap().len()).sum::<usize>()
+            + svg.matches(r#"class="outlier""#).count()
+    );
+    assert_eq!(svg.matches(r#"class="model""#).count(), 3);
     let ttl = std::fs::read(out.join("models.ttl")).unwrap();
     let quads: Vec<_> = oxigraph::io::RdfParser::from_format(oxigraph::io::RdfFormat::Turtle)
         .for_slice(&ttl)
