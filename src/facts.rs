@@ -6,7 +6,7 @@
 use crate::decomposition::Place;
 use crate::pipeline::Categorised;
 use crate::places::{FaceCategories, PlaceCategories};
-use crate::products::{round6, DecompositionDoc, EdgeCarrier};
+use crate::products::{round6, DecompositionDoc, EdgeCarrier, FaceDoc};
 use oxigraph::io::{RdfFormat, RdfSerializer};
 use oxigraph::model::vocab::{rdf, xsd};
 use oxigraph::model::{GraphName, Literal, NamedNode, Quad, Term};
@@ -320,9 +320,24 @@ pub fn category_facts(c: &PlaceCategories, fc: &FaceCategories, base: &str) -> V
     e.quads
 }
 
+/// Whether `p` lies inside the polygon `poly` (crossing number).
+fn contains(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
+    let mut inside = false;
+    for (k, a) in poly.iter().enumerate() {
+        let b = poly[(k + 1) % poly.len()];
+        if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]) {
+            inside = !inside;
+        }
+    }
+    inside
+}
+
 /// Rack models (Paper A) as facts: `model/K` a `sm:RackModel` with its five parameters (the
-/// start point is its geometry's first point) and the line from its first pillar to its last.
-pub fn rack_model_facts(models: &[crate::landmarks::RackModel], base: &str) -> Vec<Quad> {
+/// start point is its geometry's first point) and the line from its first pillar to its last,
+/// and its cell openings `model/K/opening/J` (`sm:RackOpening`, the segment from pillar J to
+/// J + 1). Of `faces` (a decomposition's, map metres), those holding a point a quarter metre
+/// to either side of an opening's middle are `sm:besideOpening` it.
+pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc], base: &str) -> Vec<Quad> {
     let mut e = Emitter::new(base);
     let map = e.iri("");
     for (k, m) in models.iter().enumerate() {
@@ -335,6 +350,21 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], base: &str) -> V
         let pts = m.points();
         let ends = [pts[0], pts[pts.len() - 1]];
         e.geometry(&n, format!("LINESTRING({})", coords(&ends)));
+        let (s, c) = m.theta_rad.sin_cos();
+        for (j, pair) in pts.windows(2).enumerate() {
+            let o = e.iri(&format!("model/{k}/opening/{j}"));
+            e.add(&n, sm("hasOpening"), o.clone());
+            e.add(&o, rdf::TYPE.into_owned(), sm("RackOpening"));
+            e.geometry(&o, format!("LINESTRING({})", coords(pair)));
+            let mid = [(pair[0][0] + pair[1][0]) / 2.0, (pair[0][1] + pair[1][1]) / 2.0];
+            for side in [-0.25, 0.25] {
+                let p = [mid[0] - s * side, mid[1] + c * side];
+                if let Some(f) = faces.iter().find(|f| f.polygon.len() >= 3 && contains(&f.polygon, p)) {
+                    let face = e.iri(&format!("face/{}", f.id));
+                    e.add(&face, sm("besideOpening"), o.clone());
+                }
+            }
+        }
     }
     e.quads
 }

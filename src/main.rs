@@ -214,6 +214,10 @@ struct RunArgs {
     /// of the sampled pixels (Paper C Fig. 6a).
     #[arg(long, value_enum, default_value_t = View::Labels)]
     view: View,
+    /// A landmark map of rack pillars (as for `semmap landmarks`): its rack models' lines join
+    /// the decomposition's and the models and their cell openings join the facts.
+    #[arg(long)]
+    landmarks: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
@@ -496,6 +500,7 @@ fn load_params(path: Option<&Path>) -> Result<Params, Failure> {
 /// Loads a map and decomposes it, with a spinner naming each stage.
 fn load_and_decompose(
     a: &MapArgs,
+    rack_lines: &[[[f64; 2]; 2]],
 ) -> Result<(semmap::OccupancyGrid, Params, semmap::Structure, semmap::Decomposition, semmap::Timings), Failure> {
     let mut params = load_params(a.params.as_deref())?;
     if let Some(n) = a.orientations {
@@ -518,7 +523,7 @@ fn load_and_decompose(
     let grid = load_map(&a.map, bare.as_ref()).bad_input()?;
     let pb = spinner("loading");
     let (structure, dec, timings) =
-        semmap::decompose_map(&grid, &params, &mut |stage| pb.set_message(stage.to_string()));
+        semmap::decompose_map_with(&grid, &params, rack_lines, &mut |stage| pb.set_message(stage.to_string()));
     pb.finish_and_clear();
     let stages: Vec<String> = timings.0.iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
     eprintln!("timings: {}", stages.join(", "));
@@ -543,7 +548,7 @@ fn categorise(
 }
 
 fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
-    let (grid, params, structure, dec, _) = load_and_decompose(&a.input)?;
+    let (grid, params, structure, dec, _) = load_and_decompose(&a.input, &[])?;
     let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     out.write("decomposition.json", DecompositionDoc::of(&dec, &structure, &params).to_json())?;
     out.write("decomposition.png", render_decomposition(&grid, &dec, 1600.0))?;
@@ -582,7 +587,7 @@ fn facts_cmd(a: &FactsArgs) -> Result<(), Failure> {
         let doc = DecompositionDoc::read(&a.input.map).map_err(|e| anyhow::anyhow!(e)).bad_input()?;
         facts::document_facts(&doc, &base)
     } else {
-        let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input)?;
+        let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input, &[])?;
         let places = categorise(&grid, &dec, &params, None, &mut timings)?;
         facts::map_facts(&DecompositionDoc::of(&dec, &structure, &params), &places, &base)
     };
@@ -653,7 +658,7 @@ fn landmarks_cmd(file: &Path, out_dir: &Path, base: Option<&str>, params: Option
     let out = OutputDir::create(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
     out.write("models.json", serde_json::to_string_pretty(&models)? + "\n")?;
     out.write("models.svg", semmap::products::landmarks_svg(&lms, &models))?;
-    let quads = facts::rack_model_facts(&models, &base);
+    let quads = facts::rack_model_facts(&models, &[], &base);
     out.write("models.ttl", facts::serialize(&quads, oxigraph::io::RdfFormat::Turtle, &base)?)?;
     let dir = out.commit().with_context(|| format!("writing {}", out_dir.display()))?;
     let modelled: usize = models.iter().map(|m| m.landmarks.len()).sum();
@@ -928,11 +933,27 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     }
     .map_err(|d| Failure { code: 2, error: anyhow::anyhow!("{d}") })?;
     let base = base_iri(a.base.as_deref(), &a.input.map)?;
-    let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input)?;
+    // rack models first: their lines join the decomposition's
+    let models = match &a.landmarks {
+        Some(file) => {
+            let lms = semmap::landmarks::read(file).bad_input()?;
+            semmap::landmarks::model(&lms, &load_params(a.input.params.as_deref())?.landmarks)
+        }
+        None => Vec::new(),
+    };
+    let rack_lines: Vec<[[f64; 2]; 2]> = models
+        .iter()
+        .map(|m| {
+            let p = m.points();
+            [p[0], p[p.len() - 1]]
+        })
+        .collect();
+    let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input, &rack_lines)?;
     let places = categorise(&grid, &dec, &params, program.categories, &mut timings)?;
     let t = std::time::Instant::now();
     let doc = DecompositionDoc::of(&dec, &structure, &params);
-    let quads = facts::map_facts(&doc, &places, &base);
+    let mut quads = facts::map_facts(&doc, &places, &base);
+    quads.extend(facts::rack_model_facts(&models, &doc.faces, &base));
     let store = facts::store_of(&quads)?;
     timings.0.push(("facts".into(), t.elapsed().as_secs_f64()));
     let report = rules::run(&program, &store)?;
@@ -1114,6 +1135,7 @@ fn demo(out: &Path) -> Result<(), Failure> {
             out: out.join("semantic"),
             base: None,
             view: View::Labels,
+            landmarks: None,
         },
         Some((rules_path.to_str().unwrap_or("warehouse.rules"), WAREHOUSE_RULES)),
     )?;

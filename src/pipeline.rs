@@ -122,6 +122,37 @@ pub fn decompose_map(
     p: &Params,
     observer: &mut dyn FnMut(&str),
 ) -> (Structure, Decomposition, Timings) {
+    decompose_map_with(grid, p, &[], observer)
+}
+
+/// A line through a segment in map metres, as a line of the region it lies in: its direction
+/// taken to the nearest of the region's orientations (`None` when none is within `tol`).
+fn segment_line(grid: &OccupancyGrid, seg: &[[f64; 2]; 2], o: &Orientations, tol: f64) -> Option<Line> {
+    let (a, b) = (grid.frame().to_grid(seg[0]), grid.frame().to_grid(seg[1]));
+    let theta = crate::grid::fold_half_turn((b[1] - a[1]).atan2(b[0] - a[0]));
+    let (orientation, _) = o
+        .angles
+        .iter()
+        .enumerate()
+        .map(|(k, &t)| (k, crate::grid::fold_half_turn(theta - t).abs()))
+        .filter(|&(_, off)| off <= tol)
+        .min_by(|x, y| x.1.total_cmp(&y.1))?;
+    let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+    let normal = [-theta.sin(), theta.cos()];
+    let length = (seg[1][0] - seg[0][0]).hypot(seg[1][1] - seg[0][1]);
+    Some(Line { theta, rho: normal[0] * mid[0] + normal[1] * mid[1], importance: length, width: 1.0, orientation })
+}
+
+/// [`decompose_map`] with more lines: `rack_lines` (segments in map metres, such as the lines
+/// of rack models of Paper A) join the lines of the region their middle lies in, unless that
+/// region already has a line of the same orientation within `min_separation_px` of it (the
+/// radiogram found that boundary) or none of its orientations is within 5° of it.
+pub fn decompose_map_with(
+    grid: &OccupancyGrid,
+    p: &Params,
+    rack_lines: &[[[f64; 2]; 2]],
+    observer: &mut dyn FnMut(&str),
+) -> (Structure, Decomposition, Timings) {
     let mut t = Timings::default();
     let (ofield, orientations) = t.time("orientations", observer, || {
         let f = orientation_field(grid, &p.gradient);
@@ -166,7 +197,18 @@ pub fn decompose_map(
             } else {
                 detect_lines(&within(&field, r.rect), &r.orientations.angles, res, &p.lines)
             };
-            let l = select_lines(&c, &p.lines);
+            let mut l = select_lines(&c, &p.lines);
+            for seg in rack_lines {
+                let mid = grid.frame().to_grid([(seg[0][0] + seg[1][0]) / 2.0, (seg[0][1] + seg[1][1]) / 2.0]);
+                let inside = mid[0] >= r.rect[0] && mid[0] < r.rect[2] && mid[1] >= r.rect[1] && mid[1] < r.rect[3];
+                let Some(line) = segment_line(grid, seg, &r.orientations, 5f64.to_radians()).filter(|_| inside) else {
+                    continue;
+                };
+                let mid_of = |m: &Line| m.distance(mid).abs();
+                if !l.iter().any(|m| m.orientation == line.orientation && mid_of(m) < p.lines.min_separation_px) {
+                    l.push(line);
+                }
+            }
             region.extend(std::iter::repeat_n(k, l.len()));
             lines.extend(l);
             candidates.extend(c);

@@ -175,6 +175,18 @@ fn global_constraints_restore_missing_first_pillars() {
     }
 }
 
+/// Whether `p` lies inside the polygon (crossing number).
+fn inside(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
+    let mut k = false;
+    for (i, a) in poly.iter().enumerate() {
+        let b = poly[(i + 1) % poly.len()];
+        if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]) {
+            k = !k;
+        }
+    }
+    k
+}
+
 /// The sensor side end to end: a synthetic warehouse's pillars seen along the robot's path
 /// with 0.5° of bearing noise, mapped by the bearing-only filter, then modelled.
 #[test]
@@ -210,6 +222,41 @@ fn pillars_mapped_from_bearings_and_modelled() {
     let lines = truth.len() / 6;
     assert_eq!(models.len(), lines, "{models:?}");
     assert!(models.iter().all(|m| m.n == 6 && (m.d - 2.7).abs() < 0.05), "{models:?}");
+    // the models in the semantic map: their lines join the decomposition, their cell openings
+    // the facts, and rules/rack-models.rules makes the faces beside them candidates
+    let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/rack-models.rules");
+    let out = t.path().join("run");
+    let o =
+        run(&["run", &path(&dir.join("map.yaml")), "--rules", rules, "--landmarks", &path(&map), "--out", &path(&out)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let q = "PREFIX sm: <https://w3id.org/semmap#> SELECT ?f WHERE { GRAPH ?g { ?f sm:palletCellCandidate true } }";
+    let o = run(&["query", &path(&out), q, "--format", "json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let answer: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let candidates: Vec<usize> = answer["results"]["bindings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["f"]["value"].as_str().unwrap().rsplit('/').next().unwrap().parse().unwrap())
+        .collect();
+    let doc: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("decomposition.json")).unwrap()).unwrap();
+    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("truth.json")).unwrap()).unwrap();
+    let xy = |v: &serde_json::Value| [v[0].as_f64().unwrap(), v[1].as_f64().unwrap()];
+    let cells: Vec<Vec<[f64; 2]>> = truth["pallet_cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_array().unwrap().iter().map(xy).collect())
+        .collect();
+    let centroid = |f: usize| xy(&doc["faces"][f]["centroid"]);
+    let in_cell = |p: [f64; 2]| cells.iter().position(|c| inside(c, p));
+    let hits: Vec<usize> = candidates.iter().filter_map(|&f| in_cell(centroid(f))).collect();
+    // most candidates lie in a true cell (the rest in the flue between back-to-back racks),
+    // and nearly every true cell holds one
+    assert!(hits.len() * 10 >= candidates.len() * 6, "{} of {} candidates in cells", hits.len(), candidates.len());
+    let covered: std::collections::BTreeSet<usize> = hits.into_iter().collect();
+    assert!(covered.len() * 10 >= cells.len() * 9, "{} of {} cells", covered.len(), cells.len());
     // a malformed observation names its line, and nothing is written
     let bad = t.path().join("bad.csv");
     std::fs::write(&bad, "x,y,theta,bearing,track\n0,0,0,0.5,1\n0,0,0,half,1\n").unwrap();

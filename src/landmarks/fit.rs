@@ -4,7 +4,8 @@
 //! indices refines d and n (missing pillars in between keep their index); (x, y) maximises
 //! the sum of the landmarks' densities at the model's points (eq. 7).
 
-use super::{fold, Landmark, RackModel};
+use super::{Landmark, RackModel};
+use crate::grid::fold_half_turn as fold;
 use std::f64::consts::PI;
 
 /// The global constraints of §3.1, in the frame of the shared direction θ: `along` is the

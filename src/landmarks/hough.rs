@@ -5,7 +5,8 @@
 //! intersections within a window of one are kept, and DBSCAN clusters them per orientation.
 //! Each landmark joins the cluster it has the most intersections in.
 
-use super::{fold, Landmark, LandmarkParams};
+use super::{Landmark, LandmarkParams};
+use crate::grid::fold_half_turn as fold;
 use linfa::traits::Transformer;
 use linfa_clustering::Dbscan;
 use linfa_nn::{distance::L2Dist, CommonNearestNeighbour};

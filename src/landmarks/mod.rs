@@ -15,7 +15,6 @@ mod hough;
 pub use bearing::{map_bearings, read_observations, BearingParams, Observation};
 
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
 use std::path::Path;
 
 /// A pillar: position (metres) and covariance (m², eq. 1).
@@ -146,11 +145,6 @@ fn check(l: &Landmark) -> Result<(), String> {
         ));
     }
     Ok(())
-}
-
-/// An angle folded into [−π/2, π/2).
-fn fold(a: f64) -> f64 {
-    (a + PI / 2.0).rem_euclid(PI) - PI / 2.0
 }
 
 /// Models every line of pillars in a landmark map, ordered by their first landmark. With the
