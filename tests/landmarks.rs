@@ -5,6 +5,8 @@ use rand::{Rng, SeedableRng};
 use semmap::landmarks::{self, Landmark, LandmarkParams, RackModel};
 use std::process::Command;
 
+mod common;
+
 /// Paper A's three models (n, d, x, y, θ).
 const TRUTH: [(usize, f64, f64, f64, f64); 3] =
     [(20, 2.12, -0.1, 0.0, 0.78), (20, 1.50, 0.0, 23.0, 0.00), (15, 2.80, 0.0, 28.5, -0.78)];
@@ -175,18 +177,6 @@ fn global_constraints_restore_missing_first_pillars() {
     }
 }
 
-/// Whether `p` lies inside the polygon (crossing number).
-fn inside(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
-    let mut k = false;
-    for (i, a) in poly.iter().enumerate() {
-        let b = poly[(i + 1) % poly.len()];
-        if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]) {
-            k = !k;
-        }
-    }
-    k
-}
-
 /// The sensor side end to end: a synthetic warehouse's pillars seen along the robot's path
 /// with 0.5° of bearing noise, mapped by the bearing-only filter, then modelled.
 #[test]
@@ -250,7 +240,7 @@ fn pillars_mapped_from_bearings_and_modelled() {
         .map(|c| c.as_array().unwrap().iter().map(xy).collect())
         .collect();
     let centroid = |f: usize| xy(&doc["faces"][f]["centroid"]);
-    let in_cell = |p: [f64; 2]| cells.iter().position(|c| inside(c, p));
+    let in_cell = |p: [f64; 2]| cells.iter().position(|c| common::inside(c, p));
     let hits: Vec<usize> = candidates.iter().filter_map(|&f| in_cell(centroid(f))).collect();
     // most candidates lie in a true cell (the rest in the flue between back-to-back racks),
     // and nearly every true cell holds one
