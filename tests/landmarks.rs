@@ -256,3 +256,20 @@ fn pillars_mapped_from_bearings_and_modelled() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("bad.csv:3"), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!out.exists());
 }
+
+/// Two halls whose racks run 30° apart: a corridor orientation, and constraints, per hall
+/// (Paper A §3.2).
+#[test]
+fn two_halls_are_modelled_each_at_its_angle() {
+    use semmap::synth::{self, PillarSurvey, Survey, WarehouseParams};
+    let p = WarehouseParams { second_hall_deg: Some(30.0), survey: Survey::Ideal, ..WarehouseParams::default() };
+    let map = synth::warehouse(&p, 5);
+    let obs = synth::observe_pillars(&map, &PillarSurvey::default(), 5);
+    let lms = landmarks::map_bearings(&obs, &Default::default());
+    let models = landmarks::model(&lms, &LandmarkParams::default());
+    assert_eq!(models.len(), map.pillars.len() / 6, "{models:?}");
+    let angles: std::collections::BTreeSet<i64> =
+        models.iter().map(|m| (m.theta_rad.to_degrees().round()) as i64).collect();
+    assert_eq!(angles.into_iter().collect::<Vec<_>>(), vec![-90, -60]);
+    assert!(models.iter().all(|m| m.n == 6 && m.landmarks.len() == 6), "{models:?}");
+}

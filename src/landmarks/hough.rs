@@ -1,7 +1,8 @@
 //! Segmentation by a closed-form Hough transform (Paper A §2.1, §3.1): every pair of
 //! landmarks' sinusoids ρ = x cos φ + y sin φ meets once, at the normal φ and offset ρ of the
 //! line through both. The intersections' orientation histogram gives the dominant
-//! orientations, or, under the global constraints, the corridors' one orientation; only
+//! orientations, or, under the global constraints, the corridors' orientation (one per hall
+//! whose racks run their own way); only
 //! intersections within a window of one are kept, and DBSCAN clusters them per orientation.
 //! Each landmark joins the cluster it has the most intersections in.
 
@@ -116,8 +117,11 @@ fn window(lms: &[Landmark], inter: &[(f32, u32, u32)], coarse: f64, parallel: bo
 /// then an aisle) and along the grid's diagonals its neighbours are one-sided. Each landmark
 /// votes with the closest pair of its eight nearest neighbours that it is the midpoint of (to
 /// within a tenth of their distance); the mode of the votes' 1° histogram, refined to their
-/// median, is the direction. `None` when fewer than a quarter of the landmarks vote.
-fn corridor_normal(lms: &[Landmark]) -> Option<f64> {
+/// median, is the direction. A map of halls with racks at other angles has a mode per hall
+/// (Paper A §3.2: regional constraints): every mode with a third of the top one's votes,
+/// farther than `window` from a stronger one, counts (the ends of lines in a regular grid
+/// vote across it, with fewer votes). None when fewer than a quarter of the landmarks vote.
+fn corridor_normals(lms: &[Landmark], window: f64) -> Vec<f64> {
     const BINS: usize = 180;
     const K: usize = 8;
     let mut votes: Vec<f64> = Vec::new();
@@ -126,7 +130,7 @@ fn corridor_normal(lms: &[Landmark]) -> Option<f64> {
             lms.iter().enumerate().filter(|&(j, _)| j != i).map(|(j, b)| ((b.x - a.x).hypot(b.y - a.y), j)).collect();
         let k = near.len().min(K);
         if k < 2 {
-            return None;
+            return Vec::new();
         }
         near.select_nth_unstable_by(k - 1, |x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         near.truncate(k);
@@ -142,7 +146,7 @@ fn corridor_normal(lms: &[Landmark]) -> Option<f64> {
         }
     }
     if votes.len() * 4 < lms.len() {
-        return None;
+        return Vec::new();
     }
     let mut h = [0usize; BINS];
     for &v in &votes {
@@ -150,28 +154,38 @@ fn corridor_normal(lms: &[Landmark]) -> Option<f64> {
     }
     // circular: a direction near ±90° straddles the first and the last bin
     let at = |i: usize| h[(i + BINS - 1) % BINS] + h[i] + h[(i + 1) % BINS];
-    let peak = (0..BINS).max_by_key(|&i| (at(i), std::cmp::Reverse(i)))?;
-    let centre = -PI / 2.0 + (peak as f64 + 0.5) * PI / BINS as f64;
-    let mut near: Vec<f64> = votes.iter().map(|&v| fold(v - centre)).filter(|d| d.abs() <= PI / 90.0).collect();
-    near.sort_by(f64::total_cmp);
-    near.get(near.len() / 2).map(|&d| fold(centre + d))
+    let top = (0..BINS).map(at).max().unwrap_or(0);
+    let mut peaks: Vec<usize> = (0..BINS)
+        .filter(|&i| at(i) * 3 >= top && at(i) > at((i + BINS - 1) % BINS) && at(i) >= at((i + 1) % BINS))
+        .collect();
+    peaks.sort_by_key(|&i| (std::cmp::Reverse(at(i)), i));
+    let mut normals: Vec<f64> = Vec::new();
+    for i in peaks {
+        let centre = -PI / 2.0 + (i as f64 + 0.5) * PI / BINS as f64;
+        let mut near: Vec<f64> = votes.iter().map(|&v| fold(v - centre)).filter(|d| d.abs() <= PI / 90.0).collect();
+        near.sort_by(f64::total_cmp);
+        let normal = fold(centre + near[near.len() / 2]);
+        if normals.iter().all(|&n| fold(n - normal).abs() > window) {
+            normals.push(normal);
+        }
+    }
+    normals
 }
 
 /// Segments the map into aligned sets (§2.1). With the global constraints only the corridors'
-/// orientation is clustered (§3.1: this is what keeps the two million intersections of a
-/// large map tractable), and every set takes its angle.
+/// orientations are clustered (§3.1: this is what keeps the two million intersections of a
+/// large map tractable), and every set takes its window's angle.
 pub(super) fn segment(lms: &[Landmark], p: &LandmarkParams) -> Vec<AlignedSet> {
     let inter = pairs(lms);
     let min_points = (p.min_pillars * p.min_pillars.saturating_sub(1) / 4).max(2);
     let window_rad = p.orientation_window_deg.to_radians();
-    let corridors = p.global_constraints.then(|| corridor_normal(lms)).flatten();
-    let orientations = match corridors {
-        Some(normal) => vec![normal],
-        None => dominant_orientations(inter.iter().map(|t| f64::from(t.0)), window_rad),
-    };
+    let corridors = if p.global_constraints { corridor_normals(lms, window_rad) } else { Vec::new() };
+    let parallel = !corridors.is_empty();
+    let orientations =
+        if parallel { corridors } else { dominant_orientations(inter.iter().map(|t| f64::from(t.0)), window_rad) };
     let windows: Vec<Window> = orientations
         .into_iter()
-        .map(|coarse| window(lms, &inter, coarse, corridors.is_some(), p))
+        .map(|coarse| window(lms, &inter, coarse, parallel, p))
         .filter(|w| w.pairs.len() >= min_points)
         .collect();
     drop(inter);
@@ -206,20 +220,22 @@ pub(super) fn segment(lms: &[Landmark], p: &LandmarkParams) -> Vec<AlignedSet> {
             }
         }
     }
-    // with the global constraints every set shares the corridors' angle: the dominant one
-    // refined by the median of all clustered pairs
-    let shared = p.global_constraints.then(|| {
-        let mut all: Vec<f64> = clusters.iter().flat_map(|c| c.1.iter().copied()).collect();
-        all.sort_by(f64::total_cmp);
-        all.get(all.len() / 2).copied().unwrap_or(0.0)
-    });
+    // with the global constraints every set of a window shares its angle: the dominant one
+    // refined by the median of the window's clustered pairs
+    let shared: Vec<Option<f64>> = (0..windows.len())
+        .map(|w| {
+            let mut all: Vec<f64> = clusters.iter().filter(|c| c.0 == w).flat_map(|c| c.1.iter().copied()).collect();
+            all.sort_by(f64::total_cmp);
+            all.get(all.len() / 2).copied().filter(|_| p.global_constraints)
+        })
+        .collect();
     let mut sets: Vec<AlignedSet> = members
         .into_iter()
         .zip(clusters)
         .filter(|(m, _)| m.len() >= p.min_pillars)
         .map(|(members, (w, mut a))| {
             a.sort_by(f64::total_cmp);
-            let off = shared.unwrap_or(a[a.len() / 2]);
+            let off = shared[w].unwrap_or(a[a.len() / 2]);
             AlignedSet { members, normal: fold(windows[w].dominant + off) }
         })
         .collect();

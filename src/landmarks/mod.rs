@@ -149,14 +149,30 @@ fn check(l: &Landmark) -> Result<(), String> {
 
 /// Models every line of pillars in a landmark map, ordered by their first landmark. With the
 /// global constraints (§3.1) the models are fitted twice: first freely, then with the modes of
-/// their spacings and lengths and with their starts on the initialisation lines.
+/// their spacings and lengths and with their starts on the initialisation lines — the modes
+/// and lines of the sets sharing one corridor orientation (a hall's: §3.2's regional
+/// constraints).
 pub fn model(lms: &[Landmark], p: &LandmarkParams) -> Vec<RackModel> {
     let sets = hough::segment(lms, p);
-    let free: Vec<RackModel> = sets.iter().flat_map(|s| fit::fit(lms, &s.members, s.normal, None)).collect();
-    let constrained = p.global_constraints.then(|| global::constraints(&free)).flatten();
-    let mut models = match constrained {
-        Some(c) => sets.iter().flat_map(|s| fit::fit(lms, &s.members, s.normal, Some(&c))).collect(),
-        None => free,
+    let free: Vec<Vec<RackModel>> = sets.iter().map(|s| fit::fit(lms, &s.members, s.normal, None)).collect();
+    let mut models: Vec<RackModel> = if p.global_constraints {
+        let mut halls: std::collections::BTreeMap<u64, Vec<usize>> = Default::default();
+        for (k, s) in sets.iter().enumerate() {
+            halls.entry(s.normal.to_bits()).or_default().push(k);
+        }
+        let mut out = Vec::new();
+        for members in halls.values() {
+            let all: Vec<RackModel> = members.iter().flat_map(|&k| free[k].iter().cloned()).collect();
+            match global::constraints(&all) {
+                Some(c) => {
+                    out.extend(members.iter().flat_map(|&k| fit::fit(lms, &sets[k].members, sets[k].normal, Some(&c))))
+                }
+                None => out.extend(all),
+            }
+        }
+        out
+    } else {
+        free.into_iter().flatten().collect()
     };
     models.sort_by(|a, b| a.landmarks.cmp(&b.landmarks));
     models
