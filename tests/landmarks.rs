@@ -112,6 +112,23 @@ fn the_landmarks_command_writes_models() {
             + svg.matches(r#"class="outlier""#).count()
     );
     assert_eq!(svg.matches(r#"class="model""#).count(), 3);
+    if let Some(chromium) = common::chromium() {
+        let shot = t.path().join("models.png");
+        let o = common::headless(chromium, t.path())
+            .args(["--window-size=1200,1000", "--hide-scrollbars"])
+            .arg(format!("--screenshot={}", shot.display()))
+            .arg(format!("file://{}", out.join("models.svg").display()))
+            .output()
+            .unwrap();
+        assert!(shot.is_file(), "{}", String::from_utf8_lossy(&o.stderr));
+        let img = image::open(&shot).unwrap().to_rgb8();
+        // the first model's colour, hsl(0, 70%, 42%), fills its landmarks' dots
+        let near = |p: &image::Rgb<u8>, c: [i32; 3]| (0..3).all(|k| (i32::from(p.0[k]) - c[k]).abs() <= 3);
+        let red = img.pixels().filter(|p| near(p, [182, 32, 32])).count();
+        assert!(red >= 50, "model 0's dots: {red} pixels");
+        let colours: std::collections::HashSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();
+        assert!(colours.len() > 20, "not blank: {} colours", colours.len());
+    }
     let ttl = std::fs::read(out.join("models.ttl")).unwrap();
     let quads: Vec<_> = oxigraph::io::RdfParser::from_format(oxigraph::io::RdfFormat::Turtle)
         .for_slice(&ttl)
