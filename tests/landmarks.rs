@@ -223,7 +223,7 @@ fn pillars_mapped_from_bearings_and_modelled() {
         .collect();
     dist.sort_by(f64::total_cmp);
     assert!(dist[dist.len() / 2] < 0.1, "median {}", dist[dist.len() / 2]);
-    assert!(lms.len() >= truth.len() && lms.len() <= truth.len() * 21 / 20, "{} for {}", lms.len(), truth.len());
+    assert_eq!(lms.len(), truth.len(), "a landmark per pillar");
     // every rack face of every block is a line of cells_per_block + 1 pillars
     let models = landmarks::model(&lms, &LandmarkParams::default());
     let lines = truth.len() / 6;
@@ -284,6 +284,7 @@ fn two_halls_are_modelled_each_at_its_angle() {
     let obs = synth::observe_pillars(&map, &PillarSurvey::default(), 5);
     let lms = landmarks::map_bearings(&obs, &Default::default());
     let models = landmarks::model(&lms, &LandmarkParams::default());
+    assert_eq!(lms.len(), map.pillars.len(), "a landmark per pillar");
     assert_eq!(models.len(), map.pillars.len() / 6, "{models:?}");
     let angles: std::collections::BTreeSet<i64> =
         models.iter().map(|m| (m.theta_rad.to_degrees().round()) as i64).collect();

@@ -35,14 +35,16 @@ pub struct BearingParams {
     pub bearing_sd_deg: f64,
     /// Parallax a track's rays must span before it is initialised, degrees.
     pub min_parallax_deg: f64,
-    /// Squared Mahalanobis distance under which two tracks are one pillar (χ², 2 degrees of
-    /// freedom; 9.21 is the 99% gate).
+    /// Squared Mahalanobis distance under which two tracks are one pillar. The χ² 99% gate
+    /// (9.21) left 10 duplicates among 480 pillars: tracks seen at a glancing angle come out a
+    /// few centimetres off with a covariance too small for that (6 to 20 apart); two pillars
+    /// of back-to-back racks, 0.3 m apart, are 280 and more apart.
     pub merge_gate: f64,
 }
 
 impl Default for BearingParams {
     fn default() -> Self {
-        Self { bearing_sd_deg: 0.5, min_parallax_deg: 10.0, merge_gate: 9.21 }
+        Self { bearing_sd_deg: 0.5, min_parallax_deg: 10.0, merge_gate: 25.0 }
     }
 }
 
