@@ -335,8 +335,9 @@ fn contains(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
 /// Rack models (Paper A) as facts: `model/K` a `sm:RackModel` with its five parameters (the
 /// start point is its geometry's first point) and the line from its first pillar to its last,
 /// and its cell openings `model/K/opening/J` (`sm:RackOpening`, the segment from pillar J to
-/// J + 1). Of `faces` (a decomposition's, map metres), those holding a point a quarter metre
-/// to either side of an opening's middle are `sm:besideOpening` it.
+/// J + 1). Of `faces` (a decomposition's, map metres), those holding a point a quarter or a
+/// half metre to either side of an opening's middle are `sm:besideOpening` it (the face just
+/// inside a cell may be a sliver of floor before the pallet).
 pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc], base: &str) -> Vec<Quad> {
     let mut e = Emitter::new(base);
     let map = e.iri("");
@@ -357,7 +358,7 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc
             e.add(&o, rdf::TYPE.into_owned(), sm("RackOpening"));
             e.geometry(&o, format!("LINESTRING({})", coords(pair)));
             let mid = [(pair[0][0] + pair[1][0]) / 2.0, (pair[0][1] + pair[1][1]) / 2.0];
-            for side in [-0.25, 0.25] {
+            for side in [-0.5, -0.25, 0.25, 0.5] {
                 let p = [mid[0] - s * side, mid[1] + c * side];
                 if let Some(f) = faces.iter().find(|f| f.polygon.len() >= 3 && contains(&f.polygon, p)) {
                     let face = e.iri(&format!("face/{}", f.id));

@@ -8,9 +8,11 @@
 //! where the rules infer `sm:oneWayFrom`); a face whose label has the functionality `storage`
 //! gets a station, served from one `storage_access` link to a face whose label gives
 //! `storage_access`: its interaction node lies inside that face, a little way from the middle
-//! of the edge they share. Each region keeps its main network only: fragments it does not
-//! reach (floor the rules call corridor inside a rack, say) are left out, and so are the
-//! stations they would serve.
+//! of the edge they share. Where the map has rack models (`semmap run --landmarks`), a cell is
+//! what opens between two pillars instead: a station per opening with a storage face and a
+//! storage-access face beside it, however many faces the decomposition cut the cell into.
+//! Each region keeps its main network only: fragments it does not reach (floor the rules
+//! call corridor inside a rack, say) are left out, and so are the stations they would serve.
 
 use crate::facts::select_rows;
 use oxigraph::store::Store;
@@ -50,12 +52,13 @@ pub struct RouteEdge {
 /// A storage face and the node it is served from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Station {
-    /// `station-17` for face 17.
+    /// `station-17` for face 17, or `station-m3-7` for opening 7 of rack model 3.
     pub id: String,
     /// The storage face (IRI) and its label.
     pub cell: String,
     pub label: String,
-    /// The face's centroid, map-frame metres.
+    /// The face's centroid, or a point just inside the cell behind a rack opening; map-frame
+    /// metres.
     pub position: [f64; 2],
     /// Heading from the interaction node towards the cell, radians in [−π, π].
     pub theta: f64,
@@ -178,6 +181,59 @@ fn links(store: &Store) -> Result<Vec<LinkRow>, String> {
     Ok(out)
 }
 
+/// Where a station goes: ids for it and its interaction node, the middle of the boundary it
+/// is served across, and its position.
+struct StationAt {
+    id: String,
+    access: String,
+    mid: [f64; 2],
+    position: [f64; 2],
+}
+
+/// A rack model's cell opening (`semmap run --landmarks`) and the faces beside it.
+struct Opening {
+    /// `m3-7` for `model/3/opening/7`.
+    id: String,
+    ends: [[f64; 2]; 2],
+    faces: Vec<usize>,
+}
+
+fn openings(store: &Store) -> Result<Vec<Opening>, String> {
+    let rows = select_rows(
+        store,
+        &format!(
+            "{PREFIXES}SELECT ?o ?wkt ?f WHERE {{
+  ?o a sm:RackOpening ; geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt . ?f sm:besideOpening ?o .
+}}"
+        ),
+        &["o", "wkt", "f"],
+    )?;
+    let mut out: BTreeMap<(usize, usize), Opening> = BTreeMap::new();
+    for r in rows {
+        let parts: Vec<&str> = r[0].rsplit('/').collect();
+        let (Some(j), Some(k)) =
+            (parts.first().and_then(|s| s.parse().ok()), parts.get(2).and_then(|s| s.parse().ok()))
+        else {
+            return Err(format!("{}: not an opening of a rack model", r[0]));
+        };
+        let [a, b] = match wkt_points(&r[1])[..] {
+            [a, b, ..] => [a, b],
+            _ => return Err(format!("{}: an opening without two points", r[0])),
+        };
+        let o =
+            out.entry((k, j)).or_insert_with(|| Opening { id: format!("m{k}-{j}"), ends: [a, b], faces: Vec::new() });
+        o.faces.push(local_number(&r[2]));
+    }
+    Ok(out
+        .into_values()
+        .map(|mut o| {
+            o.faces.sort_unstable();
+            o.faces.dedup();
+            o
+        })
+        .collect())
+}
+
 impl RouteGraph {
     /// Reads the route graph from a store holding a semantic map (facts in the default graph,
     /// the rules' conclusions in named graphs).
@@ -217,57 +273,90 @@ impl RouteGraph {
         // cells are served only from the main networks
         let node_of: BTreeMap<usize, usize> =
             g.nodes.iter().enumerate().map(|(k, n)| (local_number(&n.face), k)).collect();
-        // each storage face: the storage-access link with the longest shared edge serves it;
-        // face → (edge length, link number, serving face, edge midpoint)
-        let mut serving: BTreeMap<usize, (f64, usize, usize, [f64; 2])> = BTreeMap::new();
-        for l in links.iter().filter(|l| l.connectivity == "storage_access") {
-            let gives = |f: usize| has(f, "storage_access") && node_of.contains_key(&f);
-            let [a, b] = l.faces;
-            let (cell, from_face) = match (has(a, "storage") && gives(b), has(b, "storage") && gives(a)) {
-                (true, _) => (a, b),
-                (_, true) => (b, a),
-                _ => continue,
-            };
-            let [p, q] = match l.edge.as_slice() {
-                [p, q, ..] => [*p, *q],
-                _ => continue,
-            };
-            let (length, number) = (distance(p, q), local_number(&l.iri));
-            if serving.get(&cell).is_none_or(|s| length > s.0 || (length == s.0 && number < s.1)) {
-                serving.insert(cell, (length, number, from_face, [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0]));
+        let openings = openings(store)?;
+        if openings.is_empty() {
+            // each storage face: the storage-access link with the longest shared edge serves
+            // it; face → (edge length, link number, serving face, edge midpoint)
+            let mut serving: BTreeMap<usize, (f64, usize, usize, [f64; 2])> = BTreeMap::new();
+            for l in links.iter().filter(|l| l.connectivity == "storage_access") {
+                let gives = |f: usize| has(f, "storage_access") && node_of.contains_key(&f);
+                let [a, b] = l.faces;
+                let (cell, from_face) = match (has(a, "storage") && gives(b), has(b, "storage") && gives(a)) {
+                    (true, _) => (a, b),
+                    (_, true) => (b, a),
+                    _ => continue,
+                };
+                let [p, q] = match l.edge.as_slice() {
+                    [p, q, ..] => [*p, *q],
+                    _ => continue,
+                };
+                let (length, number) = (distance(p, q), local_number(&l.iri));
+                if serving.get(&cell).is_none_or(|s| length > s.0 || (length == s.0 && number < s.1)) {
+                    serving.insert(cell, (length, number, from_face, [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0]));
+                }
+            }
+            for (cell, (_, link_number, from_face, mid)) in serving {
+                let (cell_iri, info) = &faces[&cell];
+                let s =
+                    StationAt { id: format!("{cell}"), access: format!("{link_number}"), mid, position: info.centroid };
+                g.add_station(node_of[&from_face], s, cell_iri, &info.label);
+            }
+        } else {
+            // rack models know where each cell opens onto its aisle: a station per opening
+            // with a storage face on one side and a face giving storage access, in a main
+            // network, on the other, however finely the decomposition cut the cell
+            for o in openings {
+                let serve = o.faces.iter().copied().find(|&f| has(f, "storage_access") && node_of.contains_key(&f));
+                let cell = o.faces.iter().copied().find(|&f| has(f, "storage"));
+                let (Some(serve), Some(cell)) = (serve, cell) else { continue };
+                let mid = [(o.ends[0][0] + o.ends[1][0]) / 2.0, (o.ends[0][1] + o.ends[1][1]) / 2.0];
+                // the cell's side of the opening, a little way in
+                let along = [o.ends[1][0] - o.ends[0][0], o.ends[1][1] - o.ends[0][1]];
+                let len = along[0].hypot(along[1]).max(1e-9);
+                let mut normal = [-along[1] / len, along[0] / len];
+                let towards = faces[&cell].1.centroid;
+                if (towards[0] - mid[0]) * normal[0] + (towards[1] - mid[1]) * normal[1] < 0.0 {
+                    normal = [-normal[0], -normal[1]];
+                }
+                let position = [mid[0] + ACCESS_DEPTH_M * normal[0], mid[1] + ACCESS_DEPTH_M * normal[1]];
+                let (cell_iri, info) = &faces[&cell];
+                let s = StationAt { id: o.id.clone(), access: o.id, mid, position };
+                g.add_station(node_of[&serve], s, cell_iri, &info.label);
             }
         }
-        for (cell, (_, link_number, from_face, mid)) in serving {
-            let serve = node_of[&from_face];
-            let centre = g.nodes[serve].position;
-            let reach = distance(mid, centre);
-            let t = if reach > 0.0 { (ACCESS_DEPTH_M / reach).min(0.5) } else { 0.0 };
-            let position = [mid[0] + t * (centre[0] - mid[0]), mid[1] + t * (centre[1] - mid[1])];
-            let access = g.nodes.len();
-            g.nodes.push(RouteNode {
-                id: format!("access-{link_number}"),
-                position,
-                face: g.nodes[serve].face.clone(),
-                label: g.nodes[serve].label.clone(),
-                region: g.nodes[serve].region,
-            });
-            let length = distance(position, centre);
-            let c = g.nodes[serve].label.clone();
-            let via = g.nodes[serve].face.clone();
-            g.edges.push(RouteEdge { from: serve, to: access, length, class: c.clone(), via: via.clone() });
-            g.edges.push(RouteEdge { from: access, to: serve, length, class: c, via });
-            let (cell_iri, cell_info) = &faces[&cell];
-            let heading = [cell_info.centroid[0] - position[0], cell_info.centroid[1] - position[1]];
-            g.stations.push(Station {
-                id: format!("station-{cell}"),
-                cell: cell_iri.clone(),
-                label: cell_info.label.clone(),
-                position: cell_info.centroid,
-                theta: heading[1].atan2(heading[0]),
-                node: access,
-            });
-        }
         Ok(g)
+    }
+
+    /// A station at `s.position`, served from node `serve` through an interaction node a
+    /// little way into its face from `s.mid` (towards the face's centroid).
+    fn add_station(&mut self, serve: usize, s: StationAt, cell_iri: &str, label: &str) {
+        let centre = self.nodes[serve].position;
+        let reach = distance(s.mid, centre);
+        let t = if reach > 0.0 { (ACCESS_DEPTH_M / reach).min(0.5) } else { 0.0 };
+        let position = [s.mid[0] + t * (centre[0] - s.mid[0]), s.mid[1] + t * (centre[1] - s.mid[1])];
+        let access = self.nodes.len();
+        let from = &self.nodes[serve];
+        let node = RouteNode {
+            id: format!("access-{}", s.access),
+            position,
+            face: from.face.clone(),
+            label: from.label.clone(),
+            region: from.region,
+        };
+        let (class, via) = (from.label.clone(), from.face.clone());
+        self.nodes.push(node);
+        let length = distance(position, centre);
+        self.edges.push(RouteEdge { from: serve, to: access, length, class: class.clone(), via: via.clone() });
+        self.edges.push(RouteEdge { from: access, to: serve, length, class, via });
+        let heading = [s.position[0] - position[0], s.position[1] - position[1]];
+        self.stations.push(Station {
+            id: format!("station-{}", s.id),
+            cell: cell_iri.to_string(),
+            label: label.to_string(),
+            position: s.position,
+            theta: heading[1].atan2(heading[0]),
+            node: access,
+        });
     }
 
     /// The component of each node when edges within a region join nodes (weakly: either
