@@ -332,8 +332,8 @@ fn contains(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
     inside
 }
 
-/// Rack models (Paper A) as facts: `model/K` a `sm:RackModel` with its five parameters (the
-/// start point is its geometry's first point) and the line from its first pillar to its last,
+/// Rack models (Paper A) as facts: `model/K` a `sm:RackModel` with its five parameters and
+/// its line from its first pillar to its last as geometry,
 /// and its cell openings `model/K/opening/J` (`sm:RackOpening`, the segment from pillar J to
 /// J + 1). Of `faces` (a decomposition's, map metres), those holding a point a quarter or a
 /// half metre to either side of an opening's middle are `sm:besideOpening` it (the face just
@@ -348,6 +348,8 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc
         e.add(&n, sm("pillarCount"), integer(m.n));
         e.add(&n, sm("spacing"), double(m.d));
         e.add(&n, sm("angle"), double(m.theta_rad));
+        e.add(&n, sm("startX"), double(m.x));
+        e.add(&n, sm("startY"), double(m.y));
         let pts = m.points();
         let ends = [pts[0], pts[pts.len() - 1]];
         e.geometry(&n, format!("LINESTRING({})", coords(&ends)));

@@ -135,6 +135,11 @@ fn the_landmarks_command_writes_models() {
         .collect::<Result<_, _>>()
         .unwrap();
     assert!(quads.iter().filter(|q| q.object.to_string().ends_with("#RackModel>")).count() == 3);
+    // the five parameters of each model
+    for term in ["pillarCount", "spacing", "angle", "startX", "startY"] {
+        let n = quads.iter().filter(|q| q.predicate.as_str() == format!("https://w3id.org/semmap#{term}")).count();
+        assert_eq!(n, 3, "{term}");
+    }
     // bad input: a malformed row names its line; a covariance that is not positive definite
     for (body, wanted) in [
         ("x,y,cov_xx,cov_xy,cov_yy\n1,2,0.1,0,0.1\n3,oops,0.1,0,0.1\n", "pillars.csv:3"),
