@@ -113,15 +113,7 @@ fn the_landmarks_command_writes_models() {
     );
     assert_eq!(svg.matches(r#"class="model""#).count(), 3);
     if let Some(chromium) = common::chromium() {
-        let shot = t.path().join("models.png");
-        let o = common::headless(chromium, t.path())
-            .args(["--window-size=1200,1000", "--hide-scrollbars"])
-            .arg(format!("--screenshot={}", shot.display()))
-            .arg(format!("file://{}", out.join("models.svg").display()))
-            .output()
-            .unwrap();
-        assert!(shot.is_file(), "{}", String::from_utf8_lossy(&o.stderr));
-        let img = image::open(&shot).unwrap().to_rgb8();
+        let img = common::screenshot(chromium, t.path(), &out.join("models.svg"), [1200, 1000]);
         // the first model's colour, hsl(0, 70%, 42%), fills its landmarks' dots
         let near = |p: &image::Rgb<u8>, c: [i32; 3]| (0..3).all(|k| (i32::from(p.0[k]) - c[k]).abs() <= 3);
         let red = img.pixels().filter(|p| near(p, [182, 32, 32])).count();

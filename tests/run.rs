@@ -153,16 +153,7 @@ fn the_report_page_renders_in_headless_chromium() {
         assert!(html.contains(text), "{text}");
     }
     let Some(chromium) = common::chromium() else { return };
-    let shot = t.path().join("report.png");
-    let o = common::headless(chromium, t.path())
-        .args(["--window-size=1400,1000", "--hide-scrollbars"])
-        .arg(format!("--screenshot={}", shot.display()))
-        .arg(format!("file://{}", dir.join("report.html").display()))
-        .output()
-        .unwrap();
-    assert!(shot.is_file(), "{}", String::from_utf8_lossy(&o.stderr));
-    let img = image::open(&shot).unwrap().to_rgb8();
-    assert_eq!((img.width(), img.height()), (1400, 1000));
+    let img = common::screenshot(chromium, t.path(), &dir.join("report.html"), [1400, 1000]);
     let colours: std::collections::HashSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();
     assert!(colours.len() > 50, "not blank: {} colours", colours.len());
     // the legend's swatches, in the rule file's colours, are on screen

@@ -62,6 +62,22 @@ pub fn headless(chromium: &str, dir: &std::path::Path) -> std::process::Command 
     c
 }
 
+/// A screenshot of `file` (HTML or SVG) `size` pixels wide and high, taken by headless
+/// Chromium with a fresh profile under `dir`.
+pub fn screenshot(chromium: &str, dir: &std::path::Path, file: &std::path::Path, size: [u32; 2]) -> image::RgbImage {
+    let shot = dir.join("screenshot.png");
+    let o = headless(chromium, dir)
+        .args([format!("--window-size={},{}", size[0], size[1]).as_str(), "--hide-scrollbars"])
+        .arg(format!("--screenshot={}", shot.display()))
+        .arg(format!("file://{}", file.display()))
+        .output()
+        .unwrap();
+    assert!(shot.is_file(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&shot).unwrap().to_rgb8();
+    assert_eq!((img.width(), img.height()), (size[0], size[1]));
+    img
+}
+
 /// Path of the shared data folder's maps, when present.
 pub fn shared_maps() -> Option<std::path::PathBuf> {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/maps");
