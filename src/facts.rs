@@ -339,6 +339,27 @@ fn contains(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
 /// half metre to either side of an opening's middle are `sm:besideOpening` it (the face just
 /// inside a cell may be a sliver of floor before the pallet).
 pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc], base: &str) -> Vec<Quad> {
+    // faces by the 2 m squares their bounding boxes cover: a large map has tens of thousands
+    // of faces and of openings
+    const SQUARE: f64 = 2.0;
+    let square = |v: f64| (v / SQUARE).floor() as i64;
+    let mut index: std::collections::HashMap<(i64, i64), Vec<usize>> = std::collections::HashMap::new();
+    for (k, f) in faces.iter().enumerate().filter(|(_, f)| f.polygon.len() >= 3) {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in &f.polygon {
+            lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+            hi = [hi[0].max(p[0]), hi[1].max(p[1])];
+        }
+        for x in square(lo[0])..=square(hi[0]) {
+            for y in square(lo[1])..=square(hi[1]) {
+                index.entry((x, y)).or_default().push(k);
+            }
+        }
+    }
+    let face_at = |p: [f64; 2]| {
+        let near = index.get(&(square(p[0]), square(p[1])))?;
+        near.iter().map(|&k| &faces[k]).find(|f| contains(&f.polygon, p))
+    };
     let mut e = Emitter::new(base);
     let map = e.iri("");
     for (k, m) in models.iter().enumerate() {
@@ -360,12 +381,13 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc
             e.add(&o, rdf::TYPE.into_owned(), sm("RackOpening"));
             e.geometry(&o, format!("LINESTRING({})", coords(pair)));
             let mid = [(pair[0][0] + pair[1][0]) / 2.0, (pair[0][1] + pair[1][1]) / 2.0];
-            for side in [-0.5, -0.25, 0.25, 0.5] {
-                let p = [mid[0] - s * side, mid[1] + c * side];
-                if let Some(f) = faces.iter().find(|f| f.polygon.len() >= 3 && contains(&f.polygon, p)) {
-                    let face = e.iri(&format!("face/{}", f.id));
-                    e.add(&face, sm("besideOpening"), o.clone());
-                }
+            let beside: std::collections::BTreeSet<usize> = [-0.5, -0.25, 0.25, 0.5]
+                .into_iter()
+                .filter_map(|side| face_at([mid[0] - s * side, mid[1] + c * side]).map(|f| f.id))
+                .collect();
+            for f in beside {
+                let face = e.iri(&format!("face/{f}"));
+                e.add(&face, sm("besideOpening"), o.clone());
             }
         }
     }
