@@ -371,9 +371,8 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc
         e.add(&n, sm("angle"), double(m.theta_rad));
         e.add(&n, sm("startX"), double(m.x));
         e.add(&n, sm("startY"), double(m.y));
+        e.geometry(&n, format!("LINESTRING({})", coords(&m.ends())));
         let pts = m.points();
-        let ends = [pts[0], pts[pts.len() - 1]];
-        e.geometry(&n, format!("LINESTRING({})", coords(&ends)));
         let (s, c) = m.theta_rad.sin_cos();
         for (j, pair) in pts.windows(2).enumerate() {
             let o = e.iri(&format!("model/{k}/opening/{j}"));

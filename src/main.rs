@@ -497,11 +497,8 @@ fn load_params(path: Option<&Path>) -> Result<Params, Failure> {
     }
 }
 
-/// Loads a map and decomposes it, with a spinner naming each stage.
-fn load_and_decompose(
-    a: &MapArgs,
-    rack_lines: &[[[f64; 2]; 2]],
-) -> Result<(semmap::OccupancyGrid, Params, semmap::Structure, semmap::Decomposition, semmap::Timings), Failure> {
+/// The parameters of a map command: its parameter file and the options that override it.
+fn map_params(a: &MapArgs) -> Result<Params, Failure> {
     let mut params = load_params(a.params.as_deref())?;
     if let Some(n) = a.orientations {
         if n == 0 {
@@ -512,6 +509,15 @@ fn load_and_decompose(
     if let Some(l) = a.level {
         params.lines.level = l;
     }
+    Ok(params)
+}
+
+/// Loads a map and decomposes it with `params`, with a spinner naming each stage.
+fn load_and_decompose(
+    a: &MapArgs,
+    params: Params,
+    rack_lines: &[[[f64; 2]; 2]],
+) -> Result<(semmap::OccupancyGrid, Params, semmap::Structure, semmap::Decomposition, semmap::Timings), Failure> {
     let bare = a.resolution.map(|r| LoadOptions { resolution: r, ..LoadOptions::default() });
     let is_yaml = matches!(a.map.extension().and_then(|e| e.to_str()), Some("yaml" | "yml"));
     if !is_yaml && bare.is_none() {
@@ -548,7 +554,7 @@ fn categorise(
 }
 
 fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
-    let (grid, params, structure, dec, _) = load_and_decompose(&a.input, &[])?;
+    let (grid, params, structure, dec, _) = load_and_decompose(&a.input, map_params(&a.input)?, &[])?;
     let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     out.write("decomposition.json", DecompositionDoc::of(&dec, &structure, &params).to_json())?;
     out.write("decomposition.png", render_decomposition(&grid, &dec, 1600.0))?;
@@ -587,7 +593,7 @@ fn facts_cmd(a: &FactsArgs) -> Result<(), Failure> {
         let doc = DecompositionDoc::read(&a.input.map).map_err(|e| anyhow::anyhow!(e)).bad_input()?;
         facts::document_facts(&doc, &base)
     } else {
-        let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input, &[])?;
+        let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input, map_params(&a.input)?, &[])?;
         let places = categorise(&grid, &dec, &params, None, &mut timings)?;
         facts::map_facts(&DecompositionDoc::of(&dec, &structure, &params), &places, &base)
     };
@@ -933,22 +939,14 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     }
     .map_err(|d| Failure { code: 2, error: anyhow::anyhow!("{d}") })?;
     let base = base_iri(a.base.as_deref(), &a.input.map)?;
+    let params = map_params(&a.input)?;
     // rack models first: their lines join the decomposition's
     let models = match &a.landmarks {
-        Some(file) => {
-            let lms = semmap::landmarks::read(file).bad_input()?;
-            semmap::landmarks::model(&lms, &load_params(a.input.params.as_deref())?.landmarks)
-        }
+        Some(file) => semmap::landmarks::model(&semmap::landmarks::read(file).bad_input()?, &params.landmarks),
         None => Vec::new(),
     };
-    let rack_lines: Vec<[[f64; 2]; 2]> = models
-        .iter()
-        .map(|m| {
-            let p = m.points();
-            [p[0], p[p.len() - 1]]
-        })
-        .collect();
-    let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input, &rack_lines)?;
+    let rack_lines: Vec<[[f64; 2]; 2]> = models.iter().map(|m| m.ends()).collect();
+    let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input, params, &rack_lines)?;
     let places = categorise(&grid, &dec, &params, program.categories, &mut timings)?;
     let t = std::time::Instant::now();
     let doc = DecompositionDoc::of(&dec, &structure, &params);

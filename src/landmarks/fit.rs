@@ -66,11 +66,6 @@ struct Projected {
     index: usize,
 }
 
-/// Standard deviation of a landmark's position along the unit vector `w`.
-fn sd(l: &Landmark, w: [f64; 2]) -> f64 {
-    (w[0] * w[0] * l.cov_xx + 2.0 * w[0] * w[1] * l.cov_xy + w[1] * w[1] * l.cov_yy).sqrt()
-}
-
 /// Splits landmarks sorted along the line into runs on one grid of spacing `d`: a landmark
 /// that falls between the grid's points while the next one is on it is dropped (a pillar of
 /// a crossing line); a gap off the grid, or longer than `MAX_MISSING` pillars, ends a run (a
@@ -125,7 +120,7 @@ pub(super) fn fit(lms: &[Landmark], set: &[usize], normal: f64, c: Option<&Const
         .iter()
         .map(|&i| {
             let l = &lms[i];
-            Projected { along: l.x * u[0] + l.y * u[1], across: l.x * v[0] + l.y * v[1], sd_along: sd(l, u), index: i }
+            Projected { along: l.x * u[0] + l.y * u[1], across: l.x * v[0] + l.y * v[1], sd_along: l.sd(u), index: i }
         })
         .collect();
     // a pillar of a crossing line that happens to lie near this one is not of it: off the
@@ -133,7 +128,7 @@ pub(super) fn fit(lms: &[Landmark], set: &[usize], normal: f64, c: Option<&Const
     let mut across: Vec<f64> = pts.iter().map(|p| p.across).collect();
     across.sort_by(f64::total_cmp);
     let Some(&middle) = across.get(across.len() / 2) else { return Vec::new() };
-    pts.retain(|p| (p.across - middle).abs() <= 3.0 * sd(&lms[p.index], v).max(0.02));
+    pts.retain(|p| (p.across - middle).abs() <= 3.0 * lms[p.index].sd(v).max(0.02));
     pts.sort_by(|a, b| a.along.total_cmp(&b.along));
     if pts.len() < 3 {
         return Vec::new();

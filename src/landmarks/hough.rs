@@ -100,12 +100,11 @@ fn window(lms: &[Landmark], inter: &[(f32, u32, u32)], coarse: f64, parallel: bo
         fold(coarse + *ds.select_nth_unstable_by(mid, f64::total_cmp).1)
     };
     let (sin, cos) = dominant.sin_cos();
-    let sd = |l: &Landmark| (cos * cos * l.cov_xx + 2.0 * cos * sin * l.cov_xy + sin * sin * l.cov_yy).sqrt();
     let pairs = within(dominant)
         .filter_map(|(d, i, j)| {
             let (a, b) = (&lms[i as usize], &lms[j as usize]);
             let (ca, cb) = (a.x * cos + a.y * sin, b.x * cos + b.y * sin);
-            let apart = (ca - cb).abs() > 3.0 * sd(a).hypot(sd(b)) + 0.02;
+            let apart = (ca - cb).abs() > 3.0 * a.sd([cos, sin]).hypot(b.sd([cos, sin])) + 0.02;
             (!(parallel && apart)).then_some(([d * p.angle_scale_m, (ca + cb) / 2.0], i, j))
         })
         .collect();

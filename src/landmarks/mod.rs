@@ -27,6 +27,13 @@ pub struct Landmark {
     pub cov_yy: f64,
 }
 
+impl Landmark {
+    /// Standard deviation of the position along the unit vector `w`.
+    pub fn sd(&self, w: [f64; 2]) -> f64 {
+        (w[0] * w[0] * self.cov_xx + 2.0 * w[0] * w[1] * self.cov_xy + w[1] * w[1] * self.cov_yy).sqrt()
+    }
+}
+
 /// A landmark map that cannot be used.
 #[derive(Debug, thiserror::Error)]
 #[error("{path}{at}: {message}", at = line.map_or(String::new(), |l| format!(":{l}")))]
@@ -84,6 +91,13 @@ impl RackModel {
     pub fn points(&self) -> Vec<[f64; 2]> {
         let (s, c) = self.theta_rad.sin_cos();
         (0..self.n).map(|j| [self.x + j as f64 * self.d * c, self.y + j as f64 * self.d * s]).collect()
+    }
+
+    /// The first and the last point: the corridor boundary the model draws.
+    pub fn ends(&self) -> [[f64; 2]; 2] {
+        let (s, c) = self.theta_rad.sin_cos();
+        let l = (self.n.max(1) - 1) as f64 * self.d;
+        [[self.x, self.y], [self.x + l * c, self.y + l * s]]
     }
 }
 

@@ -50,7 +50,7 @@ pub fn landmarks_svg(lms: &[Landmark], models: &[RackModel]) -> String {
     let _ = writeln!(o, r#"<g transform="scale(1,-1)" stroke-linecap="round">"#);
     for (k, m) in models.iter().enumerate() {
         let p = m.points();
-        let (a, b) = (p[0], p[p.len() - 1]);
+        let [a, b] = m.ends();
         let _ = writeln!(
             o,
             r#"<line class="model" x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="{}" stroke-opacity="0.35"/>"#,
