@@ -337,7 +337,9 @@ fn contains(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
 /// and its cell openings `model/K/opening/J` (`sm:RackOpening`, the segment from pillar J to
 /// J + 1). Of `faces` (a decomposition's, map metres), those holding a point a quarter or a
 /// half metre to either side of an opening's middle are `sm:besideOpening` it (the face just
-/// inside a cell may be a sliver of floor before the pallet).
+/// inside a cell may be a sliver of floor before the pallet); one that holds both points of a
+/// side is `sm:frontsOpening` it: it reaches half a metre out, as an aisle does and the flue
+/// behind a rack's back pillars does not.
 pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc], base: &str) -> Vec<Quad> {
     // faces by the 2 m squares their bounding boxes cover: a large map has tens of thousands
     // of faces and of openings
@@ -380,13 +382,17 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc
             e.add(&o, rdf::TYPE.into_owned(), sm("RackOpening"));
             e.geometry(&o, format!("LINESTRING({})", coords(pair)));
             let mid = [(pair[0][0] + pair[1][0]) / 2.0, (pair[0][1] + pair[1][1]) / 2.0];
-            let beside: std::collections::BTreeSet<usize> = [-0.5, -0.25, 0.25, 0.5]
-                .into_iter()
-                .filter_map(|side| face_at([mid[0] - s * side, mid[1] + c * side]).map(|f| f.id))
-                .collect();
-            for f in beside {
-                let face = e.iri(&format!("face/{f}"));
-                e.add(&face, sm("besideOpening"), o.clone());
+            // per side, the faces a quarter and a half metre out
+            let at = |side: f64| face_at([mid[0] - s * side, mid[1] + c * side]).map(|f| f.id);
+            let sides = [[at(-0.25), at(-0.5)], [at(0.25), at(0.5)]];
+            let beside: std::collections::BTreeSet<usize> = sides.iter().flatten().flatten().copied().collect();
+            let fronts: std::collections::BTreeSet<usize> =
+                sides.iter().filter_map(|[near, far]| near.filter(|&f| *far == Some(f))).collect();
+            for (faces, property) in [(beside, "besideOpening"), (fronts, "frontsOpening")] {
+                for f in faces {
+                    let face = e.iri(&format!("face/{f}"));
+                    e.add(&face, sm(property), o.clone());
+                }
             }
         }
     }

@@ -289,52 +289,51 @@ fn two_halls_are_modelled_each_at_its_angle() {
     assert!(models.iter().all(|m| m.n == 6 && m.landmarks.len() == 6), "{models:?}");
 }
 
-/// At pallet-foot height rows of feet cut a cell into several faces; with rack models the
-/// route graph takes a cell to be what opens between two pillars, and every detected cell
-/// gets exactly one station (issue #7).
+/// With rack models the route graph takes a cell to be what opens between two pillars (issue
+/// #7). At pallet-foot height rows of feet cut a cell into several faces, and every detected
+/// cell still gets exactly one station. At goods height a cell with an empty cell behind it,
+/// seen through, opens onto floor from behind as well: it still gets one station, from its
+/// aisle; the few cells left without one lie beside a face the rules took for a junction.
 #[test]
-fn rack_models_give_one_station_per_cell_at_foot_height() {
+fn rack_models_give_one_station_per_cell() {
     use semmap::products::RouteGraph;
     use semmap::synth::{self, PillarSurvey, ScannerHeight, WarehouseParams};
     let t = tempfile::tempdir().unwrap();
-    let p = WarehouseParams { scanner: ScannerHeight::Foot, ..WarehouseParams::default() };
-    let map = synth::warehouse(&p, 82);
-    let obs = synth::observe_pillars(&map, &PillarSurvey::default(), 82);
-    let dir = synth::write(&map, &obs, &t.path().join("w")).unwrap();
     let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_semmap")).args(args).output().unwrap();
     let path = |p: &std::path::Path| p.to_str().unwrap().to_string();
-    let pillars = dir.join("map.csv");
-    let o = run(&["bearings", &path(&dir.join("observations.csv")), "--out", &path(&pillars)]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/rack-models.rules");
-    let out = t.path().join("run");
-    let o = run(&[
-        "run",
-        &path(&dir.join("map.yaml")),
-        "--rules",
-        rules,
-        "--landmarks",
-        &path(&pillars),
-        "--out",
-        &path(&out),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let data = semmap::sparql::load(&out).unwrap();
-    let g = RouteGraph::from_store(&data.store).unwrap();
     let program = semmap::rules::load(std::path::Path::new(rules)).unwrap();
     let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
-    let raster = image::open(out.join("labels.png")).unwrap().to_luma8().into_raw();
-    let detected = semmap::evaluation::detected_cells(map.grid.frame(), &map.truth, &raster, &names);
-    let mut cells = 0;
-    for (cell, _) in map.truth.pallet_cells.iter().zip(&detected).filter(|(_, d)| **d) {
-        cells += 1;
-        let here = g.stations.iter().filter(|s| common::inside(cell, s.position)).count();
-        assert_eq!(here, 1, "{cell:?}");
+    for (seed, scanner) in [(82, ScannerHeight::Foot), (81, ScannerHeight::Goods)] {
+        let map = synth::warehouse(&WarehouseParams { scanner, ..WarehouseParams::default() }, seed);
+        let obs = synth::observe_pillars(&map, &PillarSurvey::default(), seed);
+        let dir = synth::write(&map, &obs, &t.path().join(format!("w{seed}"))).unwrap();
+        let pillars = dir.join("map.csv");
+        let o = run(&["bearings", &path(&dir.join("observations.csv")), "--out", &path(&pillars)]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let out = t.path().join(format!("run{seed}"));
+        let (map_yaml, lm, out_s) = (path(&dir.join("map.yaml")), path(&pillars), path(&out));
+        let o = run(&["run", &map_yaml, "--rules", rules, "--landmarks", &lm, "--out", &out_s]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let data = semmap::sparql::load(&out).unwrap();
+        let g = RouteGraph::from_store(&data.store).unwrap();
+        let raster = image::open(out.join("labels.png")).unwrap().to_luma8().into_raw();
+        let detected = semmap::evaluation::detected_cells(map.grid.frame(), &map.truth, &raster, &names);
+        let (mut cells, mut served) = (0, 0);
+        for (cell, _) in map.truth.pallet_cells.iter().zip(&detected).filter(|(_, d)| **d) {
+            cells += 1;
+            let here = g.stations.iter().filter(|s| common::inside(cell, s.position)).count();
+            assert!(here <= 1, "seed {seed}: {here} stations in {cell:?}");
+            if scanner == ScannerHeight::Foot {
+                assert_eq!(here, 1, "seed {seed}: {cell:?}");
+            }
+            served += here;
+        }
+        // every station lies in a true cell
+        assert_eq!(served, g.stations.len(), "seed {seed}");
+        assert!(served * 100 >= cells * 98, "seed {seed}: {served} of {cells} detected cells have a station");
+        // empty cells at foot height are floor to the scanner, and to the rules
+        let all = map.truth.pallet_cells.len();
+        assert!(cells * 10 >= all * 9, "seed {seed}: {cells} of {all} cells detected");
     }
-    // empty cells at foot height are floor to the scanner, and to the rules
-    assert!(
-        cells * 10 >= map.truth.pallet_cells.len() * 9,
-        "{cells} of {} cells detected",
-        map.truth.pallet_cells.len()
-    );
 }

@@ -9,8 +9,9 @@
 //! gets a station, served from one `storage_access` link to a face whose label gives
 //! `storage_access`: its interaction node lies inside that face, a little way from the middle
 //! of the edge they share. Where the map has rack models (`semmap run --landmarks`), a cell is
-//! what opens between two pillars instead: a station per opening with a storage face and a
-//! storage-access face beside it, however many faces the decomposition cut the cell into.
+//! what opens between two pillars instead: a station per opening with a storage face beside
+//! it and a storage-access face fronting it (`sm:frontsOpening`), however many faces the
+//! decomposition cut the cell into, and one station of the openings before and behind a cell.
 //! Each region keeps its main network only: fragments it does not reach (floor the rules
 //! call corridor inside a rack, say) are left out, and so are the stations they would serve.
 
@@ -21,6 +22,9 @@ use std::collections::{BTreeMap, BTreeSet};
 /// How far into the serving face (metres) a station's interaction node lies from the shared
 /// edge, at most; never more than half way to the face's centroid.
 const ACCESS_DEPTH_M: f64 = 0.5;
+
+/// Openings whose directions differ by less than this sine (5°) are parallel.
+const PARALLEL: f64 = 0.087;
 
 /// A node: a drivable face's centroid, or where a storage cell is served from.
 #[derive(Debug, Clone, PartialEq)]
@@ -110,29 +114,37 @@ struct FaceInfo {
     functions: BTreeSet<String>,
     centroid: [f64; 2],
     region: Option<usize>,
+    /// m²; 0 where the facts do not say.
+    area: f64,
 }
 
-/// Every labelled face with its label's functionalities, centroid and region.
+/// Every labelled face with its label's functionalities, centroid, region and area.
 fn faces(store: &Store) -> Result<BTreeMap<usize, (String, FaceInfo)>, String> {
     let rows = select_rows(
         store,
         &format!(
-            "{PREFIXES}SELECT ?f ?name ?wkt ?region ?fn WHERE {{
+            "{PREFIXES}SELECT ?f ?name ?wkt ?region ?fn ?area WHERE {{
   GRAPH ?g {{ ?f sm:hasLabel ?l }}
   GRAPH ?t {{ ?l rdfs:label ?name }}
   ?f sm:dualNode ?n . ?n geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
   OPTIONAL {{ ?f sm:inRegion ?r . ?r sm:regionIndex ?region }}
   OPTIONAL {{ GRAPH ?t2 {{ ?l sm:hasFunctionality ?x . ?x rdfs:label ?fn }} }}
+  OPTIONAL {{ ?f sm:area ?area }}
 }}"
         ),
-        &["f", "name", "wkt", "region", "fn"],
+        &["f", "name", "wkt", "region", "fn", "area"],
     )?;
     let mut out: BTreeMap<usize, (String, FaceInfo)> = BTreeMap::new();
     for r in rows {
         let centroid = *wkt_points(&r[2]).first().ok_or_else(|| format!("{}: a node without a point", r[0]))?;
         let entry = out.entry(local_number(&r[0])).or_insert_with(|| {
-            let info =
-                FaceInfo { label: r[1].clone(), functions: BTreeSet::new(), centroid, region: r[3].parse().ok() };
+            let info = FaceInfo {
+                label: r[1].clone(),
+                functions: BTreeSet::new(),
+                centroid,
+                region: r[3].parse().ok(),
+                area: r[5].parse().unwrap_or(0.0),
+            };
             (r[0].clone(), info)
         });
         if !r[4].is_empty() {
@@ -195,18 +207,21 @@ struct Opening {
     /// `m3-7` for `model/3/opening/7`.
     id: String,
     ends: [[f64; 2]; 2],
+    /// Faces beside it, and those of them that front it (reach half a metre out).
     faces: Vec<usize>,
+    fronts: Vec<usize>,
 }
 
 fn openings(store: &Store) -> Result<Vec<Opening>, String> {
     let rows = select_rows(
         store,
         &format!(
-            "{PREFIXES}SELECT ?o ?wkt ?f WHERE {{
+            "{PREFIXES}SELECT ?o ?wkt ?f ?front WHERE {{
   ?o a sm:RackOpening ; geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt . ?f sm:besideOpening ?o .
+  BIND(EXISTS {{ ?f sm:frontsOpening ?o }} AS ?front)
 }}"
         ),
-        &["o", "wkt", "f"],
+        &["o", "wkt", "f", "front"],
     )?;
     let mut out: BTreeMap<(usize, usize), Opening> = BTreeMap::new();
     for r in rows {
@@ -220,15 +235,24 @@ fn openings(store: &Store) -> Result<Vec<Opening>, String> {
             [a, b, ..] => [a, b],
             _ => return Err(format!("{}: an opening without two points", r[0])),
         };
-        let o =
-            out.entry((k, j)).or_insert_with(|| Opening { id: format!("m{k}-{j}"), ends: [a, b], faces: Vec::new() });
+        let o = out.entry((k, j)).or_insert_with(|| Opening {
+            id: format!("m{k}-{j}"),
+            ends: [a, b],
+            faces: Vec::new(),
+            fronts: Vec::new(),
+        });
         o.faces.push(local_number(&r[2]));
+        if r[3] == "true" {
+            o.fronts.push(local_number(&r[2]));
+        }
     }
     Ok(out
         .into_values()
         .map(|mut o| {
-            o.faces.sort_unstable();
-            o.faces.dedup();
+            for faces in [&mut o.faces, &mut o.fronts] {
+                faces.sort_unstable();
+                faces.dedup();
+            }
             o
         })
         .collect())
@@ -303,24 +327,53 @@ impl RouteGraph {
             }
         } else {
             // rack models know where each cell opens onto its aisle: a station per opening
-            // with a storage face on one side and a face giving storage access, in a main
-            // network, on the other, however finely the decomposition cut the cell
+            // with a storage face on one side and, fronting it on the other, a face giving
+            // storage access in a main network, however finely the decomposition cut the
+            // cell. A thin flue fronts no opening; but where an empty cell behind a cell is
+            // seen through, floor fronts the cell's back too: of a cell's openings, the one
+            // onto the larger storage-access face, its aisle, serves it.
+            let mut candidates = Vec::new();
             for o in openings {
-                let serve = o.faces.iter().copied().find(|&f| has(f, "storage_access") && node_of.contains_key(&f));
+                let serve = o.fronts.iter().copied().find(|&f| has(f, "storage_access") && node_of.contains_key(&f));
                 let cell = o.faces.iter().copied().find(|&f| has(f, "storage"));
                 let (Some(serve), Some(cell)) = (serve, cell) else { continue };
                 let mid = [(o.ends[0][0] + o.ends[1][0]) / 2.0, (o.ends[0][1] + o.ends[1][1]) / 2.0];
                 // the cell's side of the opening, a little way in
                 let along = [o.ends[1][0] - o.ends[0][0], o.ends[1][1] - o.ends[0][1]];
                 let len = along[0].hypot(along[1]).max(1e-9);
-                let mut normal = [-along[1] / len, along[0] / len];
+                let unit = [along[0] / len, along[1] / len];
+                let mut normal = [-unit[1], unit[0]];
                 let towards = faces[&cell].1.centroid;
                 if (towards[0] - mid[0]) * normal[0] + (towards[1] - mid[1]) * normal[1] < 0.0 {
                     normal = [-normal[0], -normal[1]];
                 }
                 let position = [mid[0] + ACCESS_DEPTH_M * normal[0], mid[1] + ACCESS_DEPTH_M * normal[1]];
+                candidates.push((serve, cell, StationAt { id: o.id.clone(), access: o.id, mid, position }, unit));
+            }
+            let mut order: Vec<usize> = (0..candidates.len()).collect();
+            order.sort_by(|&i, &j| {
+                faces[&candidates[j].0].1.area.total_cmp(&faces[&candidates[i].0].1.area).then(i.cmp(&j))
+            });
+            let mut chosen: Vec<usize> = Vec::new();
+            for i in order {
+                let (_, _, s, unit) = &candidates[i];
+                // stations half a metre into a cell from its front and from behind it (its
+                // back pillars, or those of the rack behind across the flue) lie closer than
+                // that; those of the cells beside it or back to back with it do not
+                let same_cell = |&k: &usize| {
+                    let (_, _, t, u) = &candidates[k];
+                    (unit[0] * u[1] - unit[1] * u[0]).abs() < PARALLEL
+                        && distance(s.position, t.position) < ACCESS_DEPTH_M
+                };
+                if !chosen.iter().any(same_cell) {
+                    chosen.push(i);
+                }
+            }
+            chosen.sort_unstable();
+            let mut candidates: Vec<Option<_>> = candidates.into_iter().map(Some).collect();
+            for i in chosen {
+                let Some((serve, cell, s, _)) = candidates[i].take() else { continue };
                 let (cell_iri, info) = &faces[&cell];
-                let s = StationAt { id: o.id.clone(), access: o.id, mid, position };
                 g.add_station(node_of[&serve], s, cell_iri, &info.label);
             }
         }
