@@ -64,3 +64,37 @@ fn one_pass_equals_the_round_by_round_fixpoint() {
     let spread = runs.iter().find(|r| r.title.contains("or area")).unwrap();
     assert!(spread.iterations > 10, "{}", spread.iterations);
 }
+
+/// `has PREFIX:PROPERTY` reads any fact about a face: here one added to the facts by hand,
+/// as `semmap run --landmarks` adds `sm:insideRack`; in a negation it excludes the face.
+#[test]
+fn has_reads_a_fact_about_the_face() {
+    let (g, lines) = chain(5);
+    let d = decompose(&g, &lines, &DecompositionParams { clip_to_known: false, ..Default::default() });
+    let o = Orientations { angles: vec![], strengths: vec![], histogram: vec![], smoothed: vec![] };
+    let base = "https://example.org/chain/";
+    let doc = DecompositionDoc::new(&d, &o, &[], &semmap::Params::default());
+    let store = store_of(&decomposition_facts(&doc, base)).unwrap();
+    let marked = doc.faces.iter().find(|f| f.open).unwrap().id;
+    store
+        .update(&format!(
+            "PREFIX ex: <https://example.org/vocab#> INSERT DATA {{ <{base}face/{marked}> ex:marked true }}"
+        ))
+        .unwrap();
+    let rules = format!(
+        "prefix ex: <https://example.org/vocab#>\n{HEAD}classify {{ reached when open and has ex:marked; other when open and not has ex:marked; }}"
+    );
+    let program = semmap::rules::load_str("has.rules", &rules).unwrap();
+    semmap::rules::run(&program, &store).unwrap();
+    let inf = semmap::products::read_inferred(&store, &d, &program, base).unwrap();
+    let named = |k: Option<usize>| k.map(|k| program.labels[k].name.as_str());
+    let open: Vec<usize> = doc.faces.iter().filter(|f| f.open).map(|f| f.id).collect();
+    assert!(open.len() >= 5);
+    for f in open {
+        let want = if f == marked { "reached" } else { "other" };
+        assert_eq!(named(inf.face_label[f]), Some(want), "face {f}");
+    }
+    let bad = format!("{HEAD}classify {{ reached when has nowhere:marked; }}");
+    let err = semmap::rules::load_str("bad.rules", &bad).unwrap_err().to_string();
+    assert!(err.contains("unknown prefix `nowhere:`") && err.contains("bad.rules:2:"), "{err}");
+}

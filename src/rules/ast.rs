@@ -86,6 +86,11 @@ pub enum Expr {
         stat: usize,
         span: Span,
     },
+    /// `has PREFIX:NAME`: the face is the subject of a triple with that property (a fact of
+    /// the pipeline's, such as `sm:insideRack`, or one a SPARQL rule inferred).
+    Has {
+        property: Name,
+    },
     Cmp {
         attr: Attr,
         op: CmpOp,

@@ -117,6 +117,19 @@ impl Compiler<'_> {
         false
     }
 
+    /// A `has` atom's property as SPARQL: its prefix must be one the rules' queries declare.
+    fn property(&mut self, n: &Name) -> String {
+        let prefix = n.text.split(':').next().unwrap_or_default();
+        let declared = ["sm", "geo", "rdf", "rdfs", "xsd", "rules"];
+        if !declared.contains(&prefix) && !self.f.prefixes.iter().any(|(p, _)| p == prefix) {
+            self.diags.push(Diagnostic::new(
+                &n.span,
+                format!("unknown prefix `{prefix}:` (sm, geo, rdf, rdfs, xsd, rules, or one the file declares)"),
+            ));
+        }
+        n.text.clone()
+    }
+
     fn var(&mut self, stem: &str) -> String {
         self.fresh += 1;
         format!("?{stem}{}", self.fresh)
@@ -228,6 +241,10 @@ impl Compiler<'_> {
             Expr::Not(x) => format!("!({})", self.expr(x, !positive, uses)),
             Expr::Open => "EXISTS { ?f sm:isOpen true }".into(),
             Expr::CategoryExtreme { highest, stat, .. } => format!("EXISTS {{ {} }}", self.extreme(*highest, *stat)),
+            Expr::Has { property } => {
+                let x = self.var("h");
+                format!("EXISTS {{ ?f {} {x} }}", self.property(property))
+            }
             Expr::Neighbour { any, at_least, open, connected, label, .. } => {
                 let p = self.neighbours(*at_least, *open, *connected, label.as_ref(), positive == *any, uses);
                 format!("{}EXISTS {{ {p} }}", if *any { "" } else { "NOT " })
@@ -264,6 +281,10 @@ impl Compiler<'_> {
             }
             Expr::Open => "?f sm:isOpen true .".into(),
             Expr::CategoryExtreme { highest, stat, .. } => self.extreme(*highest, *stat),
+            Expr::Has { property } => {
+                let x = self.var("h");
+                format!("?f {} {x} .", self.property(property))
+            }
             Expr::Neighbour { any: true, at_least, open, connected, label, .. } => {
                 self.neighbours(*at_least, *open, *connected, label.as_ref(), true, uses)
             }
@@ -300,7 +321,7 @@ fn positive(e: &Expr) -> bool {
         Expr::Not(_) => false,
         Expr::Neighbour { any, .. } => *any,
         Expr::Cmp { attr, op, .. } => *attr != Attr::Template || *op == CmpOp::Eq,
-        Expr::Open | Expr::CategoryExtreme { .. } => true,
+        Expr::Open | Expr::CategoryExtreme { .. } | Expr::Has { .. } => true,
     }
 }
 

@@ -43,6 +43,8 @@ fn human(rule: &Rule) -> String {
         Rule::categories_decl => "`categories N`",
         Rule::category_stat => "`category.STATISTIC`",
         Rule::category_extreme => "`category is highest|lowest STATISTIC`",
+        Rule::has_fact => "`has PREFIX:PROPERTY`",
+        Rule::prefixed_name => "a prefixed name (`sm:insideRack`)",
         Rule::extreme => "`highest` or `lowest`",
         Rule::stat_name => "a category statistic",
         Rule::cmp_op => "a comparison operator",
@@ -386,6 +388,7 @@ fn expr(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
             let stat = statistic(cx, &it.next().expect("statistic"));
             Expr::CategoryExtreme { highest, stat, span }
         }
+        Rule::has_fact => Expr::Has { property: cx.name(&p.into_inner().next().expect("property")) },
         Rule::comparison => {
             let span = cx.span(&p);
             let mut it = p.into_inner();
