@@ -358,11 +358,25 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc
             }
         }
     }
+    let mut model_index: std::collections::HashMap<(i64, i64), Vec<usize>> = std::collections::HashMap::new();
+    for (k, m) in models.iter().enumerate() {
+        let [a, b] = m.ends();
+        let (lo, hi) = ([a[0].min(b[0]), a[1].min(b[1])], [a[0].max(b[0]), a[1].max(b[1])]);
+        for x in square(lo[0] - RACK_DEPTH_MAX_M)..=square(hi[0] + RACK_DEPTH_MAX_M) {
+            for y in square(lo[1] - RACK_DEPTH_MAX_M)..=square(hi[1] + RACK_DEPTH_MAX_M) {
+                model_index.entry((x, y)).or_default().push(k);
+            }
+        }
+    }
+    let model_index = |p: [f64; 2]| model_index.get(&(square(p[0]), square(p[1]))).map_or(&[][..], Vec::as_slice);
     let face_at = |p: [f64; 2]| {
         let near = index.get(&(square(p[0]), square(p[1])))?;
         near.iter().map(|&k| &faces[k]).find(|f| contains(&f.polygon, p))
     };
     let mut e = Emitter::new(base);
+    for f in faces.iter().filter(|f| inside_rack(models, &model_index, f.centroid)) {
+        e.add(&e.iri(&format!("face/{}", f.id)), sm("insideRack"), boolean(true));
+    }
     let map = e.iri("");
     for (k, m) in models.iter().enumerate() {
         let n = e.iri(&format!("model/{k}"));
@@ -397,6 +411,42 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc
         }
     }
     e.quads
+}
+
+/// Two parallel rack models at most this far apart (metres) are the front and back pillars
+/// of one rack, or the back pillars of two racks across their flue; aisles are wider.
+const RACK_DEPTH_MAX_M: f64 = 1.5;
+
+/// Whether `p` lies between two parallel models (directions within 5°) at most
+/// [`RACK_DEPTH_MAX_M`] apart, and along both of them: inside a rack, where floor the scanner
+/// sees is an empty cell, not a way through. `near` gives the models near a point.
+fn inside_rack<'a>(
+    models: &[crate::landmarks::RackModel],
+    near: &impl Fn([f64; 2]) -> &'a [usize],
+    p: [f64; 2],
+) -> bool {
+    // signed distance across, and position along, model m
+    let place = |m: &crate::landmarks::RackModel| {
+        let (s, c) = m.theta_rad.sin_cos();
+        let v = [p[0] - m.x, p[1] - m.y];
+        let along = v[0] * c + v[1] * s;
+        (v[1] * c - v[0] * s, (0.0..=(m.n.max(1) - 1) as f64 * m.d).contains(&along))
+    };
+    let ks = near(p);
+    ks.iter().enumerate().any(|(i, &a)| {
+        let (sa, on_a) = place(&models[a]);
+        on_a && ks[i + 1..].iter().any(|&b| {
+            let (mut sb, on_b) = place(&models[b]);
+            let turn = models[a].theta_rad - models[b].theta_rad;
+            let parallel = turn.sin().abs() < 0.087;
+            // directions near ±90° may point opposite ways, and so the normals
+            if turn.cos() < 0.0 {
+                sb = -sb;
+            }
+            let across = (sa - sb).abs();
+            on_b && parallel && sa * sb < 0.0 && across <= RACK_DEPTH_MAX_M
+        })
+    })
 }
 
 /// The facts of a decomposition document: the decomposition and its regions.

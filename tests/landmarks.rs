@@ -293,7 +293,8 @@ fn two_halls_are_modelled_each_at_its_angle() {
 /// #7). At pallet-foot height rows of feet cut a cell into several faces, and every detected
 /// cell still gets exactly one station. At goods height a cell with an empty cell behind it,
 /// seen through, opens onto floor from behind as well: it still gets one station, from its
-/// aisle; the few cells left without one lie beside a face the rules took for a junction.
+/// aisle; and the empty cell, `sm:insideRack`, is a pallet cell, not a way across the rack
+/// that would make a T-junction of the aisle before it.
 #[test]
 fn rack_models_give_one_station_per_cell() {
     use semmap::products::RouteGraph;
@@ -323,17 +324,12 @@ fn rack_models_give_one_station_per_cell() {
         for (cell, _) in map.truth.pallet_cells.iter().zip(&detected).filter(|(_, d)| **d) {
             cells += 1;
             let here = g.stations.iter().filter(|s| common::inside(cell, s.position)).count();
-            assert!(here <= 1, "seed {seed}: {here} stations in {cell:?}");
-            if scanner == ScannerHeight::Foot {
-                assert_eq!(here, 1, "seed {seed}: {cell:?}");
-            }
+            assert_eq!(here, 1, "seed {seed}: {cell:?}");
             served += here;
         }
         // every station lies in a true cell
         assert_eq!(served, g.stations.len(), "seed {seed}");
-        assert!(served * 100 >= cells * 98, "seed {seed}: {served} of {cells} detected cells have a station");
-        // empty cells at foot height are floor to the scanner, and to the rules
         let all = map.truth.pallet_cells.len();
-        assert!(cells * 10 >= all * 9, "seed {seed}: {cells} of {all} cells detected");
+        assert!(cells * 100 >= all * 98, "seed {seed}: {cells} of {all} cells detected");
     }
 }
