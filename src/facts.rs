@@ -341,33 +341,34 @@ fn contains(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
 /// side is `sm:frontsOpening` it: it reaches half a metre out, as an aisle does and the flue
 /// behind a rack's back pillars does not.
 pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc], base: &str) -> Vec<Quad> {
-    // faces by the 2 m squares their bounding boxes cover: a large map has tens of thousands
-    // of faces and of openings
+    // faces, and models widened by a rack's depth, by the 2 m squares their bounding boxes
+    // cover: a large map has tens of thousands of faces and of openings
     const SQUARE: f64 = 2.0;
     let square = |v: f64| (v / SQUARE).floor() as i64;
-    let mut index: std::collections::HashMap<(i64, i64), Vec<usize>> = std::collections::HashMap::new();
-    for (k, f) in faces.iter().enumerate().filter(|(_, f)| f.polygon.len() >= 3) {
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for p in &f.polygon {
-            lo = [lo[0].min(p[0]), lo[1].min(p[1])];
-            hi = [hi[0].max(p[0]), hi[1].max(p[1])];
-        }
-        for x in square(lo[0])..=square(hi[0]) {
-            for y in square(lo[1])..=square(hi[1]) {
-                index.entry((x, y)).or_default().push(k);
+    let index_of = |boxes: &mut dyn Iterator<Item = (usize, [f64; 2], [f64; 2])>| {
+        let mut index: std::collections::HashMap<(i64, i64), Vec<usize>> = std::collections::HashMap::new();
+        for (k, lo, hi) in boxes {
+            for x in square(lo[0])..=square(hi[0]) {
+                for y in square(lo[1])..=square(hi[1]) {
+                    index.entry((x, y)).or_default().push(k);
+                }
             }
         }
-    }
-    let mut model_index: std::collections::HashMap<(i64, i64), Vec<usize>> = std::collections::HashMap::new();
-    for (k, m) in models.iter().enumerate() {
-        let [a, b] = m.ends();
-        let (lo, hi) = ([a[0].min(b[0]), a[1].min(b[1])], [a[0].max(b[0]), a[1].max(b[1])]);
-        for x in square(lo[0] - RACK_DEPTH_MAX_M)..=square(hi[0] + RACK_DEPTH_MAX_M) {
-            for y in square(lo[1] - RACK_DEPTH_MAX_M)..=square(hi[1] + RACK_DEPTH_MAX_M) {
-                model_index.entry((x, y)).or_default().push(k);
-            }
-        }
-    }
+        index
+    };
+    let bounds = |points: &mut dyn Iterator<Item = [f64; 2]>, margin: f64| {
+        points.fold([[f64::INFINITY; 2], [f64::NEG_INFINITY; 2]], |[lo, hi], p| {
+            [[lo[0].min(p[0] - margin), lo[1].min(p[1] - margin)], [hi[0].max(p[0] + margin), hi[1].max(p[1] + margin)]]
+        })
+    };
+    let index = index_of(&mut faces.iter().enumerate().filter(|(_, f)| f.polygon.len() >= 3).map(|(k, f)| {
+        let [lo, hi] = bounds(&mut f.polygon.iter().copied(), 0.0);
+        (k, lo, hi)
+    }));
+    let model_index = index_of(&mut models.iter().enumerate().map(|(k, m)| {
+        let [lo, hi] = bounds(&mut m.ends().into_iter(), RACK_DEPTH_MAX_M);
+        (k, lo, hi)
+    }));
     let model_index = |p: [f64; 2]| model_index.get(&(square(p[0]), square(p[1]))).map_or(&[][..], Vec::as_slice);
     let face_at = |p: [f64; 2]| {
         let near = index.get(&(square(p[0]), square(p[1])))?;
@@ -417,7 +418,7 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc
 /// of one rack, or the back pillars of two racks across their flue; aisles are wider.
 const RACK_DEPTH_MAX_M: f64 = 1.5;
 
-/// Whether `p` lies between two parallel models (directions within 5°) at most
+/// Whether `p` lies between two parallel models (directions within 5°, `PARALLEL_SIN`) at most
 /// [`RACK_DEPTH_MAX_M`] apart, and along both of them: inside a rack, where floor the scanner
 /// sees is an empty cell, not a way through. `near` gives the models near a point.
 fn inside_rack<'a>(
@@ -438,7 +439,7 @@ fn inside_rack<'a>(
         on_a && ks[i + 1..].iter().any(|&b| {
             let (mut sb, on_b) = place(&models[b]);
             let turn = models[a].theta_rad - models[b].theta_rad;
-            let parallel = turn.sin().abs() < 0.087;
+            let parallel = turn.sin().abs() < crate::landmarks::PARALLEL_SIN;
             // directions near ±90° may point opposite ways, and so the normals
             if turn.cos() < 0.0 {
                 sb = -sb;

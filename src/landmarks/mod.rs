@@ -73,6 +73,10 @@ impl Default for LandmarkParams {
     }
 }
 
+/// Two models, or two of their openings, whose directions differ by less than this sine (5°)
+/// are parallel: the front and back pillars of a rack, say.
+pub const PARALLEL_SIN: f64 = 0.087;
+
 /// One model M(n, d, x, y, θ) and the landmarks it was fitted to.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RackModel {

@@ -23,9 +23,6 @@ use std::collections::{BTreeMap, BTreeSet};
 /// edge, at most; never more than half way to the face's centroid.
 const ACCESS_DEPTH_M: f64 = 0.5;
 
-/// Openings whose directions differ by less than this sine (5°) are parallel.
-const PARALLEL: f64 = 0.087;
-
 /// A node: a drivable face's centroid, or where a storage cell is served from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RouteNode {
@@ -362,7 +359,7 @@ impl RouteGraph {
                 // that; those of the cells beside it or back to back with it do not
                 let same_cell = |&k: &usize| {
                     let (_, _, t, u) = &candidates[k];
-                    (unit[0] * u[1] - unit[1] * u[0]).abs() < PARALLEL
+                    (unit[0] * u[1] - unit[1] * u[0]).abs() < crate::landmarks::PARALLEL_SIN
                         && distance(s.position, t.position) < ACCESS_DEPTH_M
                 };
                 if !chosen.iter().any(same_cell) {
