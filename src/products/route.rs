@@ -366,10 +366,9 @@ impl RouteGraph {
                     chosen.push(i);
                 }
             }
-            chosen.sort_unstable();
-            let mut candidates: Vec<Option<_>> = candidates.into_iter().map(Some).collect();
-            for i in chosen {
-                let Some((serve, cell, s, _)) = candidates[i].take() else { continue };
+            let mut keep = vec![false; candidates.len()];
+            chosen.into_iter().for_each(|i| keep[i] = true);
+            for ((serve, cell, s, _), _) in candidates.into_iter().zip(keep).filter(|(_, k)| *k) {
                 let (cell_iri, info) = &faces[&cell];
                 g.add_station(node_of[&serve], s, cell_iri, &info.label);
             }
