@@ -116,7 +116,7 @@ struct FaceInfo {
 }
 
 /// Every labelled face with its label's functionalities, centroid, region and area.
-fn faces(store: &Store) -> Result<BTreeMap<usize, (String, FaceInfo)>, String> {
+fn faces(store: &Store) -> Result<Faces, String> {
     let rows = select_rows(
         store,
         &format!(
@@ -131,7 +131,7 @@ fn faces(store: &Store) -> Result<BTreeMap<usize, (String, FaceInfo)>, String> {
         ),
         &["f", "name", "wkt", "region", "fn", "area"],
     )?;
-    let mut out: BTreeMap<usize, (String, FaceInfo)> = BTreeMap::new();
+    let mut out: Faces = BTreeMap::new();
     for r in rows {
         let centroid = *wkt_points(&r[2]).first().ok_or_else(|| format!("{}: a node without a point", r[0]))?;
         let entry = out.entry(local_number(&r[0])).or_insert_with(|| {
@@ -255,13 +255,105 @@ fn openings(store: &Store) -> Result<Vec<Opening>, String> {
         .collect())
 }
 
+/// Faces by number, as [`faces`] reads them.
+type Faces = BTreeMap<usize, (String, FaceInfo)>;
+
+/// Whether face `f`'s label has the functionality `function`.
+fn has(faces: &Faces, f: usize, function: &str) -> bool {
+    faces.get(&f).is_some_and(|(_, i)| i.functions.contains(function))
+}
+
+/// A station per storage face, served across the storage-access link with the longest
+/// shared edge: (serving face, storage face, where). `served` maps the faces of the main
+/// networks to their nodes.
+fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usize>) -> Vec<(usize, usize, StationAt)> {
+    // face → (edge length, link number, serving face, edge midpoint)
+    let mut serving: BTreeMap<usize, (f64, usize, usize, [f64; 2])> = BTreeMap::new();
+    for l in links.iter().filter(|l| l.connectivity == "storage_access") {
+        let gives = |f: usize| has(faces, f, "storage_access") && served.contains_key(&f);
+        let [a, b] = l.faces;
+        let (cell, from_face) = match (has(faces, a, "storage") && gives(b), has(faces, b, "storage") && gives(a)) {
+            (true, _) => (a, b),
+            (_, true) => (b, a),
+            _ => continue,
+        };
+        let [p, q] = match l.edge.as_slice() {
+            [p, q, ..] => [*p, *q],
+            _ => continue,
+        };
+        let (length, number) = (distance(p, q), local_number(&l.iri));
+        if serving.get(&cell).is_none_or(|s| length > s.0 || (length == s.0 && number < s.1)) {
+            serving.insert(cell, (length, number, from_face, [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0]));
+        }
+    }
+    serving
+        .into_iter()
+        .map(|(cell, (_, link_number, from_face, mid))| {
+            let at = StationAt {
+                id: format!("{cell}"),
+                access: format!("{link_number}"),
+                mid,
+                position: faces[&cell].1.centroid,
+            };
+            (from_face, cell, at)
+        })
+        .collect()
+}
+
+/// Rack models know where each cell opens onto its aisle: a station per opening with a
+/// storage face on one side and, fronting it on the other, a face giving storage access in a
+/// main network, however finely the decomposition cut the cell. A thin flue fronts no
+/// opening; but where an empty cell behind a cell is seen through, floor fronts the cell's
+/// back too: of a cell's openings, the one onto the larger storage-access face, its aisle,
+/// serves it. Returns (serving face, storage face, where), in the openings' order.
+fn opening_stations(
+    faces: &Faces,
+    openings: Vec<Opening>,
+    served: &BTreeMap<usize, usize>,
+) -> Vec<(usize, usize, StationAt)> {
+    let mut candidates = Vec::new();
+    for o in openings {
+        let serve = o.fronts.iter().copied().find(|&f| has(faces, f, "storage_access") && served.contains_key(&f));
+        let cell = o.faces.iter().copied().find(|&f| has(faces, f, "storage"));
+        let (Some(serve), Some(cell)) = (serve, cell) else { continue };
+        let mid = [(o.ends[0][0] + o.ends[1][0]) / 2.0, (o.ends[0][1] + o.ends[1][1]) / 2.0];
+        // the cell's side of the opening, a little way in
+        let along = [o.ends[1][0] - o.ends[0][0], o.ends[1][1] - o.ends[0][1]];
+        let len = along[0].hypot(along[1]).max(1e-9);
+        let unit = [along[0] / len, along[1] / len];
+        let mut normal = [-unit[1], unit[0]];
+        let towards = faces[&cell].1.centroid;
+        if (towards[0] - mid[0]) * normal[0] + (towards[1] - mid[1]) * normal[1] < 0.0 {
+            normal = [-normal[0], -normal[1]];
+        }
+        let position = [mid[0] + ACCESS_DEPTH_M * normal[0], mid[1] + ACCESS_DEPTH_M * normal[1]];
+        candidates.push((serve, cell, StationAt { id: o.id.clone(), access: o.id, mid, position }, unit));
+    }
+    let mut order: Vec<usize> = (0..candidates.len()).collect();
+    order.sort_by(|&i, &j| faces[&candidates[j].0].1.area.total_cmp(&faces[&candidates[i].0].1.area).then(i.cmp(&j)));
+    let mut keep = vec![false; candidates.len()];
+    for i in order {
+        let (_, _, s, unit) = &candidates[i];
+        // stations half a metre into a cell from its front and from behind it (its back
+        // pillars, or those of the rack behind across the flue) lie closer than that; those
+        // of the cells beside it or back to back with it do not
+        let same_cell = |(k, _): (usize, &bool)| {
+            let (_, _, t, u) = &candidates[k];
+            (unit[0] * u[1] - unit[1] * u[0]).abs() < crate::landmarks::PARALLEL_SIN
+                && distance(s.position, t.position) < ACCESS_DEPTH_M
+        };
+        keep[i] = !keep.iter().enumerate().filter(|(_, &k)| k).any(same_cell);
+    }
+    candidates.into_iter().zip(keep).filter(|(_, k)| *k).map(|((serve, cell, at, _), _)| (serve, cell, at)).collect()
+}
+
 impl RouteGraph {
     /// Reads the route graph from a store holding a semantic map (facts in the default graph,
     /// the rules' conclusions in named graphs).
     pub fn from_store(store: &Store) -> Result<Self, String> {
         let faces = faces(store)?;
         let links = links(store)?;
-        let has = |f: usize, function: &str| faces.get(&f).is_some_and(|(_, i)| i.functions.contains(function));
+        let has = |f: usize, function: &str| has(&faces, f, function);
         let mut g = RouteGraph::default();
         let mut node_of: BTreeMap<usize, usize> = BTreeMap::new();
         for (&f, (iri, info)) in &faces {
@@ -295,83 +387,14 @@ impl RouteGraph {
         let node_of: BTreeMap<usize, usize> =
             g.nodes.iter().enumerate().map(|(k, n)| (local_number(&n.face), k)).collect();
         let openings = openings(store)?;
-        if openings.is_empty() {
-            // each storage face: the storage-access link with the longest shared edge serves
-            // it; face → (edge length, link number, serving face, edge midpoint)
-            let mut serving: BTreeMap<usize, (f64, usize, usize, [f64; 2])> = BTreeMap::new();
-            for l in links.iter().filter(|l| l.connectivity == "storage_access") {
-                let gives = |f: usize| has(f, "storage_access") && node_of.contains_key(&f);
-                let [a, b] = l.faces;
-                let (cell, from_face) = match (has(a, "storage") && gives(b), has(b, "storage") && gives(a)) {
-                    (true, _) => (a, b),
-                    (_, true) => (b, a),
-                    _ => continue,
-                };
-                let [p, q] = match l.edge.as_slice() {
-                    [p, q, ..] => [*p, *q],
-                    _ => continue,
-                };
-                let (length, number) = (distance(p, q), local_number(&l.iri));
-                if serving.get(&cell).is_none_or(|s| length > s.0 || (length == s.0 && number < s.1)) {
-                    serving.insert(cell, (length, number, from_face, [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0]));
-                }
-            }
-            for (cell, (_, link_number, from_face, mid)) in serving {
-                let (cell_iri, info) = &faces[&cell];
-                let s =
-                    StationAt { id: format!("{cell}"), access: format!("{link_number}"), mid, position: info.centroid };
-                g.add_station(node_of[&from_face], s, cell_iri, &info.label);
-            }
+        let placed = if openings.is_empty() {
+            face_stations(&faces, &links, &node_of)
         } else {
-            // rack models know where each cell opens onto its aisle: a station per opening
-            // with a storage face on one side and, fronting it on the other, a face giving
-            // storage access in a main network, however finely the decomposition cut the
-            // cell. A thin flue fronts no opening; but where an empty cell behind a cell is
-            // seen through, floor fronts the cell's back too: of a cell's openings, the one
-            // onto the larger storage-access face, its aisle, serves it.
-            let mut candidates = Vec::new();
-            for o in openings {
-                let serve = o.fronts.iter().copied().find(|&f| has(f, "storage_access") && node_of.contains_key(&f));
-                let cell = o.faces.iter().copied().find(|&f| has(f, "storage"));
-                let (Some(serve), Some(cell)) = (serve, cell) else { continue };
-                let mid = [(o.ends[0][0] + o.ends[1][0]) / 2.0, (o.ends[0][1] + o.ends[1][1]) / 2.0];
-                // the cell's side of the opening, a little way in
-                let along = [o.ends[1][0] - o.ends[0][0], o.ends[1][1] - o.ends[0][1]];
-                let len = along[0].hypot(along[1]).max(1e-9);
-                let unit = [along[0] / len, along[1] / len];
-                let mut normal = [-unit[1], unit[0]];
-                let towards = faces[&cell].1.centroid;
-                if (towards[0] - mid[0]) * normal[0] + (towards[1] - mid[1]) * normal[1] < 0.0 {
-                    normal = [-normal[0], -normal[1]];
-                }
-                let position = [mid[0] + ACCESS_DEPTH_M * normal[0], mid[1] + ACCESS_DEPTH_M * normal[1]];
-                candidates.push((serve, cell, StationAt { id: o.id.clone(), access: o.id, mid, position }, unit));
-            }
-            let mut order: Vec<usize> = (0..candidates.len()).collect();
-            order.sort_by(|&i, &j| {
-                faces[&candidates[j].0].1.area.total_cmp(&faces[&candidates[i].0].1.area).then(i.cmp(&j))
-            });
-            let mut chosen: Vec<usize> = Vec::new();
-            for i in order {
-                let (_, _, s, unit) = &candidates[i];
-                // stations half a metre into a cell from its front and from behind it (its
-                // back pillars, or those of the rack behind across the flue) lie closer than
-                // that; those of the cells beside it or back to back with it do not
-                let same_cell = |&k: &usize| {
-                    let (_, _, t, u) = &candidates[k];
-                    (unit[0] * u[1] - unit[1] * u[0]).abs() < crate::landmarks::PARALLEL_SIN
-                        && distance(s.position, t.position) < ACCESS_DEPTH_M
-                };
-                if !chosen.iter().any(same_cell) {
-                    chosen.push(i);
-                }
-            }
-            let mut keep = vec![false; candidates.len()];
-            chosen.into_iter().for_each(|i| keep[i] = true);
-            for ((serve, cell, s, _), _) in candidates.into_iter().zip(keep).filter(|(_, k)| *k) {
-                let (cell_iri, info) = &faces[&cell];
-                g.add_station(node_of[&serve], s, cell_iri, &info.label);
-            }
+            opening_stations(&faces, openings, &node_of)
+        };
+        for (serve, cell, at) in placed {
+            let (cell_iri, info) = &faces[&cell];
+            g.add_station(node_of[&serve], at, cell_iri, &info.label);
         }
         Ok(g)
     }
