@@ -158,9 +158,13 @@ pub fn decomposition_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
         e.add(&n, sm("inMap"), map.clone());
         e.add(&n, sm("occupancy"), double(face.occupancy));
         e.add(&n, sm("unknownFraction"), double(face.unknown));
+        e.add(&n, sm("exteriorFraction"), double(face.exterior));
         e.add(&n, sm("area"), double(face.area));
         e.add(&n, sm("pixelCount"), integer(face.pixels));
         e.add(&n, sm("elongation"), double(face.elongation));
+        // a rectangle of that area and elongation is this wide: a wall cut into pieces by the
+        // lines crossing it stays thin however short its pieces
+        e.add(&n, sm("width"), double((face.area / face.elongation.max(1.0)).sqrt()));
         e.add(&n, sm("isOpen"), boolean(face.open));
         let place = match face.place {
             Place::TJunction => Some("T"),

@@ -169,6 +169,13 @@ fn exports_hold_up_on_synthetic_warehouses() {
             }
         }
         assert!(served * 100 >= cells * 95, "seed {seed}: {served} of {cells} detected cells have a station");
+        // and no station where the hall has no cell: not on the pieces of a wall, nor beyond
+        // the wall of a rotated hall (at pallet-foot height a few fall in a rack's flue)
+        let in_cells =
+            g.stations.iter().filter(|s| map.truth.pallet_cells.iter().any(|c| common::inside(c, s.position)));
+        let (in_cells, all) = (in_cells.count(), g.stations.len());
+        let share = if split { 95 } else { 100 };
+        assert!(in_cells * 100 >= all * share, "seed {seed}: {in_cells} of {all} stations lie in a pallet cell");
         // the nav2 graph has the same nodes and edges as the LIF layout
         let nav2 = products::nav2_route(&g);
         assert_eq!(nav2_graph(&nav2), lif_graph(&lif), "seed {seed}");

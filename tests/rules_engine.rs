@@ -65,16 +65,24 @@ fn one_pass_equals_the_round_by_round_fixpoint() {
     assert!(spread.iterations > 10, "{}", spread.iterations);
 }
 
+/// The decomposition of a chain of five cells, its document and a store of its facts.
+fn chain_facts() -> (semmap::Decomposition, DecompositionDoc, oxigraph::store::Store) {
+    let (g, lines) = chain(5);
+    let d = decompose(&g, &lines, &DecompositionParams { clip_to_known: false, ..Default::default() });
+    let o = Orientations { angles: vec![], strengths: vec![], histogram: vec![], smoothed: vec![] };
+    let doc = DecompositionDoc::new(&d, &o, &[], &semmap::Params::default());
+    let store = store_of(&decomposition_facts(&doc, CHAIN_BASE)).unwrap();
+    (d, doc, store)
+}
+
+const CHAIN_BASE: &str = "https://example.org/chain/";
+
 /// `has PREFIX:PROPERTY` reads any fact about a face: here one added to the facts by hand,
 /// as `semmap run --landmarks` adds `sm:insideRack`; in a negation it excludes the face.
 #[test]
 fn has_reads_a_fact_about_the_face() {
-    let (g, lines) = chain(5);
-    let d = decompose(&g, &lines, &DecompositionParams { clip_to_known: false, ..Default::default() });
-    let o = Orientations { angles: vec![], strengths: vec![], histogram: vec![], smoothed: vec![] };
-    let base = "https://example.org/chain/";
-    let doc = DecompositionDoc::new(&d, &o, &[], &semmap::Params::default());
-    let store = store_of(&decomposition_facts(&doc, base)).unwrap();
+    let (d, doc, store) = chain_facts();
+    let base = CHAIN_BASE;
     let marked = doc.faces.iter().find(|f| f.open).unwrap().id;
     store
         .update(&format!(
@@ -97,4 +105,26 @@ fn has_reads_a_fact_about_the_face() {
     let bad = format!("{HEAD}classify {{ reached when has nowhere:marked; }}");
     let err = semmap::rules::load_str("bad.rules", &bad).unwrap_err().to_string();
     assert!(err.contains("unknown prefix `nowhere:`") && err.contains("bad.rules:2:"), "{err}");
+}
+
+/// `width` and `exterior` read the face's `sm:width` and `sm:exteriorFraction`.
+#[test]
+fn width_and_exterior_read_their_facts() {
+    let (d, doc, store) = chain_facts();
+    let base = CHAIN_BASE;
+    let widths: Vec<f64> = doc.faces.iter().map(|f| (f.area / f.elongation).sqrt()).collect();
+    let mut sorted = widths.clone();
+    sorted.sort_by(f64::total_cmp);
+    let cut = sorted[sorted.len() / 2];
+    let rules =
+        format!("{HEAD}classify {{ reached when exterior > 0.5; reached when width >= {cut}; otherwise other; }}");
+    let program = semmap::rules::load_str("width.rules", &rules).unwrap();
+    semmap::rules::run(&program, &store).unwrap();
+    let inf = semmap::products::read_inferred(&store, &d, &program, base).unwrap();
+    for (f, w) in widths.iter().enumerate() {
+        let outside = doc.faces[f].exterior > 0.5;
+        let want = if outside || *w >= cut - 1e-9 { "reached" } else { "other" };
+        let got = inf.face_label[f].map(|k| program.labels[k].name.as_str());
+        assert_eq!(got, Some(want), "face {f}: width {w}, exterior {}", doc.faces[f].exterior);
+    }
 }

@@ -142,7 +142,15 @@ mod tests {
     use petgraph::graph::NodeIndex;
 
     fn face(occupancy: f64, unknown: f64) -> FaceStats {
-        FaceStats { pixels: 100, occupancy, unknown, area_m2: 1.0, centroid: [0.0, 0.0], elongation: 1.0 }
+        FaceStats {
+            pixels: 100,
+            occupancy,
+            unknown,
+            exterior: 0.0,
+            area_m2: 1.0,
+            centroid: [0.0, 0.0],
+            elongation: 1.0,
+        }
     }
 
     fn edge(occupancy: f64) -> EdgeStats {

@@ -20,6 +20,9 @@ pub struct FaceStats {
     pub occupancy: f64,
     /// Fraction of member pixels that are unknown.
     pub unknown: f64,
+    /// Fraction of member pixels that are exterior: unknown and joined to the map's border
+    /// through unknown pixels ([`exterior_mask`]).
+    pub exterior: f64,
     /// Polygon area in square metres.
     pub area_m2: f64,
     /// Polygon centroid, grid frame.
@@ -67,16 +70,53 @@ pub fn face_raster(spans: &[Vec<Span>], height: usize, width: usize) -> Vec<u32>
     r
 }
 
-/// O(f), unknown fraction, area, centroid and elongation of every face.
+/// The unexplored space outside the building: unknown pixels 4-connected through unknown
+/// pixels to the map's border. Unknown space the scanner saw around — the inside of a rack
+/// behind the pallets it saw — is not exterior; the strip beyond a hall's wall is, though
+/// the wall makes it look like goods (occupied where seen, unknown behind).
+pub fn exterior_mask(grid: &OccupancyGrid) -> Vec<bool> {
+    let (w, h) = (grid.width(), grid.height());
+    let cells = grid.cells();
+    let mut mask = vec![false; w * h];
+    let mut stack: Vec<usize> = (0..w).flat_map(|c| [c, (h - 1) * w + c]).collect();
+    stack.extend((0..h).flat_map(|r| [r * w, r * w + w - 1]));
+    while let Some(i) = stack.pop() {
+        if mask[i] || cells[i] != UNKNOWN {
+            continue;
+        }
+        mask[i] = true;
+        let (r, c) = (i / w, i % w);
+        if r > 0 {
+            stack.push(i - w);
+        }
+        if r + 1 < h {
+            stack.push(i + w);
+        }
+        if c > 0 {
+            stack.push(i - 1);
+        }
+        if c + 1 < w {
+            stack.push(i + 1);
+        }
+    }
+    mask
+}
+
+/// O(f), unknown and exterior fractions, area, centroid and elongation of every face.
 pub fn face_stats(s: &Subdivision, spans: &[Vec<Span>], grid: &OccupancyGrid) -> Vec<FaceStats> {
     let w = grid.width();
     let cells = grid.cells();
+    let exterior = exterior_mask(grid);
     let area_px = grid.frame().cell_area();
     spans
         .par_iter()
         .enumerate()
         .map(|(f, list)| {
             let (mut n, mut unknown, mut occ_sum, mut known) = (0usize, 0usize, 0u64, 0usize);
+            let outside: usize = list
+                .iter()
+                .map(|sp| exterior[sp.row * w + sp.cols.0..sp.row * w + sp.cols.1].iter().filter(|&&x| x).count())
+                .sum();
             for sp in list {
                 for &v in &cells[sp.row * w + sp.cols.0..sp.row * w + sp.cols.1] {
                     n += 1;
@@ -94,6 +134,7 @@ pub fn face_stats(s: &Subdivision, spans: &[Vec<Span>], grid: &OccupancyGrid) ->
                 pixels: n,
                 occupancy: if known > 0 { occ_sum as f64 / (100.0 * known as f64) } else { 0.0 },
                 unknown: if n > 0 { unknown as f64 / n as f64 } else { 1.0 },
+                exterior: if n > 0 { outside as f64 / n as f64 } else { 1.0 },
                 area_m2: polygon_area(&poly) * area_px,
                 centroid,
                 elongation,
@@ -163,4 +204,38 @@ pub fn edge_stats(s: &Subdivision, grid: &OccupancyGrid, unknown_as: f64) -> Vec
             EdgeStats { occupancy: if count > 0 { sum / count as f64 } else { 0.0 }, length_m: len * frame.resolution }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{MapFrame, FREE, OCCUPIED};
+
+    #[test]
+    fn exterior_is_unknown_space_that_reaches_the_border() {
+        // 9 × 7, unknown around a walled room that holds floor and a pocket of unknown (the
+        // inside of a rack); one gap in the wall lets the outside in at the far corner
+        let rows = ["?????????", "?#######?", "?#..#??#?", "?#..#??#?", "?#.....#?", "?#######?", "?????????"];
+        let cells: Vec<u8> = rows
+            .iter()
+            .flat_map(|r| {
+                r.bytes().map(|b| match b {
+                    b'#' => OCCUPIED,
+                    b'.' => FREE,
+                    _ => UNKNOWN,
+                })
+            })
+            .collect();
+        let frame = MapFrame { resolution: 0.05, origin: [0.0, 0.0, 0.0], width: 9, height: 7 };
+        let mask = exterior_mask(&OccupancyGrid::new(frame, cells.clone()));
+        let at = |r: usize, c: usize| mask[r * 9 + c];
+        assert!(at(0, 0) && at(6, 8) && at(3, 0), "the ring outside the wall");
+        assert!(!at(2, 5) && !at(3, 6), "the pocket inside the room");
+        assert!(!at(2, 2) && !at(1, 1), "floor and wall are never exterior");
+        // a gap in the wall (4-connected) joins the pocket to the outside
+        let mut open = cells;
+        open[2 * 9 + 7] = UNKNOWN;
+        let mask = exterior_mask(&OccupancyGrid::new(frame, open));
+        assert!(mask[2 * 9 + 5] && mask[3 * 9 + 6]);
+    }
 }

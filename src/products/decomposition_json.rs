@@ -67,6 +67,10 @@ pub struct FaceDoc {
     pub edges: Vec<usize>,
     pub occupancy: f64,
     pub unknown: f64,
+    /// Share of its pixels in the unexplored space outside the building (absent in files
+    /// of earlier versions: 0).
+    #[serde(default)]
+    pub exterior: f64,
     pub area: f64,
     pub pixels: usize,
     pub centroid: [f64; 2],
@@ -205,6 +209,7 @@ impl DecompositionDoc {
                     edges: s.faces[f].edges.clone(),
                     occupancy: round6(st.occupancy),
                     unknown: round6(st.unknown),
+                    exterior: round6(st.exterior),
                     area: round6(st.area_m2),
                     pixels: st.pixels,
                     centroid: w(st.centroid),

@@ -26,9 +26,11 @@ pub struct LabelDecl {
 pub enum Attr {
     Occupancy,
     Unknown,
+    Exterior,
     Blocked,
     Area,
     Elongation,
+    Width,
     Pixels,
     Template,
     /// The index of the face's place category.

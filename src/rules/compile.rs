@@ -341,8 +341,10 @@ fn attr_path(a: Attr) -> String {
     match a {
         Attr::Occupancy => "sm:occupancy".into(),
         Attr::Unknown => "sm:unknownFraction".into(),
+        Attr::Exterior => "sm:exteriorFraction".into(),
         Attr::Area => "sm:area".into(),
         Attr::Elongation => "sm:elongation".into(),
+        Attr::Width => "sm:width".into(),
         Attr::Category => "sm:hasCategory/sm:categoryIndex".into(),
         Attr::CategoryShare => "sm:categoryShare".into(),
         Attr::CategoryStat(i) => format!("sm:hasCategory/sm:{}", crate::facts::CATEGORY_STATISTICS[i].1),

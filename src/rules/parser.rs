@@ -396,9 +396,11 @@ fn expr(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
             let attr = match a.as_str() {
                 "occupancy" => Attr::Occupancy,
                 "unknown" => Attr::Unknown,
+                "exterior" => Attr::Exterior,
                 "blocked" => Attr::Blocked,
                 "area" => Attr::Area,
                 "elongation" => Attr::Elongation,
+                "width" => Attr::Width,
                 "pixels" => Attr::Pixels,
                 "category" => Attr::Category,
                 "category_share" => Attr::CategoryShare,
