@@ -1,8 +1,10 @@
 //! Scores a semantic map against a synthetic map's ground truth: pallet-cell detection (a
 //! cell counts when most of its area is labelled pallet cell), intersection over union of
-//! drivable space (corridor ∪ junction), and the share of rooms labelled office.
+//! drivable space (corridor ∪ junction), the share of rooms labelled office, and how the route
+//! graph's stations sit in the true cells (issue #7: one station per detected cell, none
+//! where the hall has no cell).
 
-use crate::geometry::{convex_spans, polygon_edges};
+use crate::geometry::{convex_spans, inside_convex, polygon_edges};
 use crate::grid::MapFrame;
 use crate::pipeline::RegionStructure;
 use crate::synth::{label, GroundTruth};
@@ -18,6 +20,40 @@ pub struct Score {
     pub rooms: usize,
     pub rooms_as_office: usize,
     pub office_rate: f64,
+    pub stations: StationScore,
+}
+
+/// Where a route graph's stations lie: a station counts for the true cell holding its
+/// position.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct StationScore {
+    pub stations: usize,
+    /// Stations in no true cell: a wall, the floor beyond it, a rack's flue.
+    pub outside_cells: usize,
+    /// Detected cells ([`detected_cells`]) with no station, one, and more than one.
+    pub detected_without: usize,
+    pub detected_with_one: usize,
+    pub detected_with_more: usize,
+}
+
+/// Scores station positions (map metres) against the truth's cells and which are detected.
+pub fn station_score(truth: &GroundTruth, detected: &[bool], stations: &[[f64; 2]]) -> StationScore {
+    let mut per_cell = vec![0usize; truth.pallet_cells.len()];
+    let mut s = StationScore { stations: stations.len(), ..StationScore::default() };
+    for &p in stations {
+        match truth.pallet_cells.iter().position(|c| inside_convex(c, p)) {
+            Some(k) => per_cell[k] += 1,
+            None => s.outside_cells += 1,
+        }
+    }
+    for (&n, _) in per_cell.iter().zip(detected).filter(|(_, d)| **d) {
+        match n {
+            0 => s.detected_without += 1,
+            1 => s.detected_with_one += 1,
+            _ => s.detected_with_more += 1,
+        }
+    }
+    s
 }
 
 /// The share of a (convex, map-metre) polygon's pixels whose predicted label is `want`.
@@ -47,7 +83,8 @@ pub fn detected_cells(frame: &MapFrame, truth: &GroundTruth, predicted: &[u8], n
 }
 
 /// Compares predicted label names per pixel (`predicted[i]` indexes `names`, 0 = none) with
-/// the truth raster and polygons. `drivable` names the labels that count as drivable.
+/// the truth raster and polygons, and `stations` (map metres) with the truth's cells.
+/// `drivable` names the labels that count as drivable.
 pub fn score(
     frame: &MapFrame,
     truth: &GroundTruth,
@@ -55,9 +92,11 @@ pub fn score(
     predicted: &[u8],
     names: &[&str],
     drivable: &[&str],
+    stations: &[[f64; 2]],
 ) -> Score {
     let name_of = |v: u8| if v == 0 { "" } else { names.get(v as usize - 1).copied().unwrap_or("") };
-    let detected = detected_cells(frame, truth, predicted, names).iter().filter(|&&d| d).count();
+    let cells = detected_cells(frame, truth, predicted, names);
+    let detected = cells.iter().filter(|&&d| d).count();
     let offices = truth.rooms.iter().filter(|p| share(frame, p, predicted, names, "office") > 0.5).count();
     let (mut inter, mut union) = (0usize, 0usize);
     for (t, p) in truth_raster.iter().zip(predicted) {
@@ -75,6 +114,7 @@ pub fn score(
         rooms: truth.rooms.len(),
         rooms_as_office: offices,
         office_rate: ratio(offices, truth.rooms.len()),
+        stations: station_score(truth, &cells, stations),
     }
 }
 
@@ -109,7 +149,8 @@ pub fn hall_orientation_errors(frame: &MapFrame, truth: &GroundTruth, regions: &
 }
 
 /// Runs the whole pipeline (decomposition, regions, categories, facts, rules) on a synthetic
-/// map with `program` and scores it: the score and [`hall_orientation_errors`].
+/// map with `program` and scores it, with the stations of its route graph: the score and
+/// [`hall_orientation_errors`].
 pub fn evaluate(
     map: &crate::synth::SynthMap,
     program: &crate::rules::Program,
@@ -121,6 +162,9 @@ pub fn evaluate(
     let inf = crate::products::read_inferred(&sm.store, d, program, base).map_err(|e| anyhow::anyhow!(e))?;
     let raster = crate::products::labels_raster(d, &inf.face_label);
     let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
-    let score = score(map.grid.frame(), &map.truth, &map.labels, &raster, &names, &["corridor", "junction"]);
+    let route = crate::products::RouteGraph::from_store(&sm.store).map_err(|e| anyhow::anyhow!(e))?;
+    let stations: Vec<[f64; 2]> = route.stations.iter().map(|s| s.position).collect();
+    let drivable = ["corridor", "junction"];
+    let score = score(map.grid.frame(), &map.truth, &map.labels, &raster, &names, &drivable, &stations);
     Ok((score, hall_orientation_errors(map.grid.frame(), &map.truth, &s.regions)))
 }

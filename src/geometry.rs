@@ -48,6 +48,23 @@ pub fn convex_spans(edges: &[([f64; 2], [f64; 2])], height: usize, width: usize)
     out
 }
 
+/// Whether a point lies in a convex polygon (either orientation; on an edge counts as in).
+pub fn inside_convex(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
+    let mut sign = 0.0;
+    for (i, &a) in poly.iter().enumerate() {
+        let b = poly[(i + 1) % poly.len()];
+        let c = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+        if c != 0.0 {
+            if sign == 0.0 {
+                sign = c.signum();
+            } else if c.signum() != sign {
+                return false;
+            }
+        }
+    }
+    true
+}
+
 /// The edges of a polygon given by its vertices, closing it.
 pub fn polygon_edges(poly: &[[f64; 2]]) -> Vec<([f64; 2], [f64; 2])> {
     (0..poly.len()).map(|i| (poly[i], poly[(i + 1) % poly.len()])).collect()

@@ -133,18 +133,25 @@ fn exports_hold_up_on_synthetic_warehouses() {
         let base = format!("https://example.org/w{seed}/");
         let sm = semmap::semantic_map(&map.grid, &semmap::Params::default(), &program, &base).unwrap();
         let g = RouteGraph::from_store(&sm.store).unwrap();
-        let face_nodes = g.nodes.iter().filter(|n| n.id.starts_with("face-")).count();
-        // each hall's drivable route graph is one network, and pruning left out little
+        // each hall's drivable route graph is one network, and pruning left out little of the
+        // drivable floor (the pieces of a rack's flue, which no vehicle fits through, go)
         let halls = sm.structure.regions.len();
         let parts = g.components_per_region();
         assert_eq!(parts.len(), halls, "seed {seed}: a network per hall: {parts:?}");
         assert!(parts.values().all(|&n| n == 1), "seed {seed}: {parts:?}");
-        assert!(g.dropped * 20 <= face_nodes, "seed {seed}: {} drivable faces were fragments", g.dropped);
+        let doc = DecompositionDoc::of(&sm.decomposition, &sm.structure, &semmap::Params::default());
+        let inf = products::read_inferred(&sm.store, &sm.decomposition, &program, &base).unwrap();
+        let drivable: Vec<usize> = (0..doc.faces.len())
+            .filter(|&f| inf.face_label[f].is_some_and(|k| ["corridor", "junction"].contains(&names[k])))
+            .collect();
+        let kept: std::collections::BTreeSet<usize> =
+            g.nodes.iter().filter(|n| n.id.starts_with("face-")).map(|n| route_face(&n.face)).collect();
+        let area = |faces: &mut dyn Iterator<Item = &usize>| faces.map(|&f| doc.faces[f].area).sum::<f64>();
+        let (all, left) = (area(&mut drivable.iter()), area(&mut drivable.iter().filter(|f| !kept.contains(f))));
+        assert!(left <= 0.02 * all, "seed {seed}: {} fragments, {left:.1} of {all:.1} m² drivable left out", g.dropped);
         let lif = products::lif(&g, &options());
         validate_lif(&lif);
         // every detected pallet cell: exactly one station, served from inside a corridor face
-        let doc = DecompositionDoc::of(&sm.decomposition, &sm.structure, &semmap::Params::default());
-        let inf = products::read_inferred(&sm.store, &sm.decomposition, &program, &base).unwrap();
         let raster = products::labels_raster(&sm.decomposition, &inf.face_label);
         let detected = semmap::evaluation::detected_cells(map.grid.frame(), &map.truth, &raster, &names);
         let corridor = program.labels.iter().position(|l| l.name == "corridor").unwrap();

@@ -5,10 +5,11 @@
 //! Names are those of the label table (`rdfs:label` of its terms), as Paper C writes them:
 //! faces whose label has the functionality `drivable` get a node at their centroid; links
 //! whose connectivity is `connected` between two such faces become edges both ways (one way
-//! where the rules infer `sm:oneWayFrom`); a face whose label has the functionality `storage`
-//! gets a station, served from one `storage_access` link to a face whose label gives
-//! `storage_access`: its interaction node lies inside that face, a little way from the middle
-//! of the edge they share. Where the map has rack models (`semmap run --landmarks`), a cell is
+//! where the rules infer `sm:oneWayFrom`), where the way between them is wide enough for a
+//! vehicle; a face whose label has the functionality `storage` gets a station, served from
+//! one `storage_access` link to a face whose label gives `storage_access` (two, from opposite
+//! sides, where one face holds the cells of both rows of a rack): its interaction node lies
+//! inside that face, a little way from the middle of the edge they share. Where the map has rack models (`semmap run --landmarks`), a cell is
 //! what opens between two pillars instead: a station per opening with a storage face beside
 //! it and a storage-access face fronting it (`sm:frontsOpening`), however many faces the
 //! decomposition cut the cell into, and one station of the openings before and behind a cell.
@@ -22,6 +23,12 @@ use std::collections::{BTreeMap, BTreeSet};
 /// How far into the serving face (metres) a station's interaction node lies from the shared
 /// edge, at most; never more than half way to the face's centroid.
 const ACCESS_DEPTH_M: f64 = 0.5;
+
+/// The narrowest way between two drivable faces (metres) that a vehicle passes: the flue
+/// between the two rows of a double rack is open floor the rules may call corridor, but
+/// 0.2 m wide it joins its pieces to each other and to the aisles at the rack's ends through
+/// edges no vehicle fits through, and is no shortcut.
+const MIN_PASSAGE_M: f64 = 0.5;
 
 /// A node: a drivable face's centroid, or where a storage cell is served from.
 #[derive(Debug, Clone, PartialEq)]
@@ -263,12 +270,29 @@ fn has(faces: &Faces, f: usize, function: &str) -> bool {
     faces.get(&f).is_some_and(|(_, i)| i.functions.contains(function))
 }
 
-/// A station per storage face, served across the storage-access link with the longest
-/// shared edge: (serving face, storage face, where). `served` maps the faces of the main
-/// networks to their nodes.
+/// A storage face's storage-access boundary on one side: the links across it (to faces of the
+/// main networks) share the outward normal of the face's edge they cross.
+struct Front {
+    normal: [f64; 2],
+    /// (edge length, link number, serving face, edge midpoint) of the longest link across it.
+    longest: (f64, usize, usize, [f64; 2]),
+    length: f64,
+}
+
+/// The shallowest a pallet cell is (metres): a Euro pallet's short side.
+const MIN_CELL_DEPTH_M: f64 = 0.8;
+
+/// Two outward normals of a convex face's edges this close (cosine) lie on one side.
+const SAME_SIDE_COS: f64 = 0.995;
+
+/// Stations of storage faces: one per face, served across its longest storage-access front
+/// (the sum of its collinear storage-access edges) from the longest link on it. A face served
+/// from both sides as well, and two cells deep — a double rack that no line split along its
+/// flue, or two empty cells back to back seen as one — holds a cell behind each front: a station for each,
+/// half way from the middle of its longest storage-access edge to the face's centroid. Returns (serving face,
+/// storage face, where); `served` maps the faces of the main networks to their nodes.
 fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usize>) -> Vec<(usize, usize, StationAt)> {
-    // face → (edge length, link number, serving face, edge midpoint)
-    let mut serving: BTreeMap<usize, (f64, usize, usize, [f64; 2])> = BTreeMap::new();
+    let mut fronts: BTreeMap<usize, Vec<Front>> = BTreeMap::new();
     for l in links.iter().filter(|l| l.connectivity == "storage_access") {
         let gives = |f: usize| has(faces, f, "storage_access") && served.contains_key(&f);
         let [a, b] = l.faces;
@@ -281,23 +305,52 @@ fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usiz
             [p, q, ..] => [*p, *q],
             _ => continue,
         };
-        let (length, number) = (distance(p, q), local_number(&l.iri));
-        if serving.get(&cell).is_none_or(|s| length > s.0 || (length == s.0 && number < s.1)) {
-            serving.insert(cell, (length, number, from_face, [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0]));
+        let length = distance(p, q);
+        if length <= 0.0 {
+            continue;
+        }
+        let mid = [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0];
+        let c = faces[&cell].1.centroid;
+        let mut normal = [(p[1] - q[1]) / length, (q[0] - p[0]) / length];
+        if (mid[0] - c[0]) * normal[0] + (mid[1] - c[1]) * normal[1] < 0.0 {
+            normal = [-normal[0], -normal[1]];
+        }
+        let link = (length, local_number(&l.iri), from_face, mid);
+        let sides = fronts.entry(cell).or_default();
+        match sides.iter_mut().find(|f| f.normal[0] * normal[0] + f.normal[1] * normal[1] > SAME_SIDE_COS) {
+            Some(f) => {
+                f.length += length;
+                if length > f.longest.0 || (length == f.longest.0 && link.1 < f.longest.1) {
+                    f.longest = link;
+                }
+            }
+            None => sides.push(Front { normal, longest: link, length }),
         }
     }
-    serving
-        .into_iter()
-        .map(|(cell, (_, link_number, from_face, mid))| {
-            let at = StationAt {
-                id: format!("{cell}"),
-                access: format!("{link_number}"),
-                mid,
-                position: faces[&cell].1.centroid,
-            };
-            (from_face, cell, at)
-        })
-        .collect()
+    let mut out = Vec::new();
+    for (cell, sides) in fronts {
+        let better = |f: &&Front, g: &&Front| f.length.total_cmp(&g.length).then(g.longest.1.cmp(&f.longest.1));
+        let Some(main) = sides.iter().max_by(better) else { continue };
+        // the far side of a face holds a cell of its own only where the face is two cells deep
+        let depth = |f: &Front| {
+            let (a, b) = (main.longest.3, f.longest.3);
+            ((a[0] - b[0]) * main.normal[0] + (a[1] - b[1]) * main.normal[1]).abs()
+        };
+        let opposite = sides
+            .iter()
+            .filter(|f| f.normal[0] * main.normal[0] + f.normal[1] * main.normal[1] < -SAME_SIDE_COS)
+            .filter(|f| depth(f) >= 2.0 * MIN_CELL_DEPTH_M)
+            .max_by(better);
+        let centroid = faces[&cell].1.centroid;
+        let both = opposite.is_some();
+        for (k, f) in std::iter::once(main).chain(opposite).enumerate() {
+            let (_, link_number, from_face, mid) = f.longest;
+            let position = if both { [(mid[0] + centroid[0]) / 2.0, (mid[1] + centroid[1]) / 2.0] } else { centroid };
+            let id = if both { format!("{cell}-{k}") } else { format!("{cell}") };
+            out.push((from_face, cell, StationAt { id, access: format!("{link_number}"), mid, position }));
+        }
+    }
+    out
 }
 
 /// Rack models know where each cell opens onto its aisle: a station per opening with a
@@ -369,9 +422,20 @@ impl RouteGraph {
             }
         }
         let class = |a: &str, b: &str| if a == b { a.to_string() } else { format!("{}/{}", a.min(b), a.max(b)) };
+        let drivable_link = |l: &LinkRow| {
+            let [a, b] = l.faces;
+            l.connectivity == "connected" && has(a, "drivable") && has(b, "drivable")
+        };
+        // how wide the way between two faces is: their shared edges may be several
+        let mut passage: BTreeMap<[usize; 2], f64> = BTreeMap::new();
+        for l in links.iter().filter(|l| drivable_link(l)) {
+            if let [p, q, ..] = l.edge[..] {
+                *passage.entry(l.faces).or_default() += distance(p, q);
+            }
+        }
         for l in &links {
             let [a, b] = l.faces;
-            if l.connectivity == "connected" && has(a, "drivable") && has(b, "drivable") {
+            if drivable_link(l) && passage.get(&l.faces).is_some_and(|&w| w >= MIN_PASSAGE_M) {
                 let (na, nb) = (node_of[&a], node_of[&b]);
                 let length = distance(g.nodes[na].position, g.nodes[nb].position);
                 let c = class(&g.nodes[na].label, &g.nodes[nb].label);

@@ -27,20 +27,7 @@ pub fn angle_gap(a: f64, b: f64) -> f64 {
 
 /// Point-in-convex-polygon (either orientation).
 pub fn inside(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
-    let n = poly.len();
-    let mut sign = 0.0;
-    for i in 0..n {
-        let (a, b) = (poly[i], poly[(i + 1) % n]);
-        let c = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
-        if c != 0.0 {
-            if sign == 0.0 {
-                sign = c.signum();
-            } else if c.signum() != sign {
-                return false;
-            }
-        }
-    }
-    true
+    semmap::geometry::inside_convex(poly, p)
 }
 
 /// Headless Chromium, when installed (`.ci/run` installs Debian's package).
