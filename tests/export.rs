@@ -175,7 +175,7 @@ fn exports_hold_up_on_synthetic_warehouses() {
                 assert_eq!(lif_station["interactionNodeIds"], serde_json::json!([node.id]));
             }
         }
-        assert!(served * 100 >= cells * 95, "seed {seed}: {served} of {cells} detected cells have a station");
+        assert!(served * 100 >= cells * 99, "seed {seed}: {served} of {cells} detected cells have a station");
         // and no station where the hall has no cell: not on the pieces of a wall, nor beyond
         // the wall of a rotated hall (at pallet-foot height a few fall in a rack's flue)
         let in_cells =

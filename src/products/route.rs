@@ -8,7 +8,8 @@
 //! where the rules infer `sm:oneWayFrom`), where the way between them is wide enough for a
 //! vehicle; a face whose label has the functionality `storage` gets a station, served from
 //! one `storage_access` link to a face whose label gives `storage_access` (two, from opposite
-//! sides, where one face holds the cells of both rows of a rack): its interaction node lies
+//! sides, where one face holds the cells of both rows of a rack, and k along a front k cells
+//! long, where one face holds cells side by side): its interaction node lies
 //! inside that face, a little way from the middle of the edge they share. Where the map has rack models (`semmap run --landmarks`), a cell is
 //! what opens between two pillars instead: a station per opening with a storage face beside
 //! it and a storage-access face fronting it (`sm:frontsOpening`), however many faces the
@@ -277,6 +278,25 @@ struct Front {
     /// (edge length, link number, serving face, edge midpoint) of the longest link across it.
     longest: (f64, usize, usize, [f64; 2]),
     length: f64,
+    /// Every link across it: (link number, serving face, edge end points).
+    links: Vec<(usize, usize, [[f64; 2]; 2])>,
+}
+
+impl Front {
+    /// Its direction along the face's boundary, a point on its line, and the span of its
+    /// edges along it from that point: (direction, origin, start, end).
+    fn span(&self) -> ([f64; 2], [f64; 2], f64, f64) {
+        let dir = [-self.normal[1], self.normal[0]];
+        let origin = self.longest.3;
+        let ts = self.links.iter().flat_map(|(_, _, e)| e.iter().map(|&p| along(origin, dir, p)));
+        let (t0, t1) = ts.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
+        (dir, origin, t0, t1)
+    }
+}
+
+/// How far `p` lies from `origin` in the direction `dir`.
+fn along(origin: [f64; 2], dir: [f64; 2], p: [f64; 2]) -> f64 {
+    (p[0] - origin[0]) * dir[0] + (p[1] - origin[1]) * dir[1]
 }
 
 /// The shallowest a pallet cell is (metres): a Euro pallet's short side.
@@ -285,12 +305,33 @@ const MIN_CELL_DEPTH_M: f64 = 0.8;
 /// Two outward normals of a convex face's edges this close (cosine) lie on one side.
 const SAME_SIDE_COS: f64 = 0.995;
 
+/// The width of the cells along the fronts of a region's storage faces: the largest of the
+/// fronts' lengths (at least [`MIN_CELL_DEPTH_M`]) that at least four in five of them are
+/// whole multiples of, within 15 %; none where fewer than eight fronts are that long or no
+/// length fits. Where the scanner saw no gap between two stored pallets one face holds both
+/// cells, and its front is twice as long as the others.
+fn cell_width(fronts: &[f64]) -> Option<f64> {
+    let long: Vec<f64> = fronts.iter().copied().filter(|&l| l >= MIN_CELL_DEPTH_M).collect();
+    if long.len() < 8 {
+        return None;
+    }
+    let fits = |d: f64| {
+        let whole = |l: f64| (l / d).round() >= 1.0 && ((l / d) - (l / d).round()).abs() <= 0.15;
+        long.iter().filter(|&&l| whole(l)).count() * 5 >= long.len() * 4
+    };
+    let mut candidates = long.clone();
+    candidates.sort_by(|a, b| b.total_cmp(a));
+    candidates.into_iter().find(|&d| fits(d))
+}
+
 /// Stations of storage faces: one per face, served across its longest storage-access front
-/// (the sum of its collinear storage-access edges) from the longest link on it. A face served
-/// from both sides as well, and two cells deep — a double rack that no line split along its
-/// flue, or two empty cells back to back seen as one — holds a cell behind each front: a station for each,
-/// half way from the middle of its longest storage-access edge to the face's centroid. Returns (serving face,
-/// storage face, where); `served` maps the faces of the main networks to their nodes.
+/// (the sum of its collinear storage-access edges). A face served from both sides as well,
+/// and two cells deep — a double rack that no line split along its flue, or two empty cells
+/// back to back seen as one — holds a cell behind each front, half way to its centroid. A
+/// front that is k cells of its region long ([`cell_width`]) holds k cells side by side.
+/// Each station is served across the link at the middle of its stretch of front. Returns
+/// (serving face, storage face, where); `served` maps the faces of the main networks to
+/// their nodes.
 fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usize>) -> Vec<(usize, usize, StationAt)> {
     let mut fronts: BTreeMap<usize, Vec<Front>> = BTreeMap::new();
     for l in links.iter().filter(|l| l.connectivity == "storage_access") {
@@ -315,23 +356,25 @@ fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usiz
         if (mid[0] - c[0]) * normal[0] + (mid[1] - c[1]) * normal[1] < 0.0 {
             normal = [-normal[0], -normal[1]];
         }
-        let link = (length, local_number(&l.iri), from_face, mid);
+        let number = local_number(&l.iri);
+        let link = (length, number, from_face, mid);
         let sides = fronts.entry(cell).or_default();
         match sides.iter_mut().find(|f| f.normal[0] * normal[0] + f.normal[1] * normal[1] > SAME_SIDE_COS) {
             Some(f) => {
                 f.length += length;
-                if length > f.longest.0 || (length == f.longest.0 && link.1 < f.longest.1) {
+                f.links.push((number, from_face, [p, q]));
+                if length > f.longest.0 || (length == f.longest.0 && number < f.longest.1) {
                     f.longest = link;
                 }
             }
-            None => sides.push(Front { normal, longest: link, length }),
+            None => sides.push(Front { normal, longest: link, length, links: vec![(number, from_face, [p, q])] }),
         }
     }
-    let mut out = Vec::new();
-    for (cell, sides) in fronts {
+    // each storage face's main front and, where it is two cells deep, the one opposite
+    let mut chosen: Vec<(usize, Vec<&Front>)> = Vec::new();
+    for (&cell, sides) in &fronts {
         let better = |f: &&Front, g: &&Front| f.length.total_cmp(&g.length).then(g.longest.1.cmp(&f.longest.1));
         let Some(main) = sides.iter().max_by(better) else { continue };
-        // the far side of a face holds a cell of its own only where the face is two cells deep
         let depth = |f: &Front| {
             let (a, b) = (main.longest.3, f.longest.3);
             ((a[0] - b[0]) * main.normal[0] + (a[1] - b[1]) * main.normal[1]).abs()
@@ -341,13 +384,55 @@ fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usiz
             .filter(|f| f.normal[0] * main.normal[0] + f.normal[1] * main.normal[1] < -SAME_SIDE_COS)
             .filter(|f| depth(f) >= 2.0 * MIN_CELL_DEPTH_M)
             .max_by(better);
-        let centroid = faces[&cell].1.centroid;
-        let both = opposite.is_some();
-        for (k, f) in std::iter::once(main).chain(opposite).enumerate() {
-            let (_, link_number, from_face, mid) = f.longest;
-            let position = if both { [(mid[0] + centroid[0]) / 2.0, (mid[1] + centroid[1]) / 2.0] } else { centroid };
-            let id = if both { format!("{cell}-{k}") } else { format!("{cell}") };
-            out.push((from_face, cell, StationAt { id, access: format!("{link_number}"), mid, position }));
+        chosen.push((cell, std::iter::once(main).chain(opposite).collect()));
+    }
+    let mut per_region: BTreeMap<Option<usize>, Vec<f64>> = BTreeMap::new();
+    for (cell, fs) in &chosen {
+        let (_, _, t0, t1) = fs[0].span();
+        per_region.entry(faces[cell].1.region).or_default().push(t1 - t0);
+    }
+    let widths: BTreeMap<Option<usize>, Option<f64>> =
+        per_region.into_iter().map(|(r, lengths)| (r, cell_width(&lengths))).collect();
+    let mut out = Vec::new();
+    for (cell, fs) in chosen {
+        let info = &faces[&cell].1;
+        let (centroid, width) = (info.centroid, widths[&info.region]);
+        let both = fs.len() > 1;
+        let mut n = 0;
+        for f in &fs {
+            let (dir, origin, t0, t1) = f.span();
+            let at = |t: f64| [origin[0] + t * dir[0], origin[1] + t * dir[1]];
+            let k = match width {
+                Some(w) if t1 - t0 >= 1.5 * w => ((t1 - t0) / w).round() as usize,
+                _ => 1,
+            };
+            let middle = at((t0 + t1) / 2.0);
+            // from the middle of the front to the centroid: to the middle of the cell behind it
+            let inward = if both { 0.5 } else { 1.0 };
+            let offset = [(centroid[0] - middle[0]) * inward, (centroid[1] - middle[1]) * inward];
+            for j in 0..k {
+                let t = t0 + (j as f64 + 0.5) * (t1 - t0) / k as f64;
+                // the point of an edge nearest to `t` along the front, and how far it is
+                let reach = |e: &[[f64; 2]; 2]| {
+                    let (a, b) = (along(origin, dir, e[0]), along(origin, dir, e[1]));
+                    let nearest = t.clamp(a.min(b), a.max(b));
+                    (nearest, (nearest - t).abs())
+                };
+                let Some(&(number, from_face, ref edge)) =
+                    f.links.iter().min_by(|x, y| reach(&x.2).1.total_cmp(&reach(&y.2).1).then(x.0.cmp(&y.0)))
+                else {
+                    continue;
+                };
+                let c = at(t);
+                let (id, access) = if both || k > 1 {
+                    (format!("{cell}-{n}"), format!("{number}-{n}"))
+                } else {
+                    (format!("{cell}"), format!("{number}"))
+                };
+                n += 1;
+                let position = [c[0] + offset[0], c[1] + offset[1]];
+                out.push((from_face, cell, StationAt { id, access, mid: at(reach(edge).0), position }));
+            }
         }
     }
     out
@@ -578,6 +663,19 @@ mod tests {
         assert_eq!(wkt_points("LINESTRING(0 0, 3 4)"), vec![[0.0, 0.0], [3.0, 4.0]]);
         assert_eq!(wkt_points("<c> POLYGON((0 0, 1 0, 1 1, 0 0))").len(), 4);
         assert!(wkt_points("<c> POINT EMPTY").is_empty());
+    }
+
+    #[test]
+    fn cell_width_is_the_length_most_fronts_are_multiples_of() {
+        // single cells, cells two to a face, and slivers at the rack ends
+        let mut fronts = vec![2.7, 2.68, 2.71, 2.69, 2.7, 2.72, 5.4, 5.38, 5.41, 5.4, 0.3, 0.2];
+        assert_eq!(cell_width(&fronts), Some(2.72));
+        // a hall of faces two cells long throughout: no smaller length to go by
+        assert_eq!(cell_width(&[5.4; 10]), Some(5.4));
+        // too few fronts, or lengths without a common width
+        assert_eq!(cell_width(&fronts[..7]), None);
+        fronts = vec![1.0, 1.7, 2.9, 3.6, 4.1, 4.9, 6.3, 7.4, 8.8, 9.5];
+        assert_eq!(cell_width(&fronts), None);
     }
 
     #[test]
