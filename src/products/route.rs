@@ -299,6 +299,9 @@ fn along(origin: [f64; 2], dir: [f64; 2], p: [f64; 2]) -> f64 {
     (p[0] - origin[0]) * dir[0] + (p[1] - origin[1]) * dir[1]
 }
 
+/// A front narrower than this (metres) opens too narrowly for a pallet to pass.
+const MIN_OPENING_M: f64 = 0.4;
+
 /// The shallowest a pallet cell is (metres): a Euro pallet's short side.
 const MIN_CELL_DEPTH_M: f64 = 0.8;
 
@@ -328,7 +331,9 @@ fn cell_width(fronts: &[f64]) -> Option<f64> {
 /// (the sum of its collinear storage-access edges). A face served from both sides as well,
 /// and two cells deep — a double rack that no line split along its flue, or two empty cells
 /// back to back seen as one — holds a cell behind each front, half way to its centroid. A
-/// front that is k cells of its region long ([`cell_width`]) holds k cells side by side.
+/// front that is k cells of its region long ([`cell_width`]) holds k cells side by side. A
+/// front narrower than [`MIN_OPENING_M`] with the face's centroid more than a cell deep
+/// behind it — the end of a rack's flue — holds none.
 /// Each station is served across the link at the middle of its stretch of front. Returns
 /// (serving face, storage face, where); `served` maps the faces of the main networks to
 /// their nodes.
@@ -375,14 +380,17 @@ fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usiz
     for (&cell, sides) in &fronts {
         let better = |f: &&Front, g: &&Front| f.length.total_cmp(&g.length).then(g.longest.1.cmp(&f.longest.1));
         let Some(main) = sides.iter().max_by(better) else { continue };
-        let depth = |f: &Front| {
-            let (a, b) = (main.longest.3, f.longest.3);
-            ((a[0] - b[0]) * main.normal[0] + (a[1] - b[1]) * main.normal[1]).abs()
-        };
+        // a rack's flue, or a sliver running into the rack, opens onto the aisle at its end,
+        // too narrow for a pallet and far from its middle; the cells along it have their own
+        // fronts
+        let behind = |p: [f64; 2]| along(main.longest.3, main.normal, p).abs();
+        if main.length < MIN_OPENING_M && behind(faces[&cell].1.centroid) > MIN_CELL_DEPTH_M {
+            continue;
+        }
         let opposite = sides
             .iter()
             .filter(|f| f.normal[0] * main.normal[0] + f.normal[1] * main.normal[1] < -SAME_SIDE_COS)
-            .filter(|f| depth(f) >= 2.0 * MIN_CELL_DEPTH_M)
+            .filter(|f| behind(f.longest.3) >= 2.0 * MIN_CELL_DEPTH_M)
             .max_by(better);
         chosen.push((cell, std::iter::once(main).chain(opposite).collect()));
     }
