@@ -112,14 +112,12 @@ pub fn face_stats(s: &Subdivision, spans: &[Vec<Span>], grid: &OccupancyGrid) ->
         .par_iter()
         .enumerate()
         .map(|(f, list)| {
-            let (mut n, mut unknown, mut occ_sum, mut known) = (0usize, 0usize, 0u64, 0usize);
-            let outside: usize = list
-                .iter()
-                .map(|sp| exterior[sp.row * w + sp.cols.0..sp.row * w + sp.cols.1].iter().filter(|&&x| x).count())
-                .sum();
+            let (mut n, mut unknown, mut occ_sum, mut known, mut outside) = (0usize, 0usize, 0u64, 0usize, 0usize);
             for sp in list {
-                for &v in &cells[sp.row * w + sp.cols.0..sp.row * w + sp.cols.1] {
+                let run = sp.row * w + sp.cols.0..sp.row * w + sp.cols.1;
+                for (&v, &out) in cells[run.clone()].iter().zip(&exterior[run]) {
                     n += 1;
+                    outside += usize::from(out);
                     if v == UNKNOWN {
                         unknown += 1;
                     } else {

@@ -9,11 +9,12 @@
 //! vehicle; a face whose label has the functionality `storage` gets a station, served from
 //! one `storage_access` link to a face whose label gives `storage_access` (two, from opposite
 //! sides, where one face holds the cells of both rows of a rack, and k along a front k cells
-//! long, where one face holds cells side by side): its interaction node lies
-//! inside that face, a little way from the middle of the edge they share. Where the map has rack models (`semmap run --landmarks`), a cell is
-//! what opens between two pillars instead: a station per opening with a storage face beside
-//! it and a storage-access face fronting it (`sm:frontsOpening`), however many faces the
-//! decomposition cut the cell into, and one station of the openings before and behind a cell.
+//! long, where one face holds cells side by side): its interaction node lies inside that
+//! face, a little way from the middle of the edge they share. Where the map has rack models
+//! (`semmap run --landmarks`), a cell is what opens between two pillars instead: a station
+//! per opening with a storage face beside it and a storage-access face fronting it
+//! (`sm:frontsOpening`), however many faces the decomposition cut the cell into, and one
+//! station of the openings before and behind a cell.
 //! Each region keeps its main network only: fragments it does not reach (floor the rules
 //! call corridor inside a rack, say) are left out, and so are the stations they would serve.
 
