@@ -276,19 +276,31 @@ fn has(faces: &Faces, f: usize, function: &str) -> bool {
 /// main networks) share the outward normal of the face's edge they cross.
 struct Front {
     normal: [f64; 2],
-    /// (edge length, link number, serving face, edge midpoint) of the longest link across it.
-    longest: (f64, usize, usize, [f64; 2]),
-    length: f64,
-    /// Every link across it: (link number, serving face, edge end points).
+    /// Every link across it: (link number, serving face, edge end points), in link order.
     links: Vec<(usize, usize, [[f64; 2]; 2])>,
 }
 
 impl Front {
+    /// The summed length of its edges.
+    fn length(&self) -> f64 {
+        self.links.iter().map(|(_, _, [p, q])| distance(*p, *q)).sum()
+    }
+
+    /// The number and edge midpoint of its longest link (the first in link order of equals).
+    fn longest(&self) -> (usize, [f64; 2]) {
+        let (number, _, [p, q]) = self
+            .links
+            .iter()
+            .max_by(|a, b| distance(a.2[0], a.2[1]).total_cmp(&distance(b.2[0], b.2[1])).then(b.0.cmp(&a.0)))
+            .expect("a front has a link");
+        (*number, [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0])
+    }
+
     /// Its direction along the face's boundary, a point on its line, and the span of its
     /// edges along it from that point: (direction, origin, start, end).
     fn span(&self) -> ([f64; 2], [f64; 2], f64, f64) {
         let dir = [-self.normal[1], self.normal[0]];
-        let origin = self.longest.3;
+        let origin = self.longest().1;
         let ts = self.links.iter().flat_map(|(_, _, e)| e.iter().map(|&p| along(origin, dir, p)));
         let (t0, t1) = ts.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
         (dir, origin, t0, t1)
@@ -362,36 +374,29 @@ fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usiz
         if (mid[0] - c[0]) * normal[0] + (mid[1] - c[1]) * normal[1] < 0.0 {
             normal = [-normal[0], -normal[1]];
         }
-        let number = local_number(&l.iri);
-        let link = (length, number, from_face, mid);
+        let across = (local_number(&l.iri), from_face, [p, q]);
         let sides = fronts.entry(cell).or_default();
         match sides.iter_mut().find(|f| f.normal[0] * normal[0] + f.normal[1] * normal[1] > SAME_SIDE_COS) {
-            Some(f) => {
-                f.length += length;
-                f.links.push((number, from_face, [p, q]));
-                if length > f.longest.0 || (length == f.longest.0 && number < f.longest.1) {
-                    f.longest = link;
-                }
-            }
-            None => sides.push(Front { normal, longest: link, length, links: vec![(number, from_face, [p, q])] }),
+            Some(f) => f.links.push(across),
+            None => sides.push(Front { normal, links: vec![across] }),
         }
     }
     // each storage face's main front and, where it is two cells deep, the one opposite
     let mut chosen: Vec<(usize, Vec<&Front>)> = Vec::new();
     for (&cell, sides) in &fronts {
-        let better = |f: &&Front, g: &&Front| f.length.total_cmp(&g.length).then(g.longest.1.cmp(&f.longest.1));
+        let better = |f: &&Front, g: &&Front| f.length().total_cmp(&g.length()).then(g.longest().0.cmp(&f.longest().0));
         let Some(main) = sides.iter().max_by(better) else { continue };
         // a rack's flue, or a sliver running into the rack, opens onto the aisle at its end,
         // too narrow for a pallet and far from its middle; the cells along it have their own
         // fronts
-        let behind = |p: [f64; 2]| along(main.longest.3, main.normal, p).abs();
-        if main.length < MIN_OPENING_M && behind(faces[&cell].1.centroid) > MIN_CELL_DEPTH_M {
+        let behind = |p: [f64; 2]| along(main.longest().1, main.normal, p).abs();
+        if main.length() < MIN_OPENING_M && behind(faces[&cell].1.centroid) > MIN_CELL_DEPTH_M {
             continue;
         }
         let opposite = sides
             .iter()
             .filter(|f| f.normal[0] * main.normal[0] + f.normal[1] * main.normal[1] < -SAME_SIDE_COS)
-            .filter(|f| behind(f.longest.3) >= 2.0 * MIN_CELL_DEPTH_M)
+            .filter(|f| behind(f.longest().1) >= 2.0 * MIN_CELL_DEPTH_M)
             .max_by(better);
         chosen.push((cell, std::iter::once(main).chain(opposite).collect()));
     }
