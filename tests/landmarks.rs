@@ -294,9 +294,7 @@ fn two_halls_are_modelled_each_at_its_angle() {
 /// cell still gets exactly one station. At goods height a cell with an empty cell behind it,
 /// seen through, opens onto floor from behind as well: it still gets one station, from its
 /// aisle; and the empty cell, `sm:insideRack`, is a pallet cell, not a way across the rack
-/// that would make a T-junction of the aisle before it. In the two halls of seed 83 one cell
-/// opens onto the side corridor where the corridor from the other hall joins it: a true
-/// T-junction, which the label table gives no storage access.
+/// that would make a T-junction of the aisle before it.
 #[test]
 fn rack_models_give_one_station_per_cell() {
     use semmap::products::RouteGraph;
@@ -309,11 +307,11 @@ fn rack_models_give_one_station_per_cell() {
     let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
     let two_halls = WarehouseParams { second_hall_deg: Some(30.0), rotation_deg: 8.0, ..WarehouseParams::default() };
     let cases = [
-        (82, WarehouseParams { scanner: ScannerHeight::Foot, ..WarehouseParams::default() }, 0),
-        (81, WarehouseParams::default(), 0),
-        (83, two_halls, 1),
+        (82, WarehouseParams { scanner: ScannerHeight::Foot, ..WarehouseParams::default() }),
+        (81, WarehouseParams::default()),
+        (83, two_halls),
     ];
-    for (seed, p, beside_junctions) in cases {
+    for (seed, p) in cases {
         let map = synth::warehouse(&p, seed);
         let obs = synth::observe_pillars(&map, &PillarSurvey::default(), seed);
         let dir = synth::write(&map, &obs, &t.path().join(format!("w{seed}"))).unwrap();
@@ -335,7 +333,7 @@ fn rack_models_give_one_station_per_cell() {
             assert!(here <= 1, "seed {seed}: {here} stations in {cell:?}");
             served += here;
         }
-        assert_eq!(served + beside_junctions, cells, "seed {seed}: {served} of {cells} detected cells have a station");
+        assert_eq!(served, cells, "seed {seed}: {served} of {cells} detected cells have a station");
         // every station lies in a true cell
         assert_eq!(served, g.stations.len(), "seed {seed}");
         let all = map.truth.pallet_cells.len();

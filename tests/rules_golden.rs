@@ -1,7 +1,7 @@
-//! Golden tests of inference: small hand-made decompositions (an X-junction, a T-junction,
-//! a corridor between pallet cells, an office with a door) run through both rule files; the
-//! inferred triples must equal `tests/golden/<case>.<rules>.nt`, compared as sets of triples
-//! (graphs without blank nodes). `SEMMAP_BLESS=1 cargo test --test rules_golden` rewrites
+//! Golden tests of inference: small hand-made decompositions (an X-junction, T-junctions at
+//! a wall and at a pallet cell, a corridor between pallet cells, an office with a door) run
+//! through both rule files; the inferred triples must equal `tests/golden/<case>.<rules>.nt`,
+//! compared as sets of triples (graphs without blank nodes). `SEMMAP_BLESS=1 cargo test --test rules_golden` rewrites
 //! the goldens. A parking garage works from a rule file written here, with no Rust change.
 
 use semmap::facts::{decomposition_facts, store_of, SM};
@@ -49,6 +49,11 @@ fn case(name: &str) -> (OccupancyGrid, Vec<Line>) {
         ),
         "t_junction" => (
             grid(60, 60, |x, y| !(inside(y, 20, 40) || (inside(x, 20, 40) && y < 40))),
+            vec![vline(20.0), vline(40.0), hline(20.0), hline(40.0)],
+        ),
+        "t_wall" => (
+            // the same T with a wall, one pixel thick, across the top of its bar
+            grid(60, 41, |x, y| y == 40 || !(inside(y, 20, 40) || (inside(x, 20, 40) && y < 40))),
             vec![vline(20.0), vline(40.0), hline(20.0), hline(40.0)],
         ),
         "corridor_pallets" => (
@@ -153,8 +158,14 @@ fn x_junction() {
 
 #[test]
 fn t_junction() {
+    let t = golden("t_wall", "warehouse");
+    assert_eq!(label_of(&t, face_at("t_wall", [30.0, 30.0])), "junction");
+    // opposite the stem a blocked face small enough for a pallet cell opens onto the bar: the
+    // table gives a junction no storage access, so the bar is corridor there, serving the cell
     let t = golden("t_junction", "warehouse");
-    assert_eq!(label_of(&t, face_at("t_junction", [30.0, 30.0])), "junction");
+    assert_eq!(label_of(&t, face_at("t_junction", [30.0, 50.0])), "pallet_cell");
+    assert_eq!(label_of(&t, face_at("t_junction", [30.0, 30.0])), "corridor");
+    golden("t_wall", "office");
     // Table IV's junctions are X-type only: the T's centre is open floor of the office table
     let t = golden("t_junction", "office");
     assert_ne!(label_of(&t, face_at("t_junction", [30.0, 30.0])), "unidentified");
