@@ -19,6 +19,7 @@ pub mod landmarks;
 pub mod output;
 pub mod params;
 pub mod pipeline;
+pub mod pitch;
 pub mod places;
 pub mod products;
 pub mod rules;

@@ -267,10 +267,12 @@ pub enum PipelineError {
     Store(#[from] oxigraph::store::StorageError),
     #[error(transparent)]
     Rules(#[from] crate::rules::EngineError),
+    #[error("measuring the cell pitch: {0}")]
+    Pitch(String),
 }
 
-/// Decomposes `grid`, categorises its places, emits the facts under `base` and runs `program`
-/// on them to its fixpoint.
+/// Decomposes `grid`, categorises its places, emits the facts under `base`, runs `program`
+/// on them to its fixpoint and measures the cell pitch of what it labelled storage.
 pub fn semantic_map(
     grid: &OccupancyGrid,
     params: &Params,
@@ -283,5 +285,7 @@ pub fn semantic_map(
     let facts = crate::facts::map_facts(&doc, &places, base);
     let store = crate::facts::store_of(&facts)?;
     let report = crate::rules::run(program, &store)?;
+    crate::pitch::insert_cell_pitches(&store, grid, &decomposition, &doc, base, &crate::pitch::graph(program))
+        .map_err(PipelineError::Pitch)?;
     Ok(SemanticMap { structure, decomposition, places, facts, store, report, timings })
 }

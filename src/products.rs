@@ -18,6 +18,7 @@ pub use decomposition_png::render_decomposition;
 pub use export::{geojson, iso8601_utc, lif, nav2_route, LifOptions};
 pub use landmarks_svg::landmarks_svg;
 pub use report::{escape_html, legend_html, report_html, ReportInput};
+pub(crate) use route::{local_number, PREFIXES};
 pub use route::{wkt_points, RouteEdge, RouteGraph, RouteNode, Station};
 pub use semantic::{
     labels_json, labels_raster, read_inferred, render_categories, render_semantic, semantic_svg, Inferred,

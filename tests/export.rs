@@ -125,6 +125,7 @@ fn exports_hold_up_on_synthetic_warehouses() {
     let cases = [
         (81, WarehouseParams::default()),
         (82, WarehouseParams { scanner: ScannerHeight::Foot, rotation_deg: 17.0, ..WarehouseParams::default() }),
+        (84, WarehouseParams { scanner: ScannerHeight::Foot, ..WarehouseParams::default() }),
         (83, WarehouseParams { second_hall_deg: Some(30.0), rotation_deg: 8.0, ..WarehouseParams::default() }),
     ];
     for (seed, p) in cases {
@@ -133,6 +134,14 @@ fn exports_hold_up_on_synthetic_warehouses() {
         let base = format!("https://example.org/w{seed}/");
         let sm = semmap::semantic_map(&map.grid, &semmap::Params::default(), &program, &base).unwrap();
         let g = RouteGraph::from_store(&sm.store).unwrap();
+        if split {
+            // the pitch of the cells along the racks, measured on the grid
+            let q = "SELECT ?p WHERE { GRAPH ?g { ?r <https://w3id.org/semmap#cellPitch> ?p } }";
+            let rows = semmap::facts::select_rows(&sm.store, q, &["p"]).unwrap();
+            assert_eq!(rows.len(), 1, "seed {seed}: {rows:?}");
+            let pitch: f64 = rows[0][0].parse().unwrap();
+            assert!((pitch - p.cell_width).abs() <= 0.01 * p.cell_width, "seed {seed}: pitch {pitch}");
+        }
         // each hall's drivable route graph is one network, and pruning left out little of the
         // drivable floor (the pieces of a rack's flue, which no vehicle fits through, go)
         let halls = sm.structure.regions.len();
@@ -155,12 +164,11 @@ fn exports_hold_up_on_synthetic_warehouses() {
         let raster = products::labels_raster(&sm.decomposition, &inf.face_label);
         let detected = semmap::evaluation::detected_cells(map.grid.frame(), &map.truth, &raster, &names);
         let corridor = program.labels.iter().position(|l| l.name == "corridor").unwrap();
-        let (mut cells, mut served) = (0, 0);
+        let (mut cells, mut served, mut doubled) = (0, 0, 0);
         for (cell, _) in map.truth.pallet_cells.iter().zip(&detected).filter(|(_, d)| **d) {
             cells += 1;
             let here: Vec<_> = g.stations.iter().filter(|s| common::inside(cell, s.position)).collect();
-            // at pallet-foot height rows of feet cut a cell into several faces, each a station
-            assert!(split || here.len() <= 1, "seed {seed}: {} stations in one cell {cell:?}", here.len());
+            doubled += usize::from(here.len() > 1);
             if here.is_empty() {
                 continue;
             }
@@ -175,7 +183,15 @@ fn exports_hold_up_on_synthetic_warehouses() {
                 assert_eq!(lif_station["interactionNodeIds"], serde_json::json!([node.id]));
             }
         }
-        assert!(served * 100 >= cells * 99, "seed {seed}: {served} of {cells} detected cells have a station");
+        // at pallet-foot height rows of feet cut a cell into several faces, and the cell pitch
+        // measured on the grid joins them again; beside an empty cell the scanner saw through,
+        // the floor before a cell can be taken for aisle, and the cell has no front of its own
+        let (served_share, doubled_share) = if split { (95, 2) } else { (99, 0) };
+        assert!(served * 100 >= cells * served_share, "seed {seed}: {served} of {cells} detected cells have a station");
+        assert!(
+            doubled * 100 <= cells * doubled_share,
+            "seed {seed}: {doubled} of {cells} detected cells have two stations"
+        );
         // and no station where the hall has no cell: not on the pieces of a wall, nor beyond
         // the wall of a rotated hall (at pallet-foot height a few fall in a rack's flue)
         let in_cells =

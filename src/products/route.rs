@@ -10,7 +10,10 @@
 //! one `storage_access` link to a face whose label gives `storage_access` (two, from opposite
 //! sides, where one face holds the cells of both rows of a rack, and k along a front k cells
 //! long, where one face holds cells side by side): its interaction node lies inside that
-//! face, a little way from the middle of the edge they share. Where the map has rack models
+//! face, a little way from the middle of the edge they share. Where `run` measured a
+//! region's cell pitch on the grid (`sm:cellPitch`, pallet-foot height), the fronts along a
+//! rack are joined into runs and a run gets a station per pitch, however many faces the
+//! rows of feet cut its cells into. Where the map has rack models
 //! (`semmap run --landmarks`), a cell is what opens between two pillars instead: a station
 //! per opening with a storage face beside it and a storage-access face fronting it
 //! (`sm:frontsOpening`), however many faces the decomposition cut the cell into, and one
@@ -86,7 +89,7 @@ pub struct RouteGraph {
     pub dropped: usize,
 }
 
-pub(super) const PREFIXES: &str = "PREFIX sm: <https://w3id.org/semmap#>\nPREFIX geo: <http://www.opengis.net/ont/geosparql#>\nPREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>\n";
+pub(crate) const PREFIXES: &str = "PREFIX sm: <https://w3id.org/semmap#>\nPREFIX geo: <http://www.opengis.net/ont/geosparql#>\nPREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>\n";
 
 /// The points of a WKT literal (`<crs> POINT(1 2)`, `LINESTRING(…)`, `POLYGON((…))`, one ring).
 pub fn wkt_points(wkt: &str) -> Vec<[f64; 2]> {
@@ -197,6 +200,26 @@ fn links(store: &Store) -> Result<Vec<LinkRow>, String> {
         .collect();
     out.sort_by_key(|l| (local_number(&l.iri), l.iri.clone()));
     Ok(out)
+}
+
+/// A region's cell pitch (`sm:cellPitch`, metres) and the unit direction of the racks it
+/// repeats along (`sm:cellPitchAxis`), by region index.
+fn pitches(store: &Store) -> Result<BTreeMap<usize, (f64, [f64; 2])>, String> {
+    let rows = select_rows(
+        store,
+        &format!(
+            "{PREFIXES}SELECT ?k ?p ?a WHERE {{ GRAPH ?g {{ ?r sm:cellPitch ?p ; sm:cellPitchAxis ?a }} ?r sm:regionIndex ?k }}"
+        ),
+        &["k", "p", "a"],
+    )?;
+    Ok(rows
+        .iter()
+        .filter_map(|r| {
+            let (k, p, a): (usize, f64, f64) = (r[0].parse().ok()?, r[1].parse().ok()?, r[2].parse().ok()?);
+            let (s, c) = a.to_radians().sin_cos();
+            (p > 0.0).then_some((k, (p, [c, s])))
+        })
+        .collect())
 }
 
 /// Where a station goes: ids for it and its interaction node, the middle of the boundary it
@@ -340,6 +363,86 @@ fn cell_width(fronts: &[f64]) -> Option<f64> {
     candidates.into_iter().find(|&d| fits(d))
 }
 
+/// Fronts end to end within this (metres) on one line are one stretch of a rack's front.
+const RUN_GAP_M: f64 = 0.1;
+
+/// A stretch of a rack's front: fronts of storage faces on one line, facing one way, end to
+/// end, each with its face and its place in the order stations are made in.
+struct Run<'a> {
+    fronts: Vec<RunFront<'a>>,
+}
+
+/// A front in a run: (its place in the order stations are made in, its face, the front).
+type RunFront<'a> = (usize, usize, &'a Front);
+
+/// A front with its span along its line.
+type Spanned<'a> = (f64, f64, RunFront<'a>);
+
+/// A station placed along a run, before it has its ids.
+struct Placed {
+    serve: usize,
+    cell: usize,
+    /// The nearest point of the edge it is served across, and where the station is.
+    mid: [f64; 2],
+    position: [f64; 2],
+    /// The link it is served across.
+    link: usize,
+    /// Its run's direction and length, and the region's cell pitch, if measured.
+    dir: [f64; 2],
+    run_length: f64,
+    pitch: Option<f64>,
+}
+
+impl Run<'_> {
+    /// Its direction, a point on its line, and the span of its edges along it from that point.
+    fn span(&self) -> ([f64; 2], [f64; 2], f64, f64) {
+        let (dir, origin, _, _) = self.fronts[0].2.span();
+        let ends = self.fronts.iter().flat_map(|(_, _, f)| f.links.iter().flat_map(|(_, _, e)| e.iter()));
+        let (t0, t1) = ends
+            .map(|&p| along(origin, dir, p))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
+        (dir, origin, t0, t1)
+    }
+}
+
+/// Joins fronts (order, face, front) into runs: those facing one way on one line (to a
+/// milliradian and a centimetre) whose spans meet within [`RUN_GAP_M`]; runs in the order of
+/// their first front.
+fn runs<'a>(fronts: Vec<RunFront<'a>>) -> Vec<Run<'a>> {
+    // by line: each front's span along it, from the line's foot
+    let mut lines: BTreeMap<(i64, i64), Vec<Spanned<'a>>> = BTreeMap::new();
+    for item in fronts {
+        let f = item.2;
+        let (dir, origin, t0, t1) = f.span();
+        let theta = f.normal[1].atan2(f.normal[0]);
+        let rho = origin[0] * f.normal[0] + origin[1] * f.normal[1];
+        // positions along the line from its foot, the same for every front on it
+        let foot = [rho * f.normal[0], rho * f.normal[1]];
+        let shift = along(foot, dir, origin);
+        let key = ((theta * 1e3).round() as i64, (rho * 1e2).round() as i64);
+        lines.entry(key).or_default().push((t0 + shift, t1 + shift, item));
+    }
+    let mut out: Vec<Run<'a>> = Vec::new();
+    for (_, mut on_line) in lines {
+        on_line.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2 .0.cmp(&b.2 .0)));
+        let mut end = f64::NEG_INFINITY;
+        for (t0, t1, item) in on_line {
+            if t0 <= end + RUN_GAP_M {
+                out.last_mut().expect("a run on this line").fronts.push(item);
+                end = end.max(t1);
+            } else {
+                out.push(Run { fronts: vec![item] });
+                end = t1;
+            }
+        }
+    }
+    for r in &mut out {
+        r.fronts.sort_by_key(|(order, _, _)| *order);
+    }
+    out.sort_by_key(|r| r.fronts[0].0);
+    out
+}
+
 /// Stations of storage faces: one per face, served across its longest storage-access front
 /// (the sum of its collinear storage-access edges). A face served from both sides as well,
 /// and two cells deep — a double rack that no line split along its flue, or two empty cells
@@ -347,10 +450,19 @@ fn cell_width(fronts: &[f64]) -> Option<f64> {
 /// front that is k cells of its region long ([`cell_width`]) holds k cells side by side. A
 /// front narrower than [`MIN_OPENING_M`] with the face's centroid more than a cell deep
 /// behind it — the end of a rack's flue — holds none.
+/// Where the region's cell pitch was measured on the grid (`sm:cellPitch`, see
+/// [`crate::pitch`]), the cells are what the pitch cuts a run of fronts into, however many
+/// faces the decomposition cut them into: each face is served across the front of the
+/// longest run it is on, and a run k pitches long holds k cells.
 /// Each station is served across the link at the middle of its stretch of front. Returns
 /// (serving face, storage face, where); `served` maps the faces of the main networks to
 /// their nodes.
-fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usize>) -> Vec<(usize, usize, StationAt)> {
+fn face_stations(
+    faces: &Faces,
+    links: &[LinkRow],
+    served: &BTreeMap<usize, usize>,
+    pitches: &BTreeMap<usize, (f64, [f64; 2])>,
+) -> Vec<(usize, usize, StationAt)> {
     let mut fronts: BTreeMap<usize, Vec<Front>> = BTreeMap::new();
     for l in links.iter().filter(|l| l.connectivity == "storage_access") {
         let gives = |f: usize| has(faces, f, "storage_access") && served.contains_key(&f);
@@ -368,6 +480,12 @@ fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usiz
         if length <= 0.0 {
             continue;
         }
+        // where the racks' direction is known, cells open onto the aisles along them; a rack's
+        // end faces the cross aisle, and the cells at the end open onto their aisles too
+        let axis = faces[&cell].1.region.and_then(|r| pitches.get(&r)).map(|&(_, a)| a);
+        if axis.is_some_and(|a| ((q[0] - p[0]) * a[0] + (q[1] - p[1]) * a[1]).abs() < SAME_SIDE_COS * length) {
+            continue;
+        }
         let mid = [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0];
         let c = faces[&cell].1.centroid;
         let mut normal = [(p[1] - q[1]) / length, (q[0] - p[0]) / length];
@@ -381,10 +499,31 @@ fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usiz
             None => sides.push(Front { normal, links: vec![across] }),
         }
     }
+    let pitch = |cell: usize| faces[&cell].1.region.and_then(|r| pitches.get(&r)).map(|&(p, _)| p);
+    // how long a run each front is on, where the region has a pitch
+    let mut run_length: BTreeMap<(usize, usize), f64> = BTreeMap::new();
+    let measured = fronts.iter().filter(|(c, _)| pitch(**c).is_some());
+    let all: Vec<(usize, usize, &Front)> =
+        measured.flat_map(|(&c, sides)| sides.iter().enumerate().map(move |(side, f)| (side, c, f))).collect();
+    for r in runs(all) {
+        let (_, _, t0, t1) = r.span();
+        for &(side, c, _) in &r.fronts {
+            run_length.insert((c, side), t1 - t0);
+        }
+    }
     // each storage face's main front and, where it is two cells deep, the one opposite
     let mut chosen: Vec<(usize, Vec<&Front>)> = Vec::new();
     for (&cell, sides) in &fronts {
-        let better = |f: &&Front, g: &&Front| f.length().total_cmp(&g.length()).then(g.longest().0.cmp(&f.longest().0));
+        let reach = |f: &Front| {
+            let side = sides.iter().position(|g| std::ptr::eq(g, f)).expect("a front of its face");
+            run_length.get(&(cell, side)).copied().unwrap_or(0.0)
+        };
+        let better = |f: &&Front, g: &&Front| {
+            reach(f)
+                .total_cmp(&reach(g))
+                .then(f.length().total_cmp(&g.length()))
+                .then(g.longest().0.cmp(&f.longest().0))
+        };
         let Some(main) = sides.iter().max_by(better) else { continue };
         // a rack's flue, or a sliver running into the rack, opens onto the aisle at its end,
         // too narrow for a pallet and far from its middle; the cells along it have their own
@@ -407,49 +546,100 @@ fn face_stations(faces: &Faces, links: &[LinkRow], served: &BTreeMap<usize, usiz
     }
     let widths: BTreeMap<Option<usize>, Option<f64>> =
         per_region.into_iter().map(|(r, lengths)| (r, cell_width(&lengths))).collect();
-    let mut out = Vec::new();
-    for (cell, fs) in chosen {
-        let info = &faces[&cell].1;
-        let (centroid, width) = (info.centroid, widths[&info.region]);
-        let both = fs.len() > 1;
-        let mut n = 0;
-        for f in &fs {
-            let (dir, origin, t0, t1) = f.span();
-            let at = |t: f64| [origin[0] + t * dir[0], origin[1] + t * dir[1]];
-            let k = match width {
-                Some(w) if t1 - t0 >= 1.5 * w => ((t1 - t0) / w).round() as usize,
-                _ => 1,
+    // runs of the chosen fronts where the region has a pitch; elsewhere each front is its own
+    let both: BTreeSet<usize> = chosen.iter().filter(|(_, fs)| fs.len() > 1).map(|(c, _)| *c).collect();
+    let ordered = chosen.iter().flat_map(|(c, fs)| fs.iter().map(move |f| (*c, *f)));
+    let (joined, single): (Vec<_>, Vec<_>) =
+        ordered.enumerate().map(|(order, (c, f))| (order, c, f)).partition(|(_, c, _)| pitch(*c).is_some());
+    let mut all_runs = runs(joined);
+    all_runs.extend(single.into_iter().map(|item| Run { fronts: vec![item] }));
+    all_runs.sort_by_key(|r| r.fronts[0].0);
+    let mut placed: Vec<Placed> = Vec::new();
+    for run in &all_runs {
+        let first = run.fronts[0].1;
+        let width = pitch(first).or(widths[&faces[&first].1.region]);
+        let (dir, origin, t0, t1) = run.span();
+        let at = |t: f64| [origin[0] + t * dir[0], origin[1] + t * dir[1]];
+        let k = match width {
+            Some(w) if t1 - t0 >= 1.5 * w => ((t1 - t0) / w).round() as usize,
+            _ => 1,
+        };
+        for j in 0..k {
+            let t = t0 + (j as f64 + 0.5) * (t1 - t0) / k as f64;
+            // the point of an edge nearest to `t` along the run, and how far it is
+            let reach = |e: &[[f64; 2]; 2]| {
+                let (a, b) = (along(origin, dir, e[0]), along(origin, dir, e[1]));
+                let nearest = t.clamp(a.min(b), a.max(b));
+                (nearest, (nearest - t).abs())
             };
-            let middle = at((t0 + t1) / 2.0);
+            let candidates = run.fronts.iter().flat_map(|(_, c, f)| f.links.iter().map(move |l| (*c, *f, l)));
+            let Some((cell, f, &(number, from_face, ref edge))) =
+                candidates.min_by(|x, y| reach(&x.2 .2).1.total_cmp(&reach(&y.2 .2).1).then(x.2 .0.cmp(&y.2 .0)))
+            else {
+                continue;
+            };
             // from the middle of the front to the centroid: to the middle of the cell behind it
-            let inward = if both { 0.5 } else { 1.0 };
+            let (fdir, forigin, f0, f1) = f.span();
+            let middle = [forigin[0] + (f0 + f1) / 2.0 * fdir[0], forigin[1] + (f0 + f1) / 2.0 * fdir[1]];
+            let centroid = faces[&cell].1.centroid;
+            let inward = if both.contains(&cell) { 0.5 } else { 1.0 };
             let offset = [(centroid[0] - middle[0]) * inward, (centroid[1] - middle[1]) * inward];
-            for j in 0..k {
-                let t = t0 + (j as f64 + 0.5) * (t1 - t0) / k as f64;
-                // the point of an edge nearest to `t` along the front, and how far it is
-                let reach = |e: &[[f64; 2]; 2]| {
-                    let (a, b) = (along(origin, dir, e[0]), along(origin, dir, e[1]));
-                    let nearest = t.clamp(a.min(b), a.max(b));
-                    (nearest, (nearest - t).abs())
-                };
-                let Some(&(number, from_face, ref edge)) =
-                    f.links.iter().min_by(|x, y| reach(&x.2).1.total_cmp(&reach(&y.2).1).then(x.0.cmp(&y.0)))
-                else {
-                    continue;
-                };
-                let c = at(t);
-                let (id, access) = if both || k > 1 {
-                    (format!("{cell}-{n}"), format!("{number}-{n}"))
-                } else {
-                    (format!("{cell}"), format!("{number}"))
-                };
-                n += 1;
-                let position = [c[0] + offset[0], c[1] + offset[1]];
-                out.push((from_face, cell, StationAt { id, access, mid: at(reach(edge).0), position }));
-            }
+            let c = at(t);
+            placed.push(Placed {
+                serve: from_face,
+                cell,
+                mid: at(reach(edge).0),
+                position: [c[0] + offset[0], c[1] + offset[1]],
+                link: number,
+                dir,
+                run_length: t1 - t0,
+                pitch: pitch(first),
+            });
         }
     }
-    out
+    // where the pitch says where cells are, a face at a rack's end served only across the
+    // end lies in the cell that the run along the rack serves already (or in the upright at
+    // its end, up to half a cell's depth beyond): the longer run keeps it
+    let mut order: Vec<usize> = (0..placed.len()).collect();
+    order.sort_by(|&i, &j| placed[j].run_length.total_cmp(&placed[i].run_length).then(i.cmp(&j)));
+    let mut keep = vec![true; placed.len()];
+    let mut kept: Vec<usize> = Vec::new();
+    for i in order {
+        if placed[i].pitch.is_some() {
+            let same_cell = |&k: &usize| {
+                let (a, b) = (&placed[i], &placed[k]);
+                let d = [a.position[0] - b.position[0], a.position[1] - b.position[1]];
+                let (u, v) = (d[0] * b.dir[0] + d[1] * b.dir[1], d[1] * b.dir[0] - d[0] * b.dir[1]);
+                b.pitch.is_some_and(|p| u.abs() < (p + MIN_CELL_DEPTH_M) / 2.0 && v.abs() < MIN_CELL_DEPTH_M)
+            };
+            if kept.iter().any(same_cell) {
+                keep[i] = false;
+                continue;
+            }
+        }
+        kept.push(i);
+    }
+    let placed: Vec<_> = placed.into_iter().zip(keep).filter(|(_, k)| *k).map(|(p, _)| p).collect();
+    // ids: a face with one station is named by it, one with several numbers them
+    let mut count: BTreeMap<usize, usize> = BTreeMap::new();
+    for p in &placed {
+        *count.entry(p.cell).or_default() += 1;
+    }
+    let mut n: BTreeMap<usize, usize> = BTreeMap::new();
+    placed
+        .into_iter()
+        .map(|p| {
+            let (cell, link) = (p.cell, p.link);
+            let (id, access) = if count[&cell] > 1 {
+                let k = n.entry(cell).or_default();
+                *k += 1;
+                (format!("{cell}-{}", *k - 1), format!("{link}-{}", *k - 1))
+            } else {
+                (format!("{cell}"), format!("{link}"))
+            };
+            (p.serve, cell, StationAt { id, access, mid: p.mid, position: p.position })
+        })
+        .collect()
 }
 
 /// Rack models know where each cell opens onto its aisle: a station per opening with a
@@ -551,7 +741,7 @@ impl RouteGraph {
             g.nodes.iter().enumerate().map(|(k, n)| (local_number(&n.face), k)).collect();
         let openings = openings(store)?;
         let placed = if openings.is_empty() {
-            face_stations(&faces, &links, &node_of)
+            face_stations(&faces, &links, &node_of, &pitches(store)?)
         } else {
             opening_stations(&faces, openings, &node_of)
         };

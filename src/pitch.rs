@@ -1,0 +1,285 @@
+//! The pitch of a region's pallet cells along its racks, measured on the occupancy grid after
+//! the rules have said which faces are storage (issue #7).
+//!
+//! At pallet-foot height the lines of the decomposition fall wherever the rows of feet put
+//! them, not on the uprights between cells, so a cell is several faces whose fronts say
+//! nothing of where one cell ends. The grid does: along a rack the uprights stand at every
+//! cell boundary, stocked or not, and a stocked cell repeats the feet of the one beside it.
+//! The occupancy of the storage faces, read along lines parallel to one of the region's
+//! dominant orientations, correlates with itself at the cell pitch. Lags shorter than
+//! [`MIN_PITCH_M`] are left out: the feet of one pallet, and the pallets of one cell, repeat
+//! at shorter lags.
+//!
+//! The result is a fact, `region/K sm:cellPitch P` (metres), in its own named graph, so that
+//! the route graph reads it by SPARQL like every other fact it uses.
+
+use crate::decomposition::Decomposition;
+use crate::facts::{select_rows, sm};
+use crate::grid::{is_occupied, OccupancyGrid};
+use crate::products::{local_number, DecompositionDoc, PREFIXES};
+use oxigraph::model::vocab::xsd;
+use oxigraph::model::{GraphName, Literal, NamedNode, Quad};
+use oxigraph::store::Store;
+
+/// The shortest cell pitch looked for (metres): a cell holds at least two pallets side by
+/// side, so that the pallets within a cell (0.8–1.2 m apart) are not taken for cells.
+pub const MIN_PITCH_M: f64 = 1.5;
+
+/// The longest cell pitch looked for (metres).
+pub const MAX_PITCH_M: f64 = 6.0;
+
+/// A pitch is reported only where the occupancy correlates this well with itself at it and
+/// at its double, on average (Pearson's r, pooled over the stretches read)...
+const MIN_CORRELATION: f64 = 0.12;
+
+/// ...and at its double at least this well.
+const MIN_DOUBLE_CORRELATION: f64 = 0.05;
+
+/// Stretches of storage shorter than this many of the shortest pitch cannot show its double
+/// one and a half times.
+const MIN_STRETCH_PITCHES: f64 = 3.0;
+
+/// The least length of storage (metres, summed over the stretches read) a pitch is measured
+/// on: a few walls or shelves the rules took for storage repeat their own texture, and at
+/// the maps' scale correlate more than a hall of racks does; a hall of a hundred cells read
+/// along lines 0.1 m apart is 3 km.
+const MIN_READ_M: f64 = 1000.0;
+
+/// Lines read across a region this many pixels apart: neighbouring lines through a rack
+/// see the same uprights, and half of them measure the pitch as well at half the cost.
+const STRIPE_PX: f64 = 2.0;
+
+/// The pooled autocorrelation of `stretches` (each a run of samples one pixel apart) at
+/// the lags `wanted` says (up to `hi` pixels): Pearson's r of each stretch against itself
+/// shifted, each stretch centred on its own mean and counted at the lags it spans one and a
+/// half times. `None` at lags not wanted, where no stretch is that long, or none varies.
+fn autocorrelation(stretches: &[Vec<f64>], hi: usize, wanted: impl Fn(usize) -> bool) -> Vec<Option<f64>> {
+    let mut num = vec![0.0; hi + 1];
+    let mut den = vec![0.0; hi + 1];
+    for s in stretches {
+        let n = s.len();
+        let mean = s.iter().sum::<f64>() / n as f64;
+        let var = s.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64;
+        if var <= 0.0 {
+            continue;
+        }
+        let c: Vec<f64> = s.iter().map(|v| v - mean).collect();
+        for lag in (0..=hi.min(2 * n / 3)).filter(|&l| wanted(l)) {
+            num[lag] += c[..n - lag].iter().zip(&c[lag..]).map(|(a, b)| a * b).sum::<f64>();
+            den[lag] += (n - lag) as f64 * var;
+        }
+    }
+    num.iter().zip(&den).map(|(n, d)| (*d > 0.0).then(|| n / d)).collect()
+}
+
+/// The period (pixels, refined between pixels by a parabola through the peak and its two
+/// neighbours) among lags `lo..=hi` of an autocorrelation `ac`, and its score: of the local
+/// maxima of `ac` whose double is one too (within a pixel, at least
+/// [`MIN_DOUBLE_CORRELATION`]), the one with the highest mean of the two. A pattern
+/// repeating at p correlates at 2p as well; the double of a chance peak does not, and two
+/// pallets of one cell repeat within it but not at twice their distance.
+fn period(ac: &[Option<f64>], lo: usize, hi: usize) -> Option<(f64, f64)> {
+    let at = |i: usize| ac.get(i).copied().flatten();
+    let local_max = |i: usize| Some(at(i)? >= at(i - 1)? && at(i)? >= at(i + 1)?);
+    let mut best: Option<(usize, f64)> = None;
+    for i in lo.max(1)..=hi {
+        if local_max(i) != Some(true) {
+            continue;
+        }
+        let double = (2 * i - 1..=2 * i + 1).filter(|&j| local_max(j) == Some(true)).filter_map(at).reduce(f64::max);
+        let Some(double) = double.filter(|&d| d >= MIN_DOUBLE_CORRELATION) else { continue };
+        let score = (at(i).unwrap_or(0.0) + double) / 2.0;
+        if best.is_none_or(|(_, b)| score > b) {
+            best = Some((i, score));
+        }
+    }
+    let (i, score) = best?;
+    let (before, peak, after) = (at(i - 1)?, at(i)?, at(i + 1)?);
+    let curvature = before - 2.0 * peak + after;
+    let shift = if curvature < 0.0 { (0.5 * (before - after) / curvature).clamp(-0.5, 0.5) } else { 0.0 };
+    Some((i as f64 + shift, score))
+}
+
+/// How occupied the grid is at grid-frame point `p`: 1 on an occupied pixel, 0 elsewhere,
+/// interpolated bilinearly between pixel centres. Nearest-pixel samples along a line at an
+/// angle to the pixel grid repeat their rounding every few pixels, and at a rotated hall's
+/// angle those repeats correlate more than the cells do.
+fn occupied_at(grid: &OccupancyGrid, p: [f64; 2]) -> f64 {
+    let (x, y) = (p[0] - 0.5, p[1] - 0.5);
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let at = |dx: f64, dy: f64| {
+        grid.frame()
+            .cell_at([x0 + dx + 0.5, y0 + dy + 0.5])
+            .map_or(0.0, |(r, c)| f64::from(u8::from(is_occupied(grid.get(r, c)))))
+    };
+    let bottom = at(0.0, 0.0) * (1.0 - fx) + at(1.0, 0.0) * fx;
+    let top = at(0.0, 1.0) * (1.0 - fx) + at(1.0, 1.0) * fx;
+    bottom * (1.0 - fy) + top * fy
+}
+
+/// Reads the storage pixels of `mask` along lines at grid-frame angle `angle`,
+/// [`STRIPE_PX`] apart across and one pixel apart along: the stretches of consecutive
+/// storage samples ([`occupied_at`]) at least `min_len` long.
+fn stretches(grid: &OccupancyGrid, mask: &[bool], angle: f64, min_len: usize) -> Vec<Vec<f64>> {
+    let w = grid.width();
+    let (s, c) = angle.sin_cos();
+    // the mask's extent in the rotated frame (u along, v across)
+    let (mut u0, mut u1, mut v0, mut v1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+        let p = grid.frame().cell_center(i / w, i % w);
+        let (u, v) = (c * p[0] + s * p[1], -s * p[0] + c * p[1]);
+        (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
+    }
+    let mut out = Vec::new();
+    if u0 > u1 {
+        return out;
+    }
+    let steps = (u1 - u0).ceil() as usize + 1;
+    let mut v = v0;
+    while v <= v1 {
+        let mut run: Vec<f64> = Vec::new();
+        for k in 0..=steps {
+            let u = u0 + k as f64;
+            let p = [c * u - s * v, s * u + c * v];
+            let sample = grid.frame().cell_at(p).filter(|&(r, col)| mask[r * w + col]).map(|_| occupied_at(grid, p));
+            match sample {
+                Some(x) => run.push(x),
+                None => {
+                    if run.len() >= min_len {
+                        out.push(std::mem::take(&mut run));
+                    }
+                    run.clear();
+                }
+            }
+        }
+        if run.len() >= min_len {
+            out.push(run);
+        }
+        v += STRIPE_PX;
+    }
+    out
+}
+
+/// A region's cell pitch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellPitch {
+    pub region: usize,
+    /// Metres.
+    pub pitch: f64,
+    /// The dominant orientation of the region it repeats along (map frame, degrees): the
+    /// racks' direction.
+    pub axis_deg: f64,
+}
+
+/// The cell pitch of each region whose storage faces show one, in region order. `storage`
+/// holds the storage faces' numbers.
+pub fn cell_pitches(
+    grid: &OccupancyGrid,
+    d: &Decomposition,
+    doc: &DecompositionDoc,
+    storage: &[usize],
+) -> Vec<CellPitch> {
+    let res = grid.frame().resolution;
+    let (lo, hi) = ((MIN_PITCH_M / res).floor() as usize, (MAX_PITCH_M / res).ceil() as usize);
+    let min_len = (MIN_STRETCH_PITCHES * MIN_PITCH_M / res).ceil() as usize;
+    let raster = d.face_raster();
+    let regions: Vec<Vec<f64>> = if doc.regions.is_empty() {
+        vec![doc.orientations_deg.clone()]
+    } else {
+        doc.regions.iter().map(|r| r.orientations_deg.clone()).collect()
+    };
+    let faces = d.subdivision.faces.len();
+    let mut is_storage = vec![false; faces];
+    for &f in storage.iter().filter(|&&f| f < faces) {
+        is_storage[f] = true;
+    }
+    let mut out = Vec::new();
+    for (k, angles) in regions.iter().enumerate() {
+        let mask: Vec<bool> = raster
+            .iter()
+            .map(|&f| {
+                let f = f as usize;
+                f < faces && is_storage[f] && d.face_region.get(f).is_none_or(|&r| r == k)
+            })
+            .collect();
+        let best = angles
+            .iter()
+            .filter_map(|&deg| {
+                // map-frame orientations, read in the grid frame
+                let angle = deg.to_radians() - grid.frame().origin[2];
+                // a period's lag and its double, each with a pixel either side
+                let wanted = |l: usize| (lo - 1..=hi + 1).contains(&l) || (2 * lo - 1..=2 * hi + 1).contains(&l);
+                let read = stretches(grid, &mask, angle, min_len);
+                if (read.iter().map(Vec::len).sum::<usize>() as f64) * res < MIN_READ_M {
+                    return None;
+                }
+                period(&autocorrelation(&read, 2 * hi + 1, wanted), lo, hi).map(|(lag, r)| (lag, r, deg))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((lag, _, axis_deg)) = best.filter(|&(_, r, _)| r >= MIN_CORRELATION) {
+            out.push(CellPitch { region: k, pitch: lag * res, axis_deg });
+        }
+    }
+    out
+}
+
+/// The named graph the cell pitches of a map labelled by `program` go in.
+pub fn graph(program: &crate::rules::Program) -> String {
+    format!("{}cell-pitch", program.namespace)
+}
+
+/// Measures the regions' cell pitches of a labelled map in `store` and adds them to it as
+/// `region/K sm:cellPitch P ; sm:cellPitchAxis A` in graph `graph`; returns the quads added,
+/// in region order.
+pub fn insert_cell_pitches(
+    store: &Store,
+    grid: &OccupancyGrid,
+    d: &Decomposition,
+    doc: &DecompositionDoc,
+    base: &str,
+    graph: &str,
+) -> Result<Vec<Quad>, String> {
+    let rows = select_rows(
+        store,
+        &format!(
+            "{PREFIXES}SELECT DISTINCT ?f WHERE {{ GRAPH ?g {{ ?f sm:hasLabel ?l }} GRAPH ?t {{ ?l sm:hasFunctionality ?x . ?x rdfs:label \"storage\" }} }}"
+        ),
+        &["f"],
+    )?;
+    let storage: Vec<usize> = rows.iter().map(|r| local_number(&r[0])).collect();
+    let g = GraphName::NamedNode(NamedNode::new(graph).map_err(|e| e.to_string())?);
+    let double = |v: f64| Literal::new_typed_literal(format!("{}", crate::products::round6(v)), xsd::DOUBLE);
+    let quads: Vec<Quad> = cell_pitches(grid, d, doc, &storage)
+        .into_iter()
+        .flat_map(|c| {
+            let region = NamedNode::new_unchecked(format!("{base}region/{}", c.region));
+            [
+                Quad::new(region.clone(), sm("cellPitch"), double(c.pitch), g.clone()),
+                Quad::new(region, sm("cellPitchAxis"), double(c.axis_deg), g.clone()),
+            ]
+        })
+        .collect();
+    for q in &quads {
+        store.insert(q).map_err(|e| e.to_string())?;
+    }
+    Ok(quads)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_peak_is_the_lag_a_pattern_repeats_at() {
+        // uprights every 54 px with feet at 6 and 17 px past each, in stretches of 5 cells;
+        // the feet repeat at 11 px, below the lags looked for
+        let stretch: Vec<f64> = (0..270).map(|i| if [0, 6, 17, 29].contains(&(i % 54)) { 1.0 } else { 0.0 }).collect();
+        let ac = autocorrelation(&[stretch.clone(), stretch[3..].to_vec()], 241, |_| true);
+        let (lag, r) = period(&ac, 30, 120).unwrap();
+        assert!((lag - 54.0).abs() < 0.5, "{lag}");
+        assert!(r > 0.5);
+        // no variation: nothing to measure
+        assert!(period(&autocorrelation(&[vec![1.0; 200]], 241, |_| true), 30, 120).is_none());
+    }
+}
