@@ -5,13 +5,14 @@
 //! them, not on the uprights between cells, so a cell is several faces whose fronts say
 //! nothing of where one cell ends. The grid does: along a rack the uprights stand at every
 //! cell boundary, stocked or not, and a stocked cell repeats the feet of the one beside it.
-//! The occupancy of the storage faces, read along lines parallel to one of the region's
-//! dominant orientations, correlates with itself at the cell pitch. Lags shorter than
-//! [`MIN_PITCH_M`] are left out: the feet of one pallet, and the pallets of one cell, repeat
-//! at shorter lags.
+//! The occupancy of the storage faces, read along lines parallel to the region's dominant
+//! orientation that reads the most storage (the racks' direction), correlates with itself at
+//! the cell pitch and at twice it. Lags shorter than [`MIN_PITCH_M`] are left out: the feet
+//! of one pallet, and the pallets of one cell, repeat at shorter lags.
 //!
-//! The result is a fact, `region/K sm:cellPitch P` (metres), in its own named graph, so that
-//! the route graph reads it by SPARQL like every other fact it uses.
+//! The result is a pair of facts, `region/K sm:cellPitch P` (metres) and `sm:cellPitchAxis
+//! A` (that orientation, map-frame degrees), in their own named graph, so that the route
+//! graph reads them by SPARQL like every other fact it uses.
 
 use crate::decomposition::Decomposition;
 use crate::facts::{select_rows, sm};
@@ -203,22 +204,25 @@ pub fn cell_pitches(
                 f < faces && is_storage[f] && d.face_region.get(f).is_none_or(|&r| r == k)
             })
             .collect();
-        let best = angles
+        // the racks run along the orientation that reads the most storage in long stretches
+        // (across a rack, storage is a rack's depth long between two aisles)
+        let read = angles
             .iter()
-            .filter_map(|&deg| {
+            .map(|&deg| {
                 // map-frame orientations, read in the grid frame
                 let angle = deg.to_radians() - grid.frame().origin[2];
-                // a period's lag and its double, each with a pixel either side
-                let wanted = |l: usize| (lo - 1..=hi + 1).contains(&l) || (2 * lo - 1..=2 * hi + 1).contains(&l);
-                let read = stretches(grid, &mask, angle, min_len);
-                if (read.iter().map(Vec::len).sum::<usize>() as f64) * res < MIN_READ_M {
-                    return None;
-                }
-                period(&autocorrelation(&read, 2 * hi + 1, wanted), lo, hi).map(|(lag, r)| (lag, r, deg))
+                (stretches(grid, &mask, angle, min_len), deg)
             })
-            .max_by(|a, b| a.1.total_cmp(&b.1));
-        if let Some((lag, _, axis_deg)) = best.filter(|&(_, r, _)| r >= MIN_CORRELATION) {
-            out.push(CellPitch { region: k, pitch: lag * res, axis_deg });
+            .max_by_key(|(read, _)| read.iter().map(Vec::len).sum::<usize>());
+        let Some((read, deg)) = read else { continue };
+        if (read.iter().map(Vec::len).sum::<usize>() as f64) * res < MIN_READ_M {
+            continue;
+        }
+        // a period's lag and its double, each with a pixel either side
+        let wanted = |l: usize| (lo - 1..=hi + 1).contains(&l) || (2 * lo - 1..=2 * hi + 1).contains(&l);
+        let best = period(&autocorrelation(&read, 2 * hi + 1, wanted), lo, hi);
+        if let Some((lag, _)) = best.filter(|&(_, r)| r >= MIN_CORRELATION) {
+            out.push(CellPitch { region: k, pitch: lag * res, axis_deg: deg });
         }
     }
     out
