@@ -410,16 +410,16 @@ impl Run<'_> {
 /// their first front.
 fn runs<'a>(fronts: Vec<RunFront<'a>>) -> Vec<Run<'a>> {
     // by line: each front's span along it, from the line's foot
-    let mut lines: BTreeMap<(i64, i64), Vec<Spanned<'a>>> = BTreeMap::new();
+    let mut lines: BTreeMap<[i64; 3], Vec<Spanned<'a>>> = BTreeMap::new();
     for item in fronts {
         let f = item.2;
         let (dir, origin, t0, t1) = f.span();
-        let theta = f.normal[1].atan2(f.normal[0]);
         let rho = origin[0] * f.normal[0] + origin[1] * f.normal[1];
         // positions along the line from its foot, the same for every front on it
         let foot = [rho * f.normal[0], rho * f.normal[1]];
         let shift = along(foot, dir, origin);
-        let key = ((theta * 1e3).round() as i64, (rho * 1e2).round() as i64);
+        // the normal by its components, not its angle, which jumps at ±π
+        let key = [(f.normal[0] * 1e3).round() as i64, (f.normal[1] * 1e3).round() as i64, (rho * 1e2).round() as i64];
         lines.entry(key).or_default().push((t0 + shift, t1 + shift, item));
     }
     let mut out: Vec<Run<'a>> = Vec::new();
