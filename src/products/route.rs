@@ -324,10 +324,14 @@ impl Front {
     fn span(&self) -> ([f64; 2], [f64; 2], f64, f64) {
         let dir = [-self.normal[1], self.normal[0]];
         let origin = self.longest().1;
-        let ts = self.links.iter().flat_map(|(_, _, e)| e.iter().map(|&p| along(origin, dir, p)));
-        let (t0, t1) = ts.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
+        let (t0, t1) = extent(origin, dir, self.links.iter().flat_map(|(_, _, e)| e.iter()));
         (dir, origin, t0, t1)
     }
+}
+
+/// The least and greatest of how far `points` lie from `origin` in the direction `dir`.
+fn extent<'a>(origin: [f64; 2], dir: [f64; 2], points: impl Iterator<Item = &'a [f64; 2]>) -> (f64, f64) {
+    points.map(|&p| along(origin, dir, p)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)))
 }
 
 /// How far `p` lies from `origin` in the direction `dir`.
@@ -398,9 +402,7 @@ impl Run<'_> {
     fn span(&self) -> ([f64; 2], [f64; 2], f64, f64) {
         let (dir, origin, _, _) = self.fronts[0].2.span();
         let ends = self.fronts.iter().flat_map(|(_, _, f)| f.links.iter().flat_map(|(_, _, e)| e.iter()));
-        let (t0, t1) = ends
-            .map(|&p| along(origin, dir, p))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
+        let (t0, t1) = extent(origin, dir, ends);
         (dir, origin, t0, t1)
     }
 }
@@ -463,6 +465,8 @@ fn face_stations(
     served: &BTreeMap<usize, usize>,
     pitches: &BTreeMap<usize, (f64, [f64; 2])>,
 ) -> Vec<(usize, usize, StationAt)> {
+    // the pitch and racks' direction of a face's region, where measured
+    let measured = |cell: usize| faces[&cell].1.region.and_then(|r| pitches.get(&r));
     let mut fronts: BTreeMap<usize, Vec<Front>> = BTreeMap::new();
     for l in links.iter().filter(|l| l.connectivity == "storage_access") {
         let gives = |f: usize| has(faces, f, "storage_access") && served.contains_key(&f);
@@ -482,7 +486,7 @@ fn face_stations(
         }
         // where the racks' direction is known, cells open onto the aisles along them; a rack's
         // end faces the cross aisle, and the cells at the end open onto their aisles too
-        let axis = faces[&cell].1.region.and_then(|r| pitches.get(&r)).map(|&(_, a)| a);
+        let axis = measured(cell).map(|&(_, a)| a);
         if axis.is_some_and(|a| ((q[0] - p[0]) * a[0] + (q[1] - p[1]) * a[1]).abs() < SAME_SIDE_COS * length) {
             continue;
         }
@@ -499,12 +503,12 @@ fn face_stations(
             None => sides.push(Front { normal, links: vec![across] }),
         }
     }
-    let pitch = |cell: usize| faces[&cell].1.region.and_then(|r| pitches.get(&r)).map(|&(p, _)| p);
+    let pitch = |cell: usize| measured(cell).map(|&(p, _)| p);
     // how long a run each front is on, where the region has a pitch
     let mut run_length: BTreeMap<(usize, usize), f64> = BTreeMap::new();
-    let measured = fronts.iter().filter(|(c, _)| pitch(**c).is_some());
+    let with_pitch = fronts.iter().filter(|(c, _)| pitch(**c).is_some());
     let all: Vec<(usize, usize, &Front)> =
-        measured.flat_map(|(&c, sides)| sides.iter().enumerate().map(move |(side, f)| (side, c, f))).collect();
+        with_pitch.flat_map(|(&c, sides)| sides.iter().enumerate().map(move |(side, f)| (side, c, f))).collect();
     for r in runs(all) {
         let (_, _, t0, t1) = r.span();
         for &(side, c, _) in &r.fronts {
