@@ -66,7 +66,8 @@ pub fn default_base(map: &Path) -> String {
     format!("{MAP_NAMESPACE}{clean}/")
 }
 
-fn double(v: f64) -> Term {
+/// An `xsd:double` literal, rounded to six decimals as every fact is.
+pub(crate) fn double(v: f64) -> Term {
     Literal::new_typed_literal(format!("{}", round6(v)), xsd::DOUBLE).into()
 }
 fn integer(v: usize) -> Term {

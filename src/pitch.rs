@@ -15,11 +15,10 @@
 //! graph reads them by SPARQL like every other fact it uses.
 
 use crate::decomposition::Decomposition;
-use crate::facts::{select_rows, sm};
+use crate::facts::{double, select_rows, sm};
 use crate::grid::{is_occupied, OccupancyGrid};
 use crate::products::{local_number, DecompositionDoc, PREFIXES};
-use oxigraph::model::vocab::xsd;
-use oxigraph::model::{GraphName, Literal, NamedNode, Quad};
+use oxigraph::model::{GraphName, NamedNode, Quad};
 use oxigraph::store::Store;
 
 /// The shortest cell pitch looked for (metres): a cell holds at least two pallets side by
@@ -146,12 +145,8 @@ fn stretches(grid: &OccupancyGrid, mask: &[bool], angle: f64, min_len: usize) ->
             let sample = grid.frame().cell_at(p).filter(|&(r, col)| mask[r * w + col]).map(|_| occupied_at(grid, p));
             match sample {
                 Some(x) => run.push(x),
-                None => {
-                    if run.len() >= min_len {
-                        out.push(std::mem::take(&mut run));
-                    }
-                    run.clear();
-                }
+                None if run.len() >= min_len => out.push(std::mem::take(&mut run)),
+                None => run.clear(),
             }
         }
         if run.len() >= min_len {
@@ -253,7 +248,6 @@ pub fn insert_cell_pitches(
     )?;
     let storage: Vec<usize> = rows.iter().map(|r| local_number(&r[0])).collect();
     let g = GraphName::NamedNode(NamedNode::new(graph).map_err(|e| e.to_string())?);
-    let double = |v: f64| Literal::new_typed_literal(format!("{}", crate::products::round6(v)), xsd::DOUBLE);
     let quads: Vec<Quad> = cell_pitches(grid, d, doc, &storage)
         .into_iter()
         .flat_map(|c| {
