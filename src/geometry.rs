@@ -5,6 +5,9 @@
 //! centre exactly on a horizontal edge to the polygon above. Two polygons that share an edge
 //! and compute its crossings from the same endpoints therefore never share a pixel.
 
+/// A segment by its end points (map metres, or pixels in the grid frame).
+pub type Segment = [[f64; 2]; 2];
+
 /// One run of pixels: image row and half-open column range.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Span {

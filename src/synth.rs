@@ -36,8 +36,7 @@ pub mod label {
     pub const NAMES: [&str; 6] = ["none", "corridor", "junction", "pallet_cell", "office", "structure"];
 }
 
-/// A segment in map metres.
-pub type Segment = [[f64; 2]; 2];
+pub use crate::geometry::Segment;
 /// A polygon in map metres, counter-clockwise.
 pub type Polygon = Vec<[f64; 2]>;
 

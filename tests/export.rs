@@ -184,14 +184,9 @@ fn exports_hold_up_on_synthetic_warehouses() {
             }
         }
         // at pallet-foot height rows of feet cut a cell into several faces, and the cell pitch
-        // measured on the grid joins them again; beside an empty cell the scanner saw through,
-        // the floor before a cell can be taken for aisle, and the cell has no front of its own
-        let (served_share, doubled_share) = if split { (95, 2) } else { (99, 0) };
-        assert!(served * 100 >= cells * served_share, "seed {seed}: {served} of {cells} detected cells have a station");
-        assert!(
-            doubled * 100 <= cells * doubled_share,
-            "seed {seed}: {doubled} of {cells} detected cells have two stations"
-        );
+        // measured on the grid joins them again
+        assert_eq!(served, cells, "seed {seed}: {served} of {cells} detected cells have a station");
+        assert_eq!(doubled, 0, "seed {seed}: {doubled} of {cells} detected cells have two stations");
         // and no station where the hall has no cell: not on the pieces of a wall, nor beyond
         // the wall of a rotated hall (at pallet-foot height a few fall in a rack's flue)
         let in_cells =

@@ -22,6 +22,7 @@
 //! call corridor inside a rack, say) are left out, and so are the stations they would serve.
 
 use crate::facts::select_rows;
+use crate::geometry::Segment;
 use oxigraph::store::Store;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -389,12 +390,95 @@ struct Placed {
     /// The nearest point of the edge it is served across, and where the station is.
     mid: [f64; 2],
     position: [f64; 2],
+    /// Where the middle of its cell is: its position, but where the run fronts only part of
+    /// the cell, beyond the run's end.
+    centre: [f64; 2],
+    /// How much of its cell's width the run fronts (metres).
+    fronted: f64,
     /// The link it is served across.
     link: usize,
     /// Its run's direction and length, and the region's cell pitch, if measured.
     dir: [f64; 2],
     run_length: f64,
     pitch: Option<f64>,
+}
+
+/// A run of a region with a cell pitch, along the region's racks.
+struct Track {
+    region: Option<usize>,
+    pitch: f64,
+    axis: [f64; 2],
+    /// The span of its edges along `axis` (from the map's origin).
+    s0: f64,
+    s1: f64,
+    /// How far it lies across `axis`.
+    across: f64,
+}
+
+impl Track {
+    fn of(run: &Run, region: Option<usize>, (pitch, axis): (f64, [f64; 2])) -> Self {
+        let ends = run.fronts.iter().flat_map(|(_, _, f)| f.links.iter().flat_map(|(_, _, e)| e.iter()));
+        let (s0, s1) = extent([0.0, 0.0], axis, ends);
+        let across = along([0.0, 0.0], [-axis[1], axis[0]], run.fronts[0].2.longest().1);
+        Track { region, pitch, axis, s0, s1, across }
+    }
+
+    /// Whether it is a whole number of pitches long, two at least: a stretch of a rack from
+    /// one boundary of cells (or the rack's end) to another.
+    fn whole(&self) -> bool {
+        let n = (self.s1 - self.s0) / self.pitch;
+        n.round() >= 2.0 && (n - n.round()).abs() <= WHOLE_PITCH
+    }
+}
+
+/// A run this close to a whole number of pitches (a share of the pitch) is a whole one.
+const WHOLE_PITCH: f64 = 0.05;
+
+/// A run fronting less of a cell than this (a share of the pitch) does not serve it.
+const MIN_FRONTED: f64 = 0.25;
+
+/// How far (metres, across the racks plus along them) a whole run's say in where a run's
+/// cells begin falls to 1/e.
+const PHASE_REACH_M: f64 = 5.0;
+
+/// Where the cells along each run begin (along its region's racks, modulo the pitch), where
+/// the region has a pitch. A run of whole pitches begins at a boundary of cells, or seems to:
+/// one cut short at both ends can come out whole by chance. So each whole run of the region
+/// votes for where its cells begin, by its length, less the farther it lies (across the
+/// racks and along them, over [`PHASE_REACH_M`]); votes within [`WHOLE_PITCH`] of each other
+/// agree, and a run takes the place most votes agree on. None where the region has no whole
+/// run.
+fn phases(tracks: &[Option<Track>]) -> Vec<Option<f64>> {
+    let whole: Vec<(&Track, f64)> = tracks
+        .iter()
+        .flatten()
+        .filter(|t| t.whole())
+        .map(|q| {
+            let n = ((q.s1 - q.s0) / q.pitch).round();
+            (q, ((q.s0 + q.s1 - n * q.pitch) / 2.0).rem_euclid(q.pitch))
+        })
+        .collect();
+    tracks
+        .iter()
+        .map(|t| {
+            let t = t.as_ref()?;
+            let votes: Vec<(f64, f64)> = whole
+                .iter()
+                .filter(|(q, _)| q.region == t.region)
+                .map(|&(q, phase)| {
+                    let far = (q.across - t.across).abs() + (q.s0.max(t.s0) - q.s1.min(t.s1)).max(0.0);
+                    (phase, (q.s1 - q.s0) * (-far / PHASE_REACH_M).exp())
+                })
+                .collect();
+            let agree = |a: f64, b: f64| {
+                let d = (a - b).rem_euclid(t.pitch);
+                d.min(t.pitch - d) <= WHOLE_PITCH * t.pitch
+            };
+            let support = |a: f64| votes.iter().filter(|&&(b, _)| agree(a, b)).map(|(_, w)| w).sum::<f64>();
+            let best = votes.iter().map(|&(a, _)| (a, support(a))).reduce(|x, y| if y.1 > x.1 { y } else { x });
+            best.map(|(a, _)| a)
+        })
+        .collect()
 }
 
 impl Run<'_> {
@@ -407,25 +491,45 @@ impl Run<'_> {
     }
 }
 
-/// Joins fronts (order, face, front) into runs: those facing one way on one line (to a
-/// milliradian and a centimetre) whose spans meet within [`RUN_GAP_M`]; runs in the order of
-/// their first front.
+/// Fronts whose lines' normals are closer than this (cosine) and whose distances from the
+/// origin differ by less than [`SAME_LINE_M`] lie on one line.
+const SAME_LINE_COS: f64 = 1.0 - 1e-6;
+
+/// See [`SAME_LINE_COS`] (metres).
+const SAME_LINE_M: f64 = 0.005;
+
+/// Joins fronts (order, face, front) into runs: those facing one way on one line (within
+/// [`SAME_LINE_COS`] and [`SAME_LINE_M`]) whose spans meet within [`RUN_GAP_M`]; runs in the
+/// order of their first front.
 fn runs<'a>(fronts: Vec<RunFront<'a>>) -> Vec<Run<'a>> {
-    // by line: each front's span along it, from the line's foot
-    let mut lines: BTreeMap<[i64; 3], Vec<Spanned<'a>>> = BTreeMap::new();
+    // by line (its normal, its distance from the origin): each front's span along it, from
+    // the line's foot. Lines are matched within a tolerance, not by rounding, which parts
+    // the fronts of a line lying on a rounding boundary.
+    let mut lines: Vec<([f64; 2], f64, Vec<Spanned<'a>>)> = Vec::new();
+    let mut by_rho: BTreeMap<i64, Vec<usize>> = BTreeMap::new();
+    let mm = |rho: f64| (rho * 1e3).round() as i64;
     for item in fronts {
         let f = item.2;
         let (dir, origin, t0, t1) = f.span();
         let rho = origin[0] * f.normal[0] + origin[1] * f.normal[1];
+        let reach = (SAME_LINE_M * 1e3).ceil() as i64;
+        let same = by_rho.range(mm(rho) - reach..=mm(rho) + reach).flat_map(|(_, ls)| ls.iter().copied()).find(|&i| {
+            let (n, r, _) = &lines[i];
+            n[0] * f.normal[0] + n[1] * f.normal[1] > SAME_LINE_COS && (r - rho).abs() < SAME_LINE_M
+        });
+        let i = same.unwrap_or_else(|| {
+            lines.push((f.normal, rho, Vec::new()));
+            by_rho.entry(mm(rho)).or_default().push(lines.len() - 1);
+            lines.len() - 1
+        });
         // positions along the line from its foot, the same for every front on it
-        let foot = [rho * f.normal[0], rho * f.normal[1]];
+        let (normal, rho) = (lines[i].0, lines[i].1);
+        let foot = [rho * normal[0], rho * normal[1]];
         let shift = along(foot, dir, origin);
-        // the normal by its components, not its angle, which jumps at ±π
-        let key = [(f.normal[0] * 1e3).round() as i64, (f.normal[1] * 1e3).round() as i64, (rho * 1e2).round() as i64];
-        lines.entry(key).or_default().push((t0 + shift, t1 + shift, item));
+        lines[i].2.push((t0 + shift, t1 + shift, item));
     }
     let mut out: Vec<Run<'a>> = Vec::new();
-    for (_, mut on_line) in lines {
+    for (_, _, mut on_line) in lines {
         on_line.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2 .0.cmp(&b.2 .0)));
         let mut end = f64::NEG_INFINITY;
         for (t0, t1, item) in on_line {
@@ -443,6 +547,32 @@ fn runs<'a>(fronts: Vec<RunFront<'a>>) -> Vec<Run<'a>> {
     }
     out.sort_by_key(|r| r.fronts[0].0);
     out
+}
+
+/// Where a cell's edge `[p, q]` fronts a sliver of floor that no vehicle reaches (cut finer
+/// than a vehicle's passage, by rows of pallet feet before a cell, say), and across the
+/// sliver, within [`MIN_PASSAGE_M`], the sliver has an edge on a served face (of `edges`:
+/// (served face, edge)): the served face, and the stretch of that edge across from `[p, q]`;
+/// of several, the longest stretch.
+fn across_sliver(edges: &[(usize, Segment)], [p, q]: Segment) -> Option<(usize, Segment)> {
+    let length = distance(p, q);
+    let dir = [(q[0] - p[0]) / length, (q[1] - p[1]) / length];
+    edges
+        .iter()
+        .filter_map(|&(g, [u, v])| {
+            let l = distance(u, v);
+            let e = [(v[0] - u[0]) / l, (v[1] - u[1]) / l];
+            let off = ((p[0] - u[0]) * e[1] - (p[1] - u[1]) * e[0]).abs();
+            if !(l > 0.0 && (dir[0] * e[0] + dir[1] * e[1]).abs() >= SAME_SIDE_COS && off <= MIN_PASSAGE_M) {
+                return None;
+            }
+            let (a, b) = (along(u, e, p), along(u, e, q));
+            let (lo, hi) = (a.min(b).max(0.0), a.max(b).min(l));
+            let at = |t: f64| [u[0] + t * e[0], u[1] + t * e[1]];
+            (hi > lo).then(|| (g, [at(lo), at(hi)], hi - lo))
+        })
+        .max_by(|x, y| x.2.total_cmp(&y.2))
+        .map(|(g, e, _)| (g, e))
 }
 
 /// Stations of storage faces: one per face, served across its longest storage-access front
@@ -468,17 +598,35 @@ fn face_stations(
     // the pitch and racks' direction of a face's region, where measured
     let measured = |cell: usize| faces[&cell].1.region.and_then(|r| pitches.get(&r));
     let mut fronts: BTreeMap<usize, Vec<Front>> = BTreeMap::new();
+    let gives = |f: usize| has(faces, f, "storage_access") && served.contains_key(&f);
+    // floor giving storage access that no vehicle reaches, and its edges on faces that do
+    let mut slivers: BTreeMap<usize, Vec<(usize, Segment)>> = BTreeMap::new();
+    for l in links {
+        if let ([a, b], [p, q, ..]) = (l.faces, l.edge.as_slice()) {
+            for (s, g) in [(a, b), (b, a)] {
+                if has(faces, s, "storage_access") && !served.contains_key(&s) && gives(g) {
+                    slivers.entry(s).or_default().push((g, [*p, *q]));
+                }
+            }
+        }
+    }
     for l in links.iter().filter(|l| l.connectivity == "storage_access") {
-        let gives = |f: usize| has(faces, f, "storage_access") && served.contains_key(&f);
         let [a, b] = l.faces;
-        let (cell, from_face) = match (has(faces, a, "storage") && gives(b), has(faces, b, "storage") && gives(a)) {
-            (true, _) => (a, b),
-            (_, true) => (b, a),
-            _ => continue,
-        };
         let [p, q] = match l.edge.as_slice() {
             [p, q, ..] => [*p, *q],
             _ => continue,
+        };
+        let beyond = |s: usize| slivers.get(&s).and_then(|edges| across_sliver(edges, [p, q]));
+        let (cell, from_face, [p, q]) = if has(faces, a, "storage") && gives(b) {
+            (a, b, [p, q])
+        } else if has(faces, b, "storage") && gives(a) {
+            (b, a, [p, q])
+        } else if let Some((g, e)) = beyond(b).filter(|_| has(faces, a, "storage")) {
+            (a, g, e)
+        } else if let Some((g, e)) = beyond(a).filter(|_| has(faces, b, "storage")) {
+            (b, g, e)
+        } else {
+            continue;
         };
         let length = distance(p, q);
         if length <= 0.0 {
@@ -558,18 +706,49 @@ fn face_stations(
     let mut all_runs = runs(joined);
     all_runs.extend(single.into_iter().map(|item| Run { fronts: vec![item] }));
     all_runs.sort_by_key(|r| r.fronts[0].0);
+    let tracks: Vec<Option<Track>> = all_runs
+        .iter()
+        .map(|r| {
+            let first = r.fronts[0].1;
+            measured(first).map(|&m| Track::of(r, faces[&first].1.region, m))
+        })
+        .collect();
+    let phases = phases(&tracks);
     let mut placed: Vec<Placed> = Vec::new();
-    for run in &all_runs {
+    for ((run, track), phase) in all_runs.iter().zip(&tracks).zip(phases) {
         let first = run.fronts[0].1;
         let width = pitch(first).or(widths[&faces[&first].1.region]);
         let (dir, origin, t0, t1) = run.span();
         let at = |t: f64| [origin[0] + t * dir[0], origin[1] + t * dir[1]];
-        let k = match width {
-            Some(w) if t1 - t0 >= 1.5 * w => ((t1 - t0) / w).round() as usize,
-            _ => 1,
+        // (where along the run, where its cell's middle is, how much of the cell it fronts)
+        let cells: Vec<(f64, f64, f64)> = match (track, phase) {
+            // a station for each cell the run fronts enough of, in the cell's middle or, where
+            // it fronts only part of it, at the run's end
+            (Some(tr), Some(phase)) => {
+                let (p, sign) = (tr.pitch, dir[0] * tr.axis[0] + dir[1] * tr.axis[1]);
+                let start = along([0.0, 0.0], tr.axis, at(t0));
+                let first_cell = ((tr.s0 - phase) / p).floor() as i64;
+                let last_cell = ((tr.s1 - phase) / p).floor() as i64;
+                (first_cell..=last_cell)
+                    .filter_map(|i| {
+                        let b = phase + i as f64 * p;
+                        let fronted = tr.s1.min(b + p) - tr.s0.max(b);
+                        let centre = t0 + (b + p / 2.0 - start) * sign;
+                        (fronted >= MIN_FRONTED * p).then(|| (centre.clamp(t0, t1), centre, fronted))
+                    })
+                    .collect()
+            }
+            // else k stations evenly along a run k cells long
+            _ => {
+                let k = match width {
+                    Some(w) if t1 - t0 >= 1.5 * w => ((t1 - t0) / w).round() as usize,
+                    _ => 1,
+                };
+                let step = (t1 - t0) / k as f64;
+                (0..k).map(|j| t0 + (j as f64 + 0.5) * step).map(|t| (t, t, step)).collect()
+            }
         };
-        for j in 0..k {
-            let t = t0 + (j as f64 + 0.5) * (t1 - t0) / k as f64;
+        for (t, centre_t, fronted) in cells {
             // the point of an edge nearest to `t` along the run, and how far it is
             let reach = |e: &[[f64; 2]; 2]| {
                 let (a, b) = (along(origin, dir, e[0]), along(origin, dir, e[1]));
@@ -588,12 +767,14 @@ fn face_stations(
             let centroid = faces[&cell].1.centroid;
             let inward = if both.contains(&cell) { 0.5 } else { 1.0 };
             let offset = [(centroid[0] - middle[0]) * inward, (centroid[1] - middle[1]) * inward];
-            let c = at(t);
+            let (c, m) = (at(t), at(centre_t));
             placed.push(Placed {
                 serve: from_face,
                 cell,
                 mid: at(reach(edge).0),
                 position: [c[0] + offset[0], c[1] + offset[1]],
+                centre: [m[0] + offset[0], m[1] + offset[1]],
+                fronted,
                 link: number,
                 dir,
                 run_length: t1 - t0,
@@ -601,19 +782,24 @@ fn face_stations(
             });
         }
     }
-    // where the pitch says where cells are, a face at a rack's end served only across the
-    // end lies in the cell that the run along the rack serves already (or in the upright at
-    // its end, up to half a cell's depth beyond): the longer run keeps it
+    // where the pitch says where cells are, two runs can front one cell: a run cut short
+    // where it steps back behind a sliver of floor, and the run behind the sliver; or a face
+    // at a rack's end, served only across the end. The run fronting more of it, then the
+    // longer run, keeps it.
     let mut order: Vec<usize> = (0..placed.len()).collect();
-    order.sort_by(|&i, &j| placed[j].run_length.total_cmp(&placed[i].run_length).then(i.cmp(&j)));
+    order.sort_by(|&i, &j| {
+        let (a, b) = (&placed[i], &placed[j]);
+        b.fronted.total_cmp(&a.fronted).then(b.run_length.total_cmp(&a.run_length)).then(i.cmp(&j))
+    });
     let mut keep = vec![true; placed.len()];
     let mut kept: Vec<usize> = Vec::new();
     for i in order {
         if placed[i].pitch.is_some() {
             let same_cell = |&k: &usize| {
                 let (a, b) = (&placed[i], &placed[k]);
-                let d = [a.position[0] - b.position[0], a.position[1] - b.position[1]];
-                let (u, v) = (d[0] * b.dir[0] + d[1] * b.dir[1], d[1] * b.dir[0] - d[0] * b.dir[1]);
+                let d = [a.centre[0] - b.centre[0], a.centre[1] - b.centre[1]];
+                let e = [a.position[0] - b.position[0], a.position[1] - b.position[1]];
+                let (u, v) = (d[0] * b.dir[0] + d[1] * b.dir[1], e[1] * b.dir[0] - e[0] * b.dir[1]);
                 b.pitch.is_some_and(|p| u.abs() < (p + MIN_CELL_DEPTH_M) / 2.0 && v.abs() < MIN_CELL_DEPTH_M)
             };
             if kept.iter().any(same_cell) {
@@ -890,5 +1076,53 @@ mod tests {
     fn local_numbers_order_faces_by_number() {
         assert_eq!(local_number("https://w3id.org/semmap/map/w/face/17"), 17);
         assert!(local_number("https://x/face/9") < local_number("https://x/face/10"));
+    }
+    /// A front of one link along `[p, q]`, facing `normal`.
+    fn front(p: [f64; 2], q: [f64; 2], normal: [f64; 2]) -> Front {
+        Front { normal, links: vec![(0, 0, [p, q])] }
+    }
+
+    #[test]
+    fn fronts_on_a_line_through_a_rounding_boundary_make_one_run() {
+        // x = 3.955 rounds to 3.95 or 3.96 by the last bit; the fronts meet end to end
+        let (a, b) = (3.955 - 1e-12, 3.955 + 1e-12);
+        let fs = [front([a, 0.0], [a, 1.0], [1.0, 0.0]), front([b, 1.0], [b, 2.5], [1.0, 0.0])];
+        let joined = runs(fs.iter().enumerate().map(|(i, f)| (i, i, f)).collect());
+        assert_eq!(joined.len(), 1);
+        // the rack's other side faces the other way, and a front a step behind is another line
+        let others = [fs[0].links[0].2, fs[1].links[0].2];
+        let back = front(others[0][0], others[0][1], [-1.0, 0.0]);
+        let behind = front([a - 0.4, 2.5], [a - 0.4, 3.0], [1.0, 0.0]);
+        let items = vec![(0, 0, &fs[0]), (1, 1, &back), (2, 2, &behind)];
+        assert_eq!(runs(items).len(), 3);
+    }
+
+    #[test]
+    fn cells_begin_where_most_whole_runs_say() {
+        let track = |s0: f64, s1: f64, across: f64| {
+            Some(Track { region: Some(0), pitch: 2.7, axis: [0.0, 1.0], s0, s1, across })
+        };
+        // two racks of five cells from 1.5 m, and a stretch cut short at both ends that is
+        // two pitches long by chance (a boundary at 1.8 m) beside them
+        let tracks = [track(1.5, 15.0, 0.0), track(1.5, 15.0, -6.0), track(1.8, 7.2, -3.0), track(4.0, 9.0, 3.0)];
+        let phases = phases(&tracks);
+        for p in &phases {
+            assert!((p.unwrap() - 1.5).abs() < 1e-9, "{phases:?}");
+        }
+        // without whole runs there is nothing to go by
+        assert_eq!(super::phases(&[track(4.0, 9.0, 3.0), None]), vec![None, None]);
+    }
+
+    #[test]
+    fn a_sliver_before_a_cell_is_looked_across() {
+        // a cell's edge at x = 9.2 behind a sliver 0.35 m wide, whose edge on the aisle, at
+        // x = 9.55, runs along two cells
+        let edges = [(7, [[9.55, -15.0], [9.55, -9.6]]), (8, [[9.2, -15.2], [9.55, -15.2]])];
+        let (g, [p, q]) = across_sliver(&edges, [[9.2, -14.6], [9.2, -13.1]]).unwrap();
+        assert_eq!(g, 7);
+        assert!(distance(p, [9.55, -14.6]) < 1e-9 && distance(q, [9.55, -13.1]) < 1e-9, "{p:?} {q:?}");
+        // a sliver too wide to be one, or an edge beyond the aisle's
+        assert!(across_sliver(&edges, [[8.9, -14.6], [8.9, -13.1]]).is_none());
+        assert!(across_sliver(&edges, [[9.2, -9.5], [9.2, -8.0]]).is_none());
     }
 }
