@@ -435,7 +435,7 @@ impl Track {
 const WHOLE_PITCH: f64 = 0.05;
 
 /// A run fronting less of a cell than this (a share of the pitch) does not serve it.
-const MIN_FRONTED: f64 = 0.25;
+const MIN_FRONTED: f64 = 0.2;
 
 /// How far (metres, across the racks plus along them) a whole run's say in where a run's
 /// cells begin falls to 1/e.
@@ -444,10 +444,10 @@ const PHASE_REACH_M: f64 = 5.0;
 /// Where the cells along each run begin (along its region's racks, modulo the pitch), where
 /// the region has a pitch. A run of whole pitches begins at a boundary of cells, or seems to:
 /// one cut short at both ends can come out whole by chance. So each whole run of the region
-/// votes for where its cells begin, by its length, less the farther it lies (across the
-/// racks and along them, over [`PHASE_REACH_M`]); votes within [`WHOLE_PITCH`] of each other
-/// agree, and a run takes the place most votes agree on. None where the region has no whole
-/// run.
+/// beside the run along the racks (overlapping it; any whole run where none does) votes for
+/// where its cells begin, by its length, less the farther it lies (across the racks and
+/// along them, over [`PHASE_REACH_M`]); votes within [`WHOLE_PITCH`] of each other agree, and
+/// a run takes the place most votes agree on. None where the region has no whole run.
 fn phases(tracks: &[Option<Track>]) -> Vec<Option<f64>> {
     let whole: Vec<(&Track, f64)> = tracks
         .iter()
@@ -462,23 +462,39 @@ fn phases(tracks: &[Option<Track>]) -> Vec<Option<f64>> {
         .iter()
         .map(|t| {
             let t = t.as_ref()?;
-            let votes: Vec<(f64, f64)> = whole
-                .iter()
-                .filter(|(q, _)| q.region == t.region)
-                .map(|&(q, phase)| {
-                    let far = (q.across - t.across).abs() + (q.s0.max(t.s0) - q.s1.min(t.s1)).max(0.0);
-                    (phase, (q.s1 - q.s0) * (-far / PHASE_REACH_M).exp())
-                })
-                .collect();
-            let agree = |a: f64, b: f64| {
-                let d = (a - b).rem_euclid(t.pitch);
-                d.min(t.pitch - d) <= WHOLE_PITCH * t.pitch
+            let gap = |q: &Track| q.s0.max(t.s0) - q.s1.min(t.s1);
+            let vote = |&(q, phase): &(&Track, f64)| {
+                let far = (q.across - t.across).abs() + gap(q).max(0.0);
+                (phase, (q.s1 - q.s0) * (-far / PHASE_REACH_M).exp())
             };
-            let support = |a: f64| votes.iter().filter(|&&(b, _)| agree(a, b)).map(|(_, w)| w).sum::<f64>();
-            let best = votes.iter().map(|&(a, _)| (a, support(a))).reduce(|x, y| if y.1 > x.1 { y } else { x });
-            best.map(|(a, _)| a)
+            let here = whole.iter().filter(|(q, _)| q.region == t.region);
+            // racks beyond a cross aisle are other racks, their cells begun elsewhere: the runs
+            // beside this one along the racks say, where there are any
+            let beside: Vec<(f64, f64)> = here.clone().filter(|(q, _)| gap(q) < 0.0).map(vote).collect();
+            most_agreed(if beside.is_empty() { here.map(vote).collect() } else { beside }, t.pitch)
         })
         .collect()
+}
+
+/// Of `votes` (where along the pitch, weight), the place with the most weight within
+/// [`WHOLE_PITCH`] of it around the pitch (the first of equals, in the order given).
+fn most_agreed(votes: Vec<(f64, f64)>, pitch: f64) -> Option<f64> {
+    // the votes by place, once a pitch before and once after as well, and their running sum
+    let mut around: Vec<(f64, f64)> =
+        votes.iter().flat_map(|&(a, w)| [(a - pitch, w), (a, w), (a + pitch, w)]).collect();
+    around.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut sum = vec![0.0];
+    for (_, w) in &around {
+        sum.push(sum.last().copied().unwrap_or(0.0) + w);
+    }
+    let tolerance = WHOLE_PITCH * pitch;
+    let support = |a: f64| {
+        let lo = around.partition_point(|(b, _)| *b < a - tolerance);
+        let hi = around.partition_point(|(b, _)| *b <= a + tolerance);
+        sum[hi] - sum[lo]
+    };
+    let best = votes.iter().map(|&(a, _)| (a, support(a))).reduce(|x, y| if y.1 > x.1 { y } else { x });
+    best.map(|(a, _)| a)
 }
 
 impl Run<'_> {
@@ -549,6 +565,53 @@ fn runs<'a>(fronts: Vec<RunFront<'a>>) -> Vec<Run<'a>> {
     out
 }
 
+/// Joins runs into rows: those facing one way whose lines lie within [`MIN_PASSAGE_M`] of
+/// each other and whose spans meet within [`RUN_GAP_M`]. A rack's front steps back and forth
+/// where pallets stand back from it, behind a sliver of floor; the cells along it are one row
+/// all the same. Rows in the order of their first front.
+fn rows(runs: Vec<Run<'_>>) -> Vec<Run<'_>> {
+    // each run's normal, line (distance from the origin) and span along it from its foot
+    let lines: Vec<([f64; 2], f64, f64, f64)> = runs
+        .iter()
+        .map(|r| {
+            let (dir, origin, t0, t1) = r.span();
+            let n = r.fronts[0].2.normal;
+            let shift = along([0.0, 0.0], dir, origin);
+            (n, origin[0] * n[0] + origin[1] * n[1], t0 + shift, t1 + shift)
+        })
+        .collect();
+    let mut by_line: Vec<usize> = (0..runs.len()).collect();
+    by_line.sort_by(|&i, &j| lines[i].1.total_cmp(&lines[j].1).then(i.cmp(&j)));
+    let mut parent: Vec<usize> = (0..runs.len()).collect();
+    fn root(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for (k, &i) in by_line.iter().enumerate() {
+        let (n, rho, s0, s1) = lines[i];
+        for &j in by_line[k + 1..].iter().take_while(|&&j| lines[j].1 - rho <= MIN_PASSAGE_M) {
+            let (m, _, u0, u1) = lines[j];
+            if n[0] * m[0] + n[1] * m[1] > SAME_SIDE_COS && s0.max(u0) - s1.min(u1) <= RUN_GAP_M {
+                let (a, b) = (root(&mut parent, i), root(&mut parent, j));
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+    }
+    let mut joined: BTreeMap<usize, Vec<RunFront<'_>>> = BTreeMap::new();
+    for (i, r) in runs.into_iter().enumerate() {
+        joined.entry(root(&mut parent, i)).or_default().extend(r.fronts);
+    }
+    let mut out: Vec<Run<'_>> = joined.into_values().map(|fronts| Run { fronts }).collect();
+    for r in &mut out {
+        r.fronts.sort_by_key(|(order, _, _)| *order);
+    }
+    out.sort_by_key(|r| r.fronts[0].0);
+    out
+}
+
 /// Where a cell's edge `[p, q]` fronts a sliver of floor that no vehicle reaches (cut finer
 /// than a vehicle's passage, by rows of pallet feet before a cell, say), and across the
 /// sliver, within [`MIN_PASSAGE_M`], the sliver has an edge on a served face (of `edges`:
@@ -585,7 +648,10 @@ fn across_sliver(edges: &[(usize, Segment)], [p, q]: Segment) -> Option<(usize, 
 /// Where the region's cell pitch was measured on the grid (`sm:cellPitch`, see
 /// [`crate::pitch`]), the cells are what the pitch cuts a run of fronts into, however many
 /// faces the decomposition cut them into: each face is served across the front of the
-/// longest run it is on, and a run k pitches long holds k cells.
+/// longest run it is on, and a run holds a cell wherever it fronts at least
+/// [`MIN_FRONTED`] of one of the cells that [`phases`] places along it; without a whole run
+/// in the region, a run k pitches long holds k cells. A face fronting a sliver of floor no
+/// vehicle reaches is served across the sliver ([`across_sliver`]).
 /// Each station is served across the link at the middle of its stretch of front. Returns
 /// (serving face, storage face, where); `served` maps the faces of the main networks to
 /// their nodes.
@@ -657,7 +723,7 @@ fn face_stations(
     let with_pitch = fronts.iter().filter(|(c, _)| pitch(**c).is_some());
     let all: Vec<(usize, usize, &Front)> =
         with_pitch.flat_map(|(&c, sides)| sides.iter().enumerate().map(move |(side, f)| (side, c, f))).collect();
-    for r in runs(all) {
+    for r in rows(runs(all)) {
         let (_, _, t0, t1) = r.span();
         for &(side, c, _) in &r.fronts {
             run_length.insert((c, side), t1 - t0);
@@ -703,7 +769,7 @@ fn face_stations(
     let ordered = chosen.iter().flat_map(|(c, fs)| fs.iter().map(move |f| (*c, *f)));
     let (joined, single): (Vec<_>, Vec<_>) =
         ordered.enumerate().map(|(order, (c, f))| (order, c, f)).partition(|(_, c, _)| pitch(*c).is_some());
-    let mut all_runs = runs(joined);
+    let mut all_runs = rows(runs(joined));
     all_runs.extend(single.into_iter().map(|item| Run { fronts: vec![item] }));
     all_runs.sort_by_key(|r| r.fronts[0].0);
     let tracks: Vec<Option<Track>> = all_runs
@@ -767,11 +833,20 @@ fn face_stations(
             let centroid = faces[&cell].1.centroid;
             let inward = if both.contains(&cell) { 0.5 } else { 1.0 };
             let offset = [(centroid[0] - middle[0]) * inward, (centroid[1] - middle[1]) * inward];
-            let (c, m) = (at(t), at(centre_t));
+            // a row's fronts (where the region has a pitch) lie on lines a step apart: onto
+            // the line through `on`
+            let onto = |p: [f64; 2], on: [f64; 2]| match pitch(first) {
+                Some(_) => {
+                    let step = along(p, f.normal, on);
+                    [p[0] + step * f.normal[0], p[1] + step * f.normal[1]]
+                }
+                None => p,
+            };
+            let (c, m) = (onto(at(t), middle), onto(at(centre_t), middle));
             placed.push(Placed {
                 serve: from_face,
                 cell,
-                mid: at(reach(edge).0),
+                mid: onto(at(reach(edge).0), edge[0]),
                 position: [c[0] + offset[0], c[1] + offset[1]],
                 centre: [m[0] + offset[0], m[1] + offset[1]],
                 fronted,
@@ -1104,10 +1179,14 @@ mod tests {
         };
         // two racks of five cells from 1.5 m, and a stretch cut short at both ends that is
         // two pitches long by chance (a boundary at 1.8 m) beside them
-        let tracks = [track(1.5, 15.0, 0.0), track(1.5, 15.0, -6.0), track(1.8, 7.2, -3.0), track(4.0, 9.0, 3.0)];
+        let mut tracks =
+            vec![track(1.5, 15.0, 0.0), track(1.5, 15.0, -6.0), track(1.8, 7.2, -3.0), track(4.0, 9.0, 3.0)];
+        // beyond a cross aisle, a rack of five cells from -15.2 m, and a stretch beside it along
+        // the racks whose nearest whole runs across lie beyond the cross aisle
+        tracks.extend([track(-15.2, -1.7, 6.0), track(-6.0, -4.0, 0.0)]);
         let phases = phases(&tracks);
-        for p in &phases {
-            assert!((p.unwrap() - 1.5).abs() < 1e-9, "{phases:?}");
+        for (p, want) in phases.iter().zip([1.5, 1.5, 1.5, 1.5, 1.0, 1.0]) {
+            assert!((p.unwrap() - want).abs() < 1e-9, "{phases:?}");
         }
         // without whole runs there is nothing to go by
         assert_eq!(super::phases(&[track(4.0, 9.0, 3.0), None]), vec![None, None]);
