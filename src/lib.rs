@@ -10,6 +10,7 @@
 //! the stages; [`params`] holds every parameter.
 
 pub mod decomposition;
+mod disjoint;
 pub mod evaluation;
 pub mod explain;
 pub mod facts;

@@ -8,6 +8,7 @@
 //! three or more lines through one point give one vertex. Lines parallel to each other never
 //! intersect (same orientation gives bit-identical directions).
 
+use crate::disjoint::Disjoint;
 use crate::structure::Line;
 use serde::Serialize;
 
@@ -211,29 +212,19 @@ pub fn build_regions(
     }
 
     // Merge coincident records along each carrier.
-    let mut uf: Vec<usize> = (0..points.len()).collect();
-    fn find(uf: &mut [usize], mut x: usize) -> usize {
-        while uf[x] != x {
-            uf[x] = uf[uf[x]];
-            x = uf[x];
-        }
-        x
-    }
+    let mut uf = Disjoint::new(points.len());
     for list in &mut on_seg {
         list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for k in 1..list.len() {
             if list[k].0 - list[k - 1].0 < MERGE_EPS {
-                let (ra, rb) = (find(&mut uf, list[k - 1].1), find(&mut uf, list[k].1));
-                if ra != rb {
-                    uf[ra.max(rb)] = ra.min(rb);
-                }
+                uf.join(list[k - 1].1, list[k].1);
             }
         }
     }
     let mut vid = vec![usize::MAX; points.len()];
     let mut sums: Vec<([f64; 2], usize)> = Vec::new();
     for r in 0..points.len() {
-        let root = find(&mut uf, r);
+        let root = uf.root(r);
         if vid[root] == usize::MAX {
             vid[root] = sums.len();
             sums.push(([0.0, 0.0], 0));

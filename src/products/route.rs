@@ -21,6 +21,7 @@
 //! Each region keeps its main network only: fragments it does not reach (floor the rules
 //! call corridor inside a rack, say) are left out, and so are the stations they would serve.
 
+use crate::disjoint::Disjoint;
 use crate::facts::select_rows;
 use crate::geometry::Segment;
 use oxigraph::store::Store;
@@ -582,27 +583,19 @@ fn rows(runs: Vec<Run<'_>>) -> Vec<Run<'_>> {
         .collect();
     let mut by_line: Vec<usize> = (0..runs.len()).collect();
     by_line.sort_by(|&i, &j| lines[i].1.total_cmp(&lines[j].1).then(i.cmp(&j)));
-    let mut parent: Vec<usize> = (0..runs.len()).collect();
-    fn root(p: &mut [usize], mut i: usize) -> usize {
-        while p[i] != i {
-            p[i] = p[p[i]];
-            i = p[i];
-        }
-        i
-    }
+    let mut sets = Disjoint::new(runs.len());
     for (k, &i) in by_line.iter().enumerate() {
         let (n, rho, s0, s1) = lines[i];
         for &j in by_line[k + 1..].iter().take_while(|&&j| lines[j].1 - rho <= MIN_PASSAGE_M) {
             let (m, _, u0, u1) = lines[j];
             if n[0] * m[0] + n[1] * m[1] > SAME_SIDE_COS && s0.max(u0) - s1.min(u1) <= RUN_GAP_M {
-                let (a, b) = (root(&mut parent, i), root(&mut parent, j));
-                parent[a.max(b)] = a.min(b);
+                sets.join(i, j);
             }
         }
     }
     let mut joined: BTreeMap<usize, Vec<RunFront<'_>>> = BTreeMap::new();
     for (i, r) in runs.into_iter().enumerate() {
-        joined.entry(root(&mut parent, i)).or_default().extend(r.fronts);
+        joined.entry(sets.root(i)).or_default().extend(r.fronts);
     }
     let mut out: Vec<Run<'_>> = joined.into_values().map(|fronts| Run { fronts }).collect();
     for r in &mut out {
@@ -1052,21 +1045,13 @@ impl RouteGraph {
     /// The component of each node when edges within a region join nodes (weakly: either
     /// direction), named by its smallest node.
     fn region_components(&self) -> Vec<usize> {
-        fn root(p: &mut [usize], mut i: usize) -> usize {
-            while p[i] != i {
-                p[i] = p[p[i]];
-                i = p[i];
-            }
-            i
-        }
-        let mut parent: Vec<usize> = (0..self.nodes.len()).collect();
+        let mut sets = Disjoint::new(self.nodes.len());
         for e in &self.edges {
             if self.nodes[e.from].region == self.nodes[e.to].region {
-                let (a, b) = (root(&mut parent, e.from), root(&mut parent, e.to));
-                parent[a.max(b)] = a.min(b);
+                sets.join(e.from, e.to);
             }
         }
-        (0..self.nodes.len()).map(|i| root(&mut parent, i)).collect()
+        (0..self.nodes.len()).map(|i| sets.root(i)).collect()
     }
 
     /// How many parts that do not reach each other the graph of each region has (region
