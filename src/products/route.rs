@@ -321,12 +321,17 @@ impl Front {
         (*number, [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0])
     }
 
+    /// The end points of its edges.
+    fn ends(&self) -> impl Iterator<Item = &[f64; 2]> {
+        self.links.iter().flat_map(|(_, _, e)| e.iter())
+    }
+
     /// Its direction along the face's boundary, a point on its line, and the span of its
     /// edges along it from that point: (direction, origin, start, end).
     fn span(&self) -> ([f64; 2], [f64; 2], f64, f64) {
         let dir = [-self.normal[1], self.normal[0]];
         let origin = self.longest().1;
-        let (t0, t1) = extent(origin, dir, self.links.iter().flat_map(|(_, _, e)| e.iter()));
+        let (t0, t1) = extent(origin, dir, self.ends());
         (dir, origin, t0, t1)
     }
 }
@@ -418,8 +423,7 @@ struct Track {
 
 impl Track {
     fn of(run: &Run, region: Option<usize>, (pitch, axis): (f64, [f64; 2])) -> Self {
-        let ends = run.fronts.iter().flat_map(|(_, _, f)| f.links.iter().flat_map(|(_, _, e)| e.iter()));
-        let (s0, s1) = extent([0.0, 0.0], axis, ends);
+        let (s0, s1) = extent([0.0, 0.0], axis, run.ends());
         let across = along([0.0, 0.0], [-axis[1], axis[0]], run.fronts[0].2.longest().1);
         Track { region, pitch, axis, s0, s1, across }
     }
@@ -499,11 +503,15 @@ fn most_agreed(votes: Vec<(f64, f64)>, pitch: f64) -> Option<f64> {
 }
 
 impl Run<'_> {
+    /// The end points of its fronts' edges.
+    fn ends(&self) -> impl Iterator<Item = &[f64; 2]> {
+        self.fronts.iter().flat_map(|(_, _, f)| f.ends())
+    }
+
     /// Its direction, a point on its line, and the span of its edges along it from that point.
     fn span(&self) -> ([f64; 2], [f64; 2], f64, f64) {
         let (dir, origin, _, _) = self.fronts[0].2.span();
-        let ends = self.fronts.iter().flat_map(|(_, _, f)| f.links.iter().flat_map(|(_, _, e)| e.iter()));
-        let (t0, t1) = extent(origin, dir, ends);
+        let (t0, t1) = extent(origin, dir, self.ends());
         (dir, origin, t0, t1)
     }
 }
@@ -809,7 +817,7 @@ fn face_stations(
         };
         for (t, centre_t, fronted) in cells {
             // the point of an edge nearest to `t` along the run, and how far it is
-            let reach = |e: &[[f64; 2]; 2]| {
+            let reach = |e: &Segment| {
                 let (a, b) = (along(origin, dir, e[0]), along(origin, dir, e[1]));
                 let nearest = t.clamp(a.min(b), a.max(b));
                 (nearest, (nearest - t).abs())
