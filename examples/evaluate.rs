@@ -1,6 +1,6 @@
 //! Scores `rules/warehouse.rules` and `rules/office.rules` on synthetic maps with ground
-//! truth: pallet-cell detection and drivable IoU on warehouses (goods and foot height,
-//! rotated, two halls), the share of rooms labelled office on offices, and the stations of the
+//! truth: pallet-cell detection, drivable IoU and the faces taken for pallet cells on the
+//! truth's aisles on warehouses (goods and foot height, rotated, two halls), the share of rooms labelled office on offices, and the stations of the
 //! route graph (`semmap export lif`): how many, how many lie in no true cell, and the detected
 //! cells with 0 / 1 / more of them.
 //!
@@ -19,7 +19,7 @@ fn labelled(map: &SynthMap, rules: &str) -> anyhow::Result<(semmap::evaluation::
 fn main() -> anyhow::Result<()> {
     let seeds: Vec<u64> = std::env::args().skip(1).map(|a| a.parse()).collect::<Result<_, _>>()?;
     let seeds = if seeds.is_empty() { vec![1, 2] } else { seeds };
-    println!("case\tpallet cells\tdetected\tdrivable IoU\thall orientations (worst, deg)\trooms as office\tstations (outside cells)\tdetected cells with 0 / 1 / more stations");
+    println!("case\tpallet cells\tdetected\tdrivable IoU\tpallet faces on aisles\thall orientations (worst, deg)\trooms as office\tstations (outside cells)\tdetected cells with 0 / 1 / more stations");
     let cases: Vec<(String, WarehouseParams)> = vec![
         ("warehouse goods 0deg".into(), WarehouseParams::default()),
         ("warehouse goods 17deg".into(), WarehouseParams { rotation_deg: 17.0, ..Default::default() }),
@@ -42,10 +42,11 @@ fn main() -> anyhow::Result<()> {
             let (s, err) = labelled(&synth::warehouse(&p, seed), "rules/warehouse.rules")?;
             let t = &s.stations;
             println!(
-                "{name} seed {seed}\t{}\t{:.3}\t{:.3}\t{err:.2}\t-\t{} ({})\t{} / {} / {}",
+                "{name} seed {seed}\t{}\t{:.3}\t{:.3}\t{}\t{err:.2}\t-\t{} ({})\t{} / {} / {}",
                 s.pallet_cells,
                 s.pallet_detection,
                 s.drivable_iou,
+                s.pallet_faces_on_drivable,
                 t.stations,
                 t.outside_cells,
                 t.detected_without,
@@ -57,7 +58,7 @@ fn main() -> anyhow::Result<()> {
     for seed in [1, 2, 3] {
         let (s, _) = labelled(&synth::office(&OfficeParams::default(), seed), "rules/office.rules")?;
         println!(
-            "office seed {seed}\t-\t-\t{:.3}\t-\t{:.3} ({} of {})\t-\t-",
+            "office seed {seed}\t-\t-\t{:.3}\t-\t-\t{:.3} ({} of {})\t-\t-",
             s.drivable_iou, s.office_rate, s.rooms_as_office, s.rooms
         );
     }

@@ -1,10 +1,11 @@
 //! Scores a semantic map against a synthetic map's ground truth: pallet-cell detection (a
 //! cell counts when most of its area is labelled pallet cell), intersection over union of
-//! drivable space (corridor ∪ junction), the share of rooms labelled office, and how the route
-//! graph's stations sit in the true cells (issue #7: one station per detected cell, none
-//! where the hall has no cell).
+//! drivable space (corridor ∪ junction), faces taken for pallet cells on the truth's drivable
+//! floor, the share of rooms labelled office, and how the route graph's stations sit in the
+//! true cells (issue #7: one station per detected cell, none where the hall has no cell).
 
-use crate::geometry::{convex_spans, inside_convex, polygon_edges};
+use crate::decomposition::Decomposition;
+use crate::geometry::{convex_spans, inside_convex, polygon_edges, Span};
 use crate::grid::MapFrame;
 use crate::pipeline::RegionStructure;
 use crate::synth::{label, GroundTruth};
@@ -17,6 +18,8 @@ pub struct Score {
     pub pallet_cells_detected: usize,
     pub pallet_detection: f64,
     pub drivable_iou: f64,
+    /// Faces labelled pallet cell on the truth's drivable floor ([`pallet_faces_on_drivable`]).
+    pub pallet_faces_on_drivable: usize,
     pub rooms: usize,
     pub rooms_as_office: usize,
     pub office_rate: f64,
@@ -77,30 +80,70 @@ fn share(frame: &MapFrame, poly: &[[f64; 2]], predicted: &[u8], names: &[&str], 
 }
 
 /// Whether each of the truth's pallet cells is detected: most of its area labelled
-/// `pallet_cell` (`predicted` as for [`score`]).
+/// `pallet_cell` (`predicted[i]` indexes `names`, 0 = none).
 pub fn detected_cells(frame: &MapFrame, truth: &GroundTruth, predicted: &[u8], names: &[&str]) -> Vec<bool> {
     truth.pallet_cells.iter().map(|p| share(frame, p, predicted, names, "pallet_cell") > 0.5).collect()
 }
 
-/// Compares predicted label names per pixel (`predicted[i]` indexes `names`, 0 = none) with
-/// the truth raster and polygons, and `stations` (map metres) with the truth's cells.
-/// `drivable` names the labels that count as drivable.
-pub fn score(
+/// Corridor or junction in the truth raster.
+fn truly_drivable(t: u8) -> bool {
+    t == label::CORRIDOR || t == label::JUNCTION
+}
+
+/// A face labelled pallet cell on at least this much of the truth's drivable floor (m²) is a
+/// piece of aisle, not a sliver along a rack's front.
+const DRIVABLE_FACE_MIN_M2: f64 = 0.5;
+
+/// Faces labelled `pallet_cell` (`face_labels` index `names`) most of whose pixels, and at
+/// least [`DRIVABLE_FACE_MIN_M2`] of them, the truth raster calls corridor or junction: a
+/// strip of aisle taken for an empty cell cuts the aisle for the route graph.
+pub fn pallet_faces_on_drivable(
     frame: &MapFrame,
+    faces: &[Vec<Span>],
+    face_labels: &[Option<usize>],
+    names: &[&str],
+    truth_raster: &[u8],
+) -> usize {
+    let pallet = names.iter().position(|&n| n == "pallet_cell");
+    let pixel_m2 = frame.resolution * frame.resolution;
+    faces
+        .iter()
+        .zip(face_labels)
+        .filter(|(_, &l)| l.is_some() && l == pallet)
+        .filter(|(spans, _)| {
+            let (mut n, mut on) = (0usize, 0usize);
+            for s in spans.iter() {
+                for &t in &truth_raster[s.row * frame.width + s.cols.0..s.row * frame.width + s.cols.1] {
+                    n += 1;
+                    on += usize::from(truly_drivable(t));
+                }
+            }
+            2 * on > n && on as f64 * pixel_m2 >= DRIVABLE_FACE_MIN_M2
+        })
+        .count()
+}
+
+/// Compares the labelled faces (`face_labels[f]` indexes `names`) with the truth raster and
+/// polygons, and `stations` (map metres) with the truth's cells. `drivable` names the labels
+/// that count as drivable.
+pub fn score(
+    d: &Decomposition,
     truth: &GroundTruth,
     truth_raster: &[u8],
-    predicted: &[u8],
+    face_labels: &[Option<usize>],
     names: &[&str],
     drivable: &[&str],
     stations: &[[f64; 2]],
 ) -> Score {
+    let frame = &d.frame;
+    let predicted = crate::products::labels_raster(d, face_labels);
     let name_of = |v: u8| if v == 0 { "" } else { names.get(v as usize - 1).copied().unwrap_or("") };
-    let cells = detected_cells(frame, truth, predicted, names);
+    let cells = detected_cells(frame, truth, &predicted, names);
     let detected = cells.iter().filter(|&&d| d).count();
-    let offices = truth.rooms.iter().filter(|p| share(frame, p, predicted, names, "office") > 0.5).count();
+    let offices = truth.rooms.iter().filter(|p| share(frame, p, &predicted, names, "office") > 0.5).count();
     let (mut inter, mut union) = (0usize, 0usize);
-    for (t, p) in truth_raster.iter().zip(predicted) {
-        let a = *t == label::CORRIDOR || *t == label::JUNCTION;
+    for (t, p) in truth_raster.iter().zip(&predicted) {
+        let a = truly_drivable(*t);
         let b = drivable.contains(&name_of(*p));
         inter += usize::from(a && b);
         union += usize::from(a || b);
@@ -111,6 +154,7 @@ pub fn score(
         pallet_cells_detected: detected,
         pallet_detection: ratio(detected, truth.pallet_cells.len()),
         drivable_iou: ratio(inter, union),
+        pallet_faces_on_drivable: pallet_faces_on_drivable(frame, &d.spans, face_labels, names, truth_raster),
         rooms: truth.rooms.len(),
         rooms_as_office: offices,
         office_rate: ratio(offices, truth.rooms.len()),
@@ -160,11 +204,10 @@ pub fn evaluate(
     let sm = crate::semantic_map(&map.grid, params, program, base)?;
     let (s, d) = (&sm.structure, &sm.decomposition);
     let inf = crate::products::read_inferred(&sm.store, d, program, base).map_err(|e| anyhow::anyhow!(e))?;
-    let raster = crate::products::labels_raster(d, &inf.face_label);
     let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
     let route = crate::products::RouteGraph::from_store(&sm.store).map_err(|e| anyhow::anyhow!(e))?;
     let stations: Vec<[f64; 2]> = route.stations.iter().map(|s| s.position).collect();
     let drivable = ["corridor", "junction"];
-    let score = score(map.grid.frame(), &map.truth, &map.labels, &raster, &names, &drivable, &stations);
+    let score = score(d, &map.truth, &map.labels, &inf.face_label, &names, &drivable, &stations);
     Ok((score, hall_orientation_errors(map.grid.frame(), &map.truth, &s.regions)))
 }

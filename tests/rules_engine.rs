@@ -107,24 +107,41 @@ fn has_reads_a_fact_about_the_face() {
     assert!(err.contains("unknown prefix `nowhere:`") && err.contains("bad.rules:2:"), "{err}");
 }
 
-/// `width` and `exterior` read the face's `sm:width` and `sm:exteriorFraction`.
+/// `width`, `length` and `exterior` read the face's `sm:width`, `sm:length` and
+/// `sm:exteriorFraction`.
 #[test]
-fn width_and_exterior_read_their_facts() {
+fn width_length_and_exterior_read_their_facts() {
     let (d, doc, store) = chain_facts();
     let base = CHAIN_BASE;
+    let median = |v: &[f64]| {
+        let mut sorted = v.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        sorted[sorted.len() / 2]
+    };
     let widths: Vec<f64> = doc.faces.iter().map(|f| (f.area / f.elongation).sqrt()).collect();
-    let mut sorted = widths.clone();
-    sorted.sort_by(f64::total_cmp);
-    let cut = sorted[sorted.len() / 2];
-    let rules =
-        format!("{HEAD}classify {{ reached when exterior > 0.5; reached when width >= {cut}; otherwise other; }}");
+    let lengths: Vec<f64> = doc.faces.iter().map(|f| (f.area * f.elongation).sqrt()).collect();
+    let (cut, long) = (median(&widths), median(&lengths));
+    let rules = format!(
+        "{HEAD}label long connects none;\nclassify {{ reached when exterior > 0.5; long when length > {long}; \
+         reached when width >= {cut}; otherwise other; }}"
+    );
     let program = semmap::rules::load_str("width.rules", &rules).unwrap();
     semmap::rules::run(&program, &store).unwrap();
     let inf = semmap::products::read_inferred(&store, &d, &program, base).unwrap();
-    for (f, w) in widths.iter().enumerate() {
-        let outside = doc.faces[f].exterior > 0.5;
-        let want = if outside || *w >= cut - 1e-9 { "reached" } else { "other" };
+    let mut longs = 0;
+    for (f, (w, l)) in widths.iter().zip(&lengths).enumerate() {
+        let want = if doc.faces[f].exterior > 0.5 {
+            "reached"
+        } else if *l > long {
+            longs += 1;
+            "long"
+        } else if *w >= cut - 1e-9 {
+            "reached"
+        } else {
+            "other"
+        };
         let got = inf.face_label[f].map(|k| program.labels[k].name.as_str());
-        assert_eq!(got, Some(want), "face {f}: width {w}, exterior {}", doc.faces[f].exterior);
+        assert_eq!(got, Some(want), "face {f}: width {w}, length {l}, exterior {}", doc.faces[f].exterior);
     }
+    assert!(longs > 0 && longs < widths.len(), "{longs} of {} faces are long", widths.len());
 }

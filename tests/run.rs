@@ -108,9 +108,12 @@ fn labels_hold_up_on_synthetic_warehouses() {
     use semmap::synth::{self, ScannerHeight, WarehouseParams};
     let rules = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"));
     let program = semmap::rules::load(rules).unwrap();
-    // both sensor set-ups, rotated, two halls (issue #4's targets; docs/benchmarks.md has all)
+    // both sensor set-ups, rotated, two halls (issue #4's targets; docs/benchmarks.md has all);
+    // seed 1 at pallet-foot height once took a strip of aisle between two pallets' front feet
+    // for an empty cell
     let cases = [
         (71, WarehouseParams { rotation_deg: 21.0, ..WarehouseParams::default() }),
+        (1, WarehouseParams { scanner: ScannerHeight::Foot, ..WarehouseParams::default() }),
         (72, WarehouseParams { scanner: ScannerHeight::Foot, rotation_deg: 9.0, ..WarehouseParams::default() }),
         (
             73,
@@ -122,6 +125,7 @@ fn labels_hold_up_on_synthetic_warehouses() {
         let (score, halls) = semmap::evaluation::evaluate(&map, &program, &semmap::Params::default()).unwrap();
         assert!(score.pallet_detection >= 0.95, "seed {seed}: {score:?}");
         assert!(score.drivable_iou >= 0.92, "seed {seed}: {score:?}");
+        assert_eq!(score.pallet_faces_on_drivable, 0, "seed {seed}: pallet cells on the aisles: {score:?}");
         assert!(halls.iter().all(|e| e.is_some_and(|e| e <= 1.0)), "seed {seed}: {halls:?}");
     }
 }

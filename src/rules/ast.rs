@@ -31,6 +31,7 @@ pub enum Attr {
     Area,
     Elongation,
     Width,
+    Length,
     Pixels,
     Template,
     /// The index of the face's place category.

@@ -345,6 +345,7 @@ fn attr_path(a: Attr) -> String {
         Attr::Area => "sm:area".into(),
         Attr::Elongation => "sm:elongation".into(),
         Attr::Width => "sm:width".into(),
+        Attr::Length => "sm:length".into(),
         Attr::Category => "sm:hasCategory/sm:categoryIndex".into(),
         Attr::CategoryShare => "sm:categoryShare".into(),
         Attr::CategoryStat(i) => format!("sm:hasCategory/sm:{}", crate::facts::CATEGORY_STATISTICS[i].1),
