@@ -95,7 +95,7 @@ fn truly_drivable(t: u8) -> bool {
 const DRIVABLE_FACE_MIN_M2: f64 = 0.5;
 
 /// Faces labelled `pallet_cell` (`face_labels` index `names`) most of whose pixels, and at
-/// least [`DRIVABLE_FACE_MIN_M2`] of them, the truth raster calls corridor or junction: a
+/// least `DRIVABLE_FACE_MIN_M2` of them, the truth raster calls corridor or junction: a
 /// strip of aisle taken for an empty cell cuts the aisle for the route graph.
 pub fn pallet_faces_on_drivable(
     frame: &MapFrame,

@@ -21,7 +21,7 @@ pub struct FaceStats {
     /// Fraction of member pixels that are unknown.
     pub unknown: f64,
     /// Fraction of member pixels that are exterior: unknown and joined to the map's border
-    /// through unknown pixels ([`exterior_mask`]).
+    /// through unknown pixels (`exterior_mask`).
     pub exterior: f64,
     /// Polygon area in square metres.
     pub area_m2: f64,

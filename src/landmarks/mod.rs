@@ -1,11 +1,11 @@
 //! Landmark maps of rack pillars modelled by repetitive canonical models (Paper A): each line of
 //! pillars is M(n, d, x, y, θ) — n pillars d metres apart from (x, y) along θ.
 //!
-//! 1. Segmentation by a closed-form Hough transform (§2.1, [`hough`]).
-//! 2. Spacing by Fourier transform and fitting by eq. 7 (§2.2–2.3, [`fit`]).
-//! 3. Global constraints (§3.1, [`global`]): one corridor orientation, the dominant spacing
+//! 1. Segmentation by a closed-form Hough transform (§2.1, `hough.rs`).
+//! 2. Spacing by Fourier transform and fitting by eq. 7 (§2.2–2.3, `fit.rs`).
+//! 3. Global constraints (§3.1, `global.rs`): one corridor orientation, the dominant spacing
 //!    and length, and initialisation lines for the lines' first pillars.
-//! 4. The sensor side (§3, [`bearing`]): a landmark map from bearings seen from known poses.
+//! 4. The sensor side (§3, `bearing.rs`): a landmark map from bearings seen from known poses.
 
 mod bearing;
 mod fit;
