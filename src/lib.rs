@@ -14,6 +14,7 @@ mod disjoint;
 pub mod evaluation;
 pub mod explain;
 pub mod facts;
+pub mod files;
 pub mod geometry;
 pub mod grid;
 pub mod landmarks;

@@ -187,6 +187,15 @@ struct ServeArgs {
     /// No access log lines on stderr.
     #[arg(long)]
     quiet: bool,
+    /// Evaluate queries on the server's threads instead of in worker processes: a little
+    /// faster, but a query past --timeout then stops only where oxigraph checks its
+    /// cancellation (reading the store), and may hold a core until it finishes.
+    #[arg(long)]
+    no_isolate: bool,
+    /// Most connections open at once; reaching it closes the idle keep-alive ones (default:
+    /// the descriptor limit less 64, at most 4096).
+    #[arg(long)]
+    max_connections: Option<usize>,
 }
 
 #[derive(Subcommand)]
@@ -349,6 +358,11 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
     }
 }
 
+/// A refused output folder is bad input (2); one that could not be written, a failure (1).
+fn output_failure(e: semmap::output::OutputError) -> Failure {
+    Failure { code: if e.is_refusal() { 2 } else { 1 }, error: e.into() }
+}
+
 /// The warehouse rule file, built in so that the demo runs from any folder.
 const WAREHOUSE_RULES: &str = include_str!("../rules/warehouse.rules");
 
@@ -471,7 +485,7 @@ fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
         Vec::new()
     };
     spinner.finish_and_clear();
-    let dir = synth::write(&map, &observations, &a.out).with_context(|| format!("writing {}", a.out.display()))?;
+    let dir = synth::write(&map, &observations, &a.out).map_err(output_failure)?;
     println!(
         "wrote {} ({} x {} px at {} m/px)",
         dir.join("map.yaml").display(),
@@ -554,11 +568,12 @@ fn categorise(
 }
 
 fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Failure> {
+    semmap::output::check_target(&a.out).map_err(output_failure)?;
     let (grid, params, structure, dec, _) = load_and_decompose(&a.input, map_params(&a.input)?, &[])?;
-    let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let out = OutputDir::create(&a.out).map_err(output_failure)?;
     out.write("decomposition.json", DecompositionDoc::of(&dec, &structure, &params).to_json())?;
     out.write("decomposition.png", render_decomposition(&grid, &dec, 1600.0))?;
-    let dir = out.commit().with_context(|| format!("writing {}", a.out.display()))?;
+    let dir = out.commit().map_err(output_failure)?;
     let degs: Vec<String> = structure
         .orientations
         .angles
@@ -655,18 +670,19 @@ fn load_dataset(path: &Path) -> Result<semmap::sparql::Dataset, Failure> {
 }
 
 fn landmarks_cmd(file: &Path, out_dir: &Path, base: Option<&str>, params: Option<&Path>) -> Result<(), Failure> {
+    semmap::output::check_target(out_dir).map_err(output_failure)?;
     let base = base_iri(base, file)?;
     let params = load_params(params)?;
     let lms = semmap::landmarks::read(file).bad_input()?;
     let t = std::time::Instant::now();
     let models = semmap::landmarks::model(&lms, &params.landmarks);
     let seconds = t.elapsed().as_secs_f64();
-    let out = OutputDir::create(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+    let out = OutputDir::create(out_dir).map_err(output_failure)?;
     out.write("models.json", serde_json::to_string_pretty(&models)? + "\n")?;
     out.write("models.svg", semmap::products::landmarks_svg(&lms, &models))?;
     let quads = facts::rack_model_facts(&models, &[], &base);
     out.write("models.ttl", facts::serialize(&quads, oxigraph::io::RdfFormat::Turtle, &base)?)?;
-    let dir = out.commit().with_context(|| format!("writing {}", out_dir.display()))?;
+    let dir = out.commit().map_err(output_failure)?;
     let modelled: usize = models.iter().map(|m| m.landmarks.len()).sum();
     println!(
         "{}: {} landmarks, {} models ({} landmarks in them) in {seconds:.2}s -> {}",
@@ -784,7 +800,9 @@ fn query_cmd(a: &QueryArgs) -> Result<(), Failure> {
     use semmap::sparql::{self as sq, Form, Output};
     let text = match (&a.query, &a.file) {
         (Some(q), _) => q.clone(),
-        (None, Some(f)) => std::fs::read_to_string(f).map_err(|e| bad_input(format!("{}: {e}", f.display())))?,
+        (None, Some(f)) => {
+            semmap::files::read_text(f, 16 << 20).map_err(|e| bad_input(format!("{}: {e}", f.display())))?
+        }
         (None, None) => unreachable!("clap requires a query or --file"),
     };
     let data = load_dataset(&a.data)?;
@@ -865,7 +883,7 @@ fn serve_cmd(a: &ServeArgs) -> Result<(), Failure> {
     }
     let update_token = match (&a.allow_update, &a.token_file) {
         (true, Some(f)) => {
-            let text = std::fs::read_to_string(f).map_err(|e| bad_input(format!("{}: {e}", f.display())))?;
+            let text = semmap::files::read_text(f, 4096).map_err(|e| bad_input(format!("{}: {e}", f.display())))?;
             let token = text.lines().next().unwrap_or("").trim().to_string();
             if token.len() < 16 {
                 return Err(bad_input(format!("{}: the token must be at least 16 characters", f.display())));
@@ -881,12 +899,24 @@ fn serve_cmd(a: &ServeArgs) -> Result<(), Failure> {
         max_body: a.max_body,
         update_token,
         log: !a.quiet,
+        max_connections: connection_budget(a.max_connections),
+        isolate: !a.no_isolate,
+        ..ServerConfig::default()
     };
     let updates = config.update_token.is_some();
     let run_dir = a.data.is_dir().then_some(a.data.as_path());
     let state = std::sync::Arc::new(AppState::new(data, run_dir, config));
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("starting the runtime")?;
-    runtime.block_on(async {
+    // Queries parse and evaluate on the blocking pool within MAX_NESTING and MAX_OPERATORS;
+    // 64 MiB of stack holds their deepest recursion (reserved, touched only as needed). A
+    // handful of threads suffices on a small machine, and a query whose time ran out no longer
+    // holds one once it notices its cancellation.
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .thread_stack_size(64 << 20)
+        .max_blocking_threads(16)
+        .build()
+        .context("starting the runtime")?;
+    let served = runtime.block_on(async {
         let listener = tokio::net::TcpListener::bind(a.addr)
             .await
             .map_err(|e| bad_input(format!("cannot listen on {}: {e}", a.addr)))?;
@@ -899,7 +929,31 @@ fn serve_cmd(a: &ServeArgs) -> Result<(), Failure> {
         );
         semmap::server::serve(listener, state).await.context("serving")?;
         Ok(())
-    })
+    });
+    // a query still running past its cancellation must not keep the process alive
+    runtime.shutdown_timeout(std::time::Duration::from_secs(1));
+    served
+}
+
+/// How many connections the server keeps open at most: the process's descriptor limit
+/// (raised to its hard limit where that is allowed) less a margin for the store, the log and
+/// the listener.
+fn connection_budget(asked: Option<usize>) -> usize {
+    // SAFETY: getrlimit and setrlimit only read and write the struct passed to them.
+    unsafe {
+        let mut l = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
+        if libc::getrlimit(libc::RLIMIT_NOFILE, &mut l) != 0 {
+            return asked.unwrap_or(256);
+        }
+        if l.rlim_cur < l.rlim_max {
+            let raised = libc::rlimit { rlim_cur: l.rlim_max.min(65_536), rlim_max: l.rlim_max };
+            if libc::setrlimit(libc::RLIMIT_NOFILE, &raised) == 0 {
+                l.rlim_cur = raised.rlim_cur;
+            }
+        }
+        let budget = (l.rlim_cur as usize).saturating_sub(64).clamp(16, 4096);
+        asked.map_or(budget, |n| n.clamp(1, budget))
+    }
 }
 
 fn rules_cmd(action: &RulesAction) -> Result<(), Failure> {
@@ -933,6 +987,7 @@ fn rules_cmd(action: &RulesAction) -> Result<(), Failure> {
 }
 
 fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failure> {
+    semmap::output::check_target(&a.out).map_err(output_failure)?;
     let program = match builtin {
         Some((name, text)) => rules::load_str(name, text),
         None => rules::load(&a.rules),
@@ -963,7 +1018,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     timings.0.push(("cell pitch".into(), t.elapsed().as_secs_f64()));
     let t = std::time::Instant::now();
     let inferred = semmap::products::read_inferred(&store, &dec, &program, &base).map_err(|e| anyhow::anyhow!(e))?;
-    let out = OutputDir::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let out = OutputDir::create(&a.out).map_err(output_failure)?;
     let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];
     graphs.extend(program.rules.iter().map(|r| r.graph.clone()));
     graphs.push(pitch_graph);
@@ -1044,7 +1099,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         rule_files: &rule_files,
     });
     out.write("report.html", page)?;
-    let dir = out.commit().with_context(|| format!("writing {}", a.out.display()))?;
+    let dir = out.commit().map_err(output_failure)?;
     let parts: Vec<String> = program
         .labels
         .iter()

@@ -4,9 +4,11 @@
 //!
 //! Handlers are plain functions from a request's parts to `Result<Response, HttpError>`, so
 //! tests call them on an in-memory store; every error becomes an HTTP status with a plain
-//! message in [`HttpError`]'s one `IntoResponse`. Queries run on tokio's blocking pool with a
-//! cancellation token: when their time runs out they are cancelled and answered 503, and the
-//! server goes on answering others.
+//! message in [`HttpError`]'s one `IntoResponse`. Queries are parsed and run on tokio's
+//! blocking pool, each in a child process (`isolate`): when their time runs out the child is
+//! killed and the query answered 503, and the server goes on answering others.
+
+mod isolate;
 
 use crate::sparql::{self, Dataset, Form, GraphSelection, Limits, Output, SparqlError};
 use axum::body::Bytes;
@@ -36,11 +38,36 @@ pub struct ServerConfig {
     pub update_token: Option<String>,
     /// Access log lines on stderr.
     pub log: bool,
+    /// A connection that has not sent a whole request head this long after it opened or after
+    /// its last answer is closed (idle keep-alive connections, headers trickled byte by byte).
+    pub header_timeout: Duration,
+    /// Most connections open at once; reaching it closes every idle keep-alive connection,
+    /// so that idle sockets cannot hold the descriptors a new client needs.
+    pub max_connections: usize,
+    /// After Ctrl-C or SIGTERM, requests in flight get this long to finish.
+    pub shutdown_grace: Duration,
+    /// Each query runs in a child process that is killed when its time runs out (see
+    /// `isolate`); off, a query runs on a thread and stops only where oxigraph checks its
+    /// cancellation.
+    pub isolate: bool,
+    /// Most worker processes with `isolate` (each a copy-on-write view of the store).
+    pub workers: usize,
 }
 
 impl Default for ServerConfig {
     fn default() -> Self {
-        Self { timeout: Duration::from_secs(10), max_rows: 100_000, max_body: 1 << 20, update_token: None, log: true }
+        Self {
+            timeout: Duration::from_secs(10),
+            max_rows: 100_000,
+            max_body: 1 << 20,
+            update_token: None,
+            log: true,
+            header_timeout: Duration::from_secs(5),
+            max_connections: 256,
+            shutdown_grace: Duration::from_secs(2),
+            isolate: true,
+            workers: std::thread::available_parallelism().map_or(2, |n| n.get() * 2),
+        }
     }
 }
 
@@ -52,6 +79,45 @@ pub struct AppState {
     page: String,
     /// `semantic-map.svg` of a `semmap run` folder, when there is one.
     picture: Option<Vec<u8>>,
+    /// The worker processes that evaluate queries, when [`ServerConfig::isolate`] is on.
+    pool: Option<isolate::Pool>,
+}
+
+/// A query as it goes to a worker process.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct WorkerRequest {
+    text: String,
+    default_graphs: Vec<String>,
+    named_graphs: Vec<String>,
+    /// The request's Accept ranges, most preferred first.
+    accept: Vec<String>,
+    max_rows: usize,
+}
+
+/// What a worker does with a request: [`answer`] on its copy of the store.
+fn worker_handler(dataset: &Dataset) -> Box<isolate::Handler> {
+    let (store, prefixes) = (dataset.store.clone(), dataset.prefixes.clone());
+    Box::new(move |bytes: &[u8]| {
+        let bad = |e: serde_json::Error| SparqlError::Evaluation(format!("a malformed request to a worker: {e}"));
+        let r: WorkerRequest = serde_json::from_slice(bytes).map_err(bad)?;
+        let graphs = GraphSelection { default_graphs: r.default_graphs, named_graphs: r.named_graphs };
+        let limits = Limits { max_rows: r.max_rows, ..Limits::default() };
+        answer(&store, &prefixes, &r.text, &graphs, &r.accept, &limits)
+    })
+}
+
+/// Parses a query, picks its format from the Accept ranges and evaluates it.
+fn answer(
+    store: &oxigraph::store::Store,
+    prefixes: &[(String, String)],
+    text: &str,
+    graphs: &GraphSelection,
+    accept: &[String],
+    limits: &Limits,
+) -> Result<sparql::Answer, SparqlError> {
+    let q = sparql::parse(text, prefixes)?;
+    let output = negotiate(accept, q.form)?;
+    sparql::evaluate(store, &q, graphs, output, prefixes, limits)
 }
 
 impl AppState {
@@ -61,7 +127,8 @@ impl AppState {
         let picture = run_dir.and_then(|d| std::fs::read(d.join("semantic-map.svg")).ok());
         let legend = run_dir.map(legend_html).unwrap_or_default();
         let page = page_html(&dataset, picture.is_some(), &legend, config.update_token.is_some());
-        Self { dataset, config, page, picture }
+        let pool = config.isolate.then(|| isolate::Pool::new(config.workers, worker_handler(&dataset)));
+        Self { dataset, config, page, picture, pool }
     }
 }
 
@@ -84,6 +151,7 @@ impl From<SparqlError> for HttpError {
     fn from(e: SparqlError) -> Self {
         let status = match &e {
             SparqlError::Syntax(_) => StatusCode::BAD_REQUEST,
+            SparqlError::Unsupported(_) => StatusCode::NOT_IMPLEMENTED,
             SparqlError::Format(_) => StatusCode::NOT_ACCEPTABLE,
             SparqlError::Cancelled => StatusCode::SERVICE_UNAVAILABLE,
             _ => StatusCode::INTERNAL_SERVER_ERROR,
@@ -123,10 +191,74 @@ async fn access_log(req: Request, next: Next) -> Response {
     response
 }
 
-/// Serves `state` on `listener` until Ctrl-C (or SIGTERM), finishing the requests in flight.
+/// Serves `state` on `listener` until Ctrl-C (or SIGTERM), then gives the requests in flight
+/// [`ServerConfig::shutdown_grace`] to finish.
+///
+/// HTTP/1.1 connections are served by hyper directly (not `axum::serve`) for what a public
+/// endpoint needs and axum does not offer: a deadline on each request head
+/// ([`ServerConfig::header_timeout`]), a cap on open connections
+/// ([`ServerConfig::max_connections`]) and a bounded shutdown.
 pub async fn serve(listener: tokio::net::TcpListener, state: Arc<AppState>) -> std::io::Result<()> {
-    let app = router(state).into_make_service_with_connect_info::<SocketAddr>();
-    axum::serve(listener, app).with_graceful_shutdown(shutdown_signal()).await
+    use tokio::sync::watch;
+    let config = state.config.clone();
+    let app = router(state);
+    let shutdown = shutdown_signal();
+    tokio::pin!(shutdown);
+    // each change asks every connection to close once its current exchange is done (idle ones
+    // close at once): on shutdown, and whenever the connection cap is reached
+    let (close_tx, close_rx) = watch::channel(());
+    let open = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let mut connections = tokio::task::JoinSet::new();
+    loop {
+        let (stream, peer) = tokio::select! {
+            accepted = listener.accept() => match accepted {
+                Ok(a) => a,
+                // out of descriptors or a connection reset before it was accepted: the listener
+                // itself is fine, try again shortly
+                Err(_) => {
+                    tokio::time::sleep(Duration::from_millis(20)).await;
+                    continue;
+                }
+            },
+            _ = &mut shutdown => break,
+        };
+        while connections.try_join_next().is_some() {}
+        if open.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1 >= config.max_connections {
+            close_tx.send_replace(());
+        }
+        let (app, open, mut close) = (app.clone(), open.clone(), close_rx.clone());
+        close.mark_unchanged();
+        let header_timeout = config.header_timeout;
+        connections.spawn(async move {
+            let service = hyper::service::service_fn(move |req: hyper::Request<hyper::body::Incoming>| {
+                let mut req = req.map(axum::body::Body::new);
+                req.extensions_mut().insert(ConnectInfo(peer));
+                tower_service::Service::call(&mut app.clone(), req)
+            });
+            let mut builder = hyper::server::conn::http1::Builder::new();
+            builder.timer(hyper_util::rt::TokioTimer::new()).header_read_timeout(header_timeout);
+            let conn = builder.serve_connection(hyper_util::rt::TokioIo::new(stream), service);
+            tokio::pin!(conn);
+            loop {
+                tokio::select! {
+                    _ = conn.as_mut() => break,
+                    changed = close.changed() => {
+                        conn.as_mut().graceful_shutdown();
+                        if changed.is_err() {
+                            let _ = conn.as_mut().await;
+                            break;
+                        }
+                    }
+                }
+            }
+            open.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
+        });
+    }
+    drop(listener);
+    close_tx.send_replace(());
+    let _ =
+        tokio::time::timeout(config.shutdown_grace, async { while connections.join_next().await.is_some() {} }).await;
+    Ok(())
 }
 
 /// Completes on Ctrl-C (SIGINT) or SIGTERM. The handlers are installed when this is called,
@@ -205,16 +337,16 @@ fn accepted(headers: &HeaderMap) -> Vec<String> {
     ranges.into_iter().map(|(_, _, r)| r).collect()
 }
 
-/// The answer's format for a query form and an Accept header (SPARQL JSON and Turtle when
+/// The answer's format for a query form and the Accept ranges (SPARQL JSON and Turtle when
 /// anything goes).
-fn negotiate(headers: &HeaderMap, form: Form) -> Result<Output, HttpError> {
-    for range in accepted(headers) {
+fn negotiate(accept: &[String], form: Form) -> Result<Output, SparqlError> {
+    for range in accept {
         let wildcard = range == "*/*" || range == "application/*" || range == "text/*";
         let found = match form {
             Form::Graph if wildcard => Some(Output::Graph(RdfFormat::Turtle)),
-            Form::Graph => RdfFormat::from_media_type(&range).map(Output::Graph),
+            Form::Graph => RdfFormat::from_media_type(range).map(Output::Graph),
             _ if wildcard => Some(Output::Results(QueryResultsFormat::Json)),
-            _ => QueryResultsFormat::from_media_type(&range).map(Output::Results),
+            _ => QueryResultsFormat::from_media_type(range).map(Output::Results),
         };
         if let Some(o) = found {
             return Ok(o);
@@ -224,18 +356,7 @@ fn negotiate(headers: &HeaderMap, form: Form) -> Result<Output, HttpError> {
         Form::Graph => "text/turtle, application/n-triples, application/rdf+xml, application/n-quads, application/trig",
         _ => "application/sparql-results+json, application/sparql-results+xml, text/csv, text/tab-separated-values",
     };
-    Err(HttpError(
-        StatusCode::NOT_ACCEPTABLE,
-        format!("none of the accepted media types can be served; offered: {offered}"),
-    ))
-}
-
-fn content_type(o: Output) -> &'static str {
-    match o {
-        Output::Results(f) => f.media_type(),
-        Output::Graph(f) => f.media_type(),
-        Output::Table => "text/plain",
-    }
+    Err(SparqlError::Format(format!("none of the accepted media types can be served; offered: {offered}")))
 }
 
 /// Runs `work` on the blocking pool, cancelling it when the configured time runs out.
@@ -261,15 +382,28 @@ async fn with_timeout<T: Send + 'static>(
 
 /// Evaluates a query of the protocol: the text, the request's graphs and its Accept header.
 pub async fn run_query(state: &Arc<AppState>, text: String, graphs: GraphSelection, headers: &HeaderMap) -> Handled {
-    let q = sparql::parse(&text, &state.dataset.prefixes)?;
-    let output = negotiate(headers, q.form)?;
-    let answer = with_timeout(state, move |s, cancel| {
-        let limits = Limits { max_rows: s.config.max_rows, cancel };
-        sparql::evaluate(&s.dataset.store, &q, &graphs, output, &s.dataset.prefixes, &limits)
+    let deadline = Instant::now() + state.config.timeout;
+    let accept = accepted(headers);
+    let answer = with_timeout(state, move |s, cancel| match &s.pool {
+        Some(pool) => {
+            let request = WorkerRequest {
+                text,
+                default_graphs: graphs.default_graphs,
+                named_graphs: graphs.named_graphs,
+                accept,
+                max_rows: s.config.max_rows,
+            };
+            let bytes = serde_json::to_vec(&request).map_err(|e| SparqlError::Evaluation(e.to_string()))?;
+            pool.run(&bytes, deadline)
+        }
+        None => {
+            let limits = Limits { max_rows: s.config.max_rows, cancel };
+            answer(&s.dataset.store, &s.dataset.prefixes, &text, &graphs, &accept, &limits)
+        }
     })
     .await?;
     let mut r = answer.body.into_response();
-    r.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type(output)));
+    r.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(answer.output.media_type()));
     if answer.truncated {
         r.headers_mut().insert("semmap-truncated", HeaderValue::from(state.config.max_rows));
     }
@@ -367,30 +501,33 @@ async fn update_post(
             ))
         }
     };
-    let evaluator = |cancel: CancellationToken, prefixes: &[(String, String)]| {
+    with_timeout(&state, move |s, cancel| {
+        let update = sparql::parse_update(&text, &s.dataset.prefixes)?;
         let mut e = SparqlEvaluator::new().with_cancellation_token(cancel);
-        for (p, iri) in prefixes {
+        for (p, iri) in &s.dataset.prefixes {
             e = e.with_prefix(p, iri).map_err(|e| SparqlError::Evaluation(e.to_string()))?;
         }
-        Ok::<_, SparqlError>(e)
-    };
-    // Parsed here for a 400 with the parser's position, again on the blocking pool with the
-    // token that can cancel it.
-    let _ = evaluator(CancellationToken::new(), &state.dataset.prefixes)?
-        .parse_update(&text)
-        .map_err(|e| HttpError(StatusCode::BAD_REQUEST, e.to_string()))?;
-    with_timeout(&state, move |s, cancel| {
-        let update = evaluator(cancel, &s.dataset.prefixes)?
-            .parse_update(&text)
-            .map_err(|e| SparqlError::Syntax(e.to_string()))?;
-        update.on_store(&s.dataset.store).execute().map_err(|e| match e {
-            oxigraph::sparql::UpdateEvaluationError::Unexpected(inner)
-                if matches!(inner.downcast_ref(), Some(oxigraph::sparql::QueryEvaluationError::Cancelled)) =>
-            {
-                SparqlError::Cancelled
+        e.for_update(update).on_store(&s.dataset.store).execute().map_err(|e| {
+            use oxigraph::sparql::UpdateEvaluationError as U;
+            match e {
+                U::Unexpected(inner)
+                    if matches!(inner.downcast_ref(), Some(oxigraph::sparql::QueryEvaluationError::Cancelled)) =>
+                {
+                    SparqlError::Cancelled
+                }
+                U::Service(_) | U::UnboundService | U::InvalidServiceName(_) | U::UnsupportedService(_) => {
+                    SparqlError::Unsupported(format!(
+                        "SERVICE is not supported: this endpoint updates its own map only ({e})"
+                    ))
+                }
+                e => SparqlError::Evaluation(e.to_string()),
             }
-            e => SparqlError::Evaluation(e.to_string()),
-        })
+        })?;
+        // the workers hold the store as it was before
+        if let Some(pool) = &s.pool {
+            pool.invalidate();
+        }
+        Ok(())
     })
     .await?;
     Ok(StatusCode::NO_CONTENT.into_response())

@@ -32,6 +32,10 @@ pub enum SparqlError {
     /// The evaluation was cancelled (its time ran out).
     #[error("the query was cancelled: it ran out of time")]
     Cancelled,
+    /// A feature this store does not offer (`SERVICE`, `LOAD`: it fetches nothing from the
+    /// network).
+    #[error("{0}")]
+    Unsupported(String),
     /// Any other evaluation or serialisation error.
     #[error("{0}")]
     Evaluation(String),
@@ -101,8 +105,109 @@ pub struct Prepared {
     pub form: Form,
 }
 
+/// Deepest bracket nesting (`{`, `(`, `[`) a query or update may have.
+pub const MAX_NESTING: usize = 64;
+/// Most operators and nesting keywords (`!`, `/`, `|`, `&&`, `OPTIONAL`, `UNION`, …) a query
+/// or update may hold. Each one adds a level to the parsed algebra, which the parser, the
+/// evaluator and the destructor walk recursively: a chain of 20 000 `!` or a 5 000-step
+/// property path overflowed a thread's stack and aborted the whole server.
+pub const MAX_OPERATORS: usize = 2_000;
+
+/// Refuses, before any parser recurses, a query or update whose nesting or operator count
+/// could exhaust the stack (see [`MAX_NESTING`], [`MAX_OPERATORS`]). A lexical scan: strings,
+/// IRIs and comments are skipped, so what they hold does not count. O(length of the text).
+pub fn check_complexity(text: &str) -> Result<(), SparqlError> {
+    let b = text.as_bytes();
+    let (mut i, mut depth, mut operators) = (0usize, 0usize, 0usize);
+    let position = |mut at: usize| {
+        while !text.is_char_boundary(at) {
+            at -= 1;
+        }
+        let before = &text[..at];
+        let line = before.matches('\n').count() + 1;
+        let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        format!("{line}:{col}")
+    };
+    while i < b.len() {
+        match b[i] {
+            b'#' => i = b[i..].iter().position(|&c| c == b'\n').map_or(b.len(), |n| i + n),
+            q @ (b'"' | b'\'') => {
+                let long = b[i..].starts_with(&[q, q, q]);
+                i += if long { 3 } else { 1 };
+                while i < b.len() {
+                    if b[i] == b'\\' {
+                        i += 2;
+                    } else if long && b[i..].starts_with(&[q, q, q]) {
+                        i += 3;
+                        break;
+                    } else if b[i] == q && !long {
+                        i += 1;
+                        break;
+                    } else {
+                        i += 1;
+                    }
+                }
+            }
+            b'<' => {
+                // an IRI reference runs to `>` without white space or `<>"{}|^`\\`; otherwise `<` compares
+                let end =
+                    b[i + 1..].iter().position(|&c| c == b'>' || c.is_ascii_whitespace() || b"<\"{}|^`\\".contains(&c));
+                match end.map(|n| i + 1 + n) {
+                    Some(j) if b[j] == b'>' => i = j + 1,
+                    _ => {
+                        operators += 1;
+                        i += 1;
+                    }
+                }
+            }
+            c @ (b'{' | b'(' | b'[') => {
+                // a group is also a join with its neighbour: `{}{}{}…` nests without depth
+                depth += 1;
+                operators += usize::from(c == b'{');
+                if depth > MAX_NESTING {
+                    return Err(SparqlError::Syntax(format!(
+                        "{}: the query nests brackets deeper than {MAX_NESTING} levels",
+                        position(i)
+                    )));
+                }
+                i += 1;
+            }
+            b'}' | b')' | b']' => {
+                depth = depth.saturating_sub(1);
+                i += 1;
+            }
+            b'!' | b'/' | b'|' | b'^' | b'&' | b'+' | b'-' | b'*' | b'=' | b'>' => {
+                operators += 1;
+                i += 1;
+            }
+            c if c.is_ascii_alphabetic() => {
+                let n = b[i..].iter().position(|c| !(c.is_ascii_alphanumeric() || *c == b'_')).unwrap_or(b.len() - i);
+                let word = &text[i..i + n];
+                const NESTING: [&str; 7] = ["OPTIONAL", "UNION", "MINUS", "FILTER", "BIND", "GRAPH", "SERVICE"];
+                if NESTING.iter().any(|k| k.eq_ignore_ascii_case(word)) {
+                    operators += 1;
+                }
+                // the rest of a prefixed name or a variable holds no operator (`sm:cell-pitch`)
+                i += n;
+                while i < b.len() && (b[i].is_ascii_alphanumeric() || b"_-.:%".contains(&b[i])) {
+                    i += 1;
+                }
+            }
+            _ => i += 1,
+        }
+        if operators > MAX_OPERATORS {
+            return Err(SparqlError::Syntax(format!(
+                "{}: the query holds more than {MAX_OPERATORS} operators and nesting keywords",
+                position(i.min(b.len()))
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Parses a query; `prefixes` are declared for it (the dataset file's own).
 pub fn parse(text: &str, prefixes: &[(String, String)]) -> Result<Prepared, SparqlError> {
+    check_complexity(text)?;
     let mut parser = spargebra::SparqlParser::new();
     for (p, iri) in prefixes {
         parser = parser.with_prefix(p, iri).map_err(|e| SparqlError::Syntax(e.to_string()))?;
@@ -114,6 +219,24 @@ pub fn parse(text: &str, prefixes: &[(String, String)]) -> Result<Prepared, Spar
         spargebra::Query::Construct { .. } | spargebra::Query::Describe { .. } => Form::Graph,
     };
     Ok(Prepared { query, form })
+}
+
+/// Parses an update; `prefixes` are declared for it. `LOAD` is refused: this store fetches
+/// nothing from the network.
+pub fn parse_update(text: &str, prefixes: &[(String, String)]) -> Result<spargebra::Update, SparqlError> {
+    check_complexity(text)?;
+    let mut parser = spargebra::SparqlParser::new();
+    for (p, iri) in prefixes {
+        parser = parser.with_prefix(p, iri).map_err(|e| SparqlError::Syntax(e.to_string()))?;
+    }
+    let update =
+        parser.parse_update(text).map_err(|e| SparqlError::Syntax(syntax_message(&e.to_string(), prefixes)))?;
+    if update.operations.iter().any(|o| matches!(o, spargebra::GraphUpdateOperation::Load { .. })) {
+        return Err(SparqlError::Unsupported(
+            "LOAD is not supported: this endpoint fetches nothing from the network".into(),
+        ));
+    }
+    Ok(update)
 }
 
 /// The parser's message, shortened where it lists every character it expected.
@@ -146,9 +269,39 @@ pub enum Output {
     Table,
 }
 
+impl Output {
+    /// The media type of an answer written so.
+    pub fn media_type(self) -> &'static str {
+        match self {
+            Output::Results(f) => f.media_type(),
+            Output::Graph(f) => f.media_type(),
+            Output::Table => "text/plain",
+        }
+    }
+
+    /// A short text naming the output, for passing it between processes ([`Output::from_code`]).
+    pub fn code(self) -> String {
+        match self {
+            Output::Results(f) => format!("r:{}", f.media_type()),
+            Output::Graph(f) => format!("g:{}", f.media_type()),
+            Output::Table => "table".into(),
+        }
+    }
+
+    pub fn from_code(code: &str) -> Option<Output> {
+        match code.split_once(':') {
+            Some(("r", m)) => QueryResultsFormat::from_media_type(m).map(Output::Results),
+            Some(("g", m)) => RdfFormat::from_media_type(m).map(Output::Graph),
+            _ => (code == "table").then_some(Output::Table),
+        }
+    }
+}
+
 /// A serialised answer.
 #[derive(Debug)]
 pub struct Answer {
+    /// How the body is written.
+    pub output: Output,
     pub body: Vec<u8>,
     /// Solutions or triples written.
     pub rows: usize,
@@ -176,8 +329,12 @@ fn named(iri: &str) -> Result<NamedNode, SparqlError> {
 }
 
 fn eval_error(e: QueryEvaluationError) -> SparqlError {
+    use QueryEvaluationError as E;
     match e {
-        QueryEvaluationError::Cancelled => SparqlError::Cancelled,
+        E::Cancelled => SparqlError::Cancelled,
+        E::Service(_) | E::UnboundService | E::InvalidServiceName(_) | E::UnsupportedService(_) => {
+            SparqlError::Unsupported(format!("SERVICE is not supported: this endpoint queries its own map only ({e})"))
+        }
         e => SparqlError::Evaluation(e.to_string()),
     }
 }
@@ -200,11 +357,13 @@ pub fn evaluate(
         }
         _ => {}
     }
-    let routes = store.clone();
+    let (routes, cancel) = (store.clone(), limits.cancel.clone());
     let mut prepared = SparqlEvaluator::new()
         .with_cancellation_token(limits.cancel.clone())
         .with_custom_function(crate::facts::sm("route"), move |args| match args {
-            [Term::NamedNode(from), Term::NamedNode(to)] => route(&routes, from, to).map(|r| Literal::from(r).into()),
+            [Term::NamedNode(from), Term::NamedNode(to)] => {
+                route(&routes, from, to, &cancel).map(|r| Literal::from(r).into())
+            }
             _ => None,
         })
         .for_query(q.query.clone());
@@ -234,13 +393,13 @@ pub fn evaluate(
         (QueryResults::Solutions(solutions), Output::Results(f)) => {
             let vars = solutions.variables().to_vec();
             let mut w = QueryResultsSerializer::from_format(f).serialize_solutions_to_writer(body, vars).map_err(io)?;
-            (rows, truncated) = capped(solutions, limits.max_rows, |s| w.serialize(&s).map_err(io))?;
+            (rows, truncated) = capped(solutions, limits.max_rows, &limits.cancel, |s| w.serialize(&s).map_err(io))?;
             body = w.finish().map_err(io)?;
         }
         (QueryResults::Solutions(solutions), _) => {
             let vars: Vec<String> = solutions.variables().iter().map(|v| v.as_str().to_string()).collect();
             let mut table = Vec::new();
-            (rows, truncated) = capped(solutions, limits.max_rows, |s| {
+            (rows, truncated) = capped(solutions, limits.max_rows, &limits.cancel, |s| {
                 table.push(
                     vars.iter().map(|v| s.get(v.as_str()).map_or(String::new(), |t| compact(t, prefixes))).collect(),
                 );
@@ -258,11 +417,12 @@ pub fn evaluate(
                 ser = ser.with_prefix(p, iri).map_err(|e| SparqlError::Evaluation(e.to_string()))?;
             }
             let mut w = ser.for_writer(body);
-            (rows, truncated) = capped(triples, limits.max_rows, |t| w.serialize_triple(&t).map_err(io))?;
+            (rows, truncated) =
+                capped(triples, limits.max_rows, &limits.cancel, |t| w.serialize_triple(&t).map_err(io))?;
             body = w.finish().map_err(io)?;
         }
     }
-    Ok(Answer { body, rows, truncated })
+    Ok(Answer { output, body, rows, truncated })
 }
 
 /// Feeds at most `max` items of an evaluation to `write`: how many it wrote and whether more
@@ -270,10 +430,16 @@ pub fn evaluate(
 fn capped<T>(
     items: impl Iterator<Item = Result<T, QueryEvaluationError>>,
     max: usize,
+    cancel: &CancellationToken,
     mut write: impl FnMut(T) -> Result<(), SparqlError>,
 ) -> Result<(usize, bool), SparqlError> {
     let mut rows = 0;
     for item in items {
+        // the evaluator checks the token where it reads the store; a row built from values
+        // alone (VALUES, BIND) would not stop otherwise
+        if cancel.is_cancelled() {
+            return Err(SparqlError::Cancelled);
+        }
         let item = item.map_err(eval_error)?;
         if rows == max {
             return Ok((rows, true));
@@ -289,7 +455,8 @@ fn capped<T>(
 /// functionality labelled "drivable" and links passable when their connectivity is labelled
 /// "connected", as the rules inferred them (any graph). Breadth-first over the dual graph,
 /// neighbours in IRI order, so ties resolve the same way every time; O(faces + links) lookups.
-fn route(store: &Store, from: &NamedNode, to: &NamedNode) -> Option<String> {
+/// Unbound (an error) once `cancel` is cancelled, so a timed-out query stops searching.
+fn route(store: &Store, from: &NamedNode, to: &NamedNode, cancel: &CancellationToken) -> Option<String> {
     let sm = crate::facts::sm;
     let label = oxigraph::model::vocab::rdfs::LABEL;
     let objects = |s: NamedOrBlankNodeRef<'_>, p: &NamedNode| -> Vec<Term> {
@@ -354,6 +521,9 @@ fn route(store: &Store, from: &NamedNode, to: &NamedNode) -> Option<String> {
     let mut previous: HashMap<NamedNode, Option<NamedNode>> = HashMap::from([(from.clone(), None)]);
     let mut queue = VecDeque::from([from.clone()]);
     while let Some(f) = queue.pop_front() {
+        if cancel.is_cancelled() {
+            return None;
+        }
         if &f == to {
             let mut path = vec![f.as_str().to_string()];
             let mut at = &f;

@@ -123,7 +123,7 @@ pub fn run_suite(
     progress: &mut dyn FnMut(&CaseReport),
 ) -> Result<Vec<CaseReport>, SuiteError> {
     let file_error = |message: String| SuiteError::File { path: path.to_path_buf(), message };
-    let text = std::fs::read_to_string(path).map_err(|e| file_error(e.to_string()))?;
+    let text = crate::files::read_text(path, 16 << 20).map_err(|e| file_error(e.to_string()))?;
     let suite: SuiteFile = toml::from_str(&text).map_err(|e| file_error(toml_message(&text, &e)))?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut reports = Vec::new();

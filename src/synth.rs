@@ -21,7 +21,7 @@ pub use scene::{Scene, Survey};
 pub use warehouse::{warehouse, ScannerHeight, WarehouseParams};
 
 use crate::grid::{OccupancyGrid, UNKNOWN};
-use crate::output::OutputDir;
+use crate::output::{OutputDir, OutputError};
 use serde::Serialize;
 
 /// Ground-truth label values of `truth.png`.
@@ -121,7 +121,7 @@ pub fn write(
     map: &SynthMap,
     observations: &[crate::landmarks::Observation],
     dir: &std::path::Path,
-) -> std::io::Result<std::path::PathBuf> {
+) -> Result<std::path::PathBuf, OutputError> {
     let out = OutputDir::create(dir)?;
     if !observations.is_empty() {
         let mut csv = String::from("x,y\n");
@@ -140,7 +140,8 @@ pub fn write(
     out.write("map.yaml", map_yaml(&map.grid, "map.pgm"))?;
     let (w, h) = (map.grid.width() as u32, map.grid.height() as u32);
     let img = image::GrayImage::from_raw(w, h, map.labels.clone()).expect("label raster has the map's size");
-    img.save_with_format(out.path("truth.png"), image::ImageFormat::Png).map_err(std::io::Error::other)?;
+    img.save_with_format(out.path("truth.png"), image::ImageFormat::Png)
+        .map_err(|e| OutputError::Io { path: out.path("truth.png"), source: std::io::Error::other(e) })?;
     let json = serde_json::to_string_pretty(&map.truth).expect("ground truth serialises");
     out.write("truth.json", json)?;
     out.commit()

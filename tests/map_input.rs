@@ -15,7 +15,12 @@ fn expected() -> Vec<u8> {
 
 fn yaml(dir: &Path, image: &str, extra: &str) -> std::path::PathBuf {
     let p = dir.join(format!("{image}.yaml"));
-    std::fs::write(&p, format!("image: {image}\nresolution: 0.1\norigin: [-1.0, 2.0, 0.0]\n{extra}")).unwrap();
+    // every field nav2 requires, unless `extra` gives it
+    let defaults = ["negate: 0", "occupied_thresh: 0.65", "free_thresh: 0.196"];
+    let given: Vec<&str> = extra.lines().filter_map(|l| l.split(':').next()).collect();
+    let rest: String =
+        defaults.iter().filter(|d| !given.contains(&d.split(':').next().unwrap())).map(|d| format!("{d}\n")).collect();
+    std::fs::write(&p, format!("image: {image}\nresolution: 0.1\norigin: [-1.0, 2.0, 0.0]\n{rest}{extra}")).unwrap();
     p
 }
 

@@ -142,3 +142,86 @@ fn category_conditions_are_checked() {
     assert!(err.contains("beam_mean"), "the known statistics are listed: {err}");
     assert!(err.contains("unknown category statistic `loudness`") && err.contains("k.rules:6:"), "{err}");
 }
+
+/// Found by mutating the shipped rule files: a multi-byte character at or before the error,
+/// a byte-order mark, thousands of nested `not` or parentheses, a huge conjunction, and
+/// includes of a FIFO or a device. Each exits 2 at once with a position; none panics, none
+/// overflows the stack, none hangs.
+#[test]
+fn hostile_rule_files_exit_2_with_a_position() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let err = check(d, "u.rules", &format!("{TABLE}classify {{\n  corridor when “area” > 1;\n}}\n"));
+    assert!(err.contains("u.rules:4:17") && err.contains('^'), "{err}");
+    let err = check(d, "h.rules", "label ℌ;\n");
+    assert!(err.contains("h.rules:1:7"), "{err}");
+    let err = check(d, "accent.rules", &format!("{TABLE}classify {{\n  corridor when area > \u{301} 1;\n}}\n"));
+    assert!(err.contains("accent.rules:4:"), "{err}");
+    // a byte-order mark is accepted, and does not shift the columns
+    let p = d.join("bom.rules");
+    std::fs::write(&p, format!("\u{feff}{TABLE}classify {{\n  corridor when open;\n}}\n")).unwrap();
+    let out = semmap(&["rules", "check", p.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = check(d, "bom2.rules", "\u{feff}label ℌ;\n");
+    assert!(err.contains("bom2.rules:1:7"), "{err}");
+    // nesting beyond 32 levels is refused where it passes the limit
+    let deep = format!("{TABLE}classify {{\n  corridor when {}open;\n}}\n", "not ".repeat(5000));
+    let err = check(d, "not.rules", &deep);
+    assert!(err.contains("not.rules:4:") && err.contains("deeper than 32"), "{err}");
+    let deep = format!("{TABLE}classify {{\n  corridor when {}open{};\n}}\n", "(".repeat(5000), ")".repeat(5000));
+    let err = check(d, "paren.rules", &deep);
+    assert!(err.contains("paren.rules:4:") && err.contains("deeper than 32"), "{err}");
+    assert!(err.lines().all(|l| l.chars().count() < 200), "long lines are shown as a window: {err}");
+    let wide = format!("{TABLE}classify {{\n  corridor when {};\n}}\n", vec!["area > 1"; 100_000].join(" and "));
+    let err = check(d, "and.rules", &wide);
+    assert!(err.contains("and.rules:4:3") && err.contains("more than 64 terms"), "{err}");
+    // a SPARQL rule nesting as deep is refused too, before oxigraph's parser recurses
+    let sparql = format!(
+        "{TABLE}sparql deep \"\"\"INSERT {{ ?a ?b ?c }} WHERE {}{}\"\"\"\n",
+        "{".repeat(3000),
+        "}".repeat(3000)
+    );
+    let err = check(d, "sparql.rules", &sparql);
+    assert!(err.contains("sparql.rules:3:") && err.contains("nests brackets"), "{err}");
+    // includes only of regular files
+    let fifo = d.join("fifo.rules");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let text = format!("include \"fifo.rules\"\ninclude \"/dev/urandom\"\n{TABLE}");
+    let err = check(d, "inc.rules", &text);
+    assert!(err.contains("inc.rules:1:9") && err.contains("inc.rules:2:9"), "{err}");
+    assert!(err.matches("not a regular file").count() == 2, "{err}");
+}
+
+/// Nested negations compile to SPARQL that stays linear in the rule's size: 16 levels of
+/// `not (… and not (…))` label a map as fast as one (it took seconds, doubling per level).
+#[test]
+fn nested_negations_do_not_explode() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    let mut cond = "area > 1".to_string();
+    for i in 0..16 {
+        cond = format!("not (area > {i} and {cond})");
+    }
+    let p = d.join("n.rules");
+    std::fs::write(&p, format!("{TABLE}classify {{\n  corridor when {cond};\n  otherwise unidentified;\n}}\n"))
+        .unwrap();
+    let out = semmap(&["rules", "compile", p.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let sparql = String::from_utf8_lossy(&out.stdout);
+    let rule = sparql.split("# rule 0").nth(1).and_then(|r| r.split("# rule 1").next()).unwrap();
+    // the innermost level negates no negation and stays an expression
+    assert_eq!(rule.matches("NOT EXISTS {").count() - rule.matches("FILTER NOT EXISTS { GRAPH").count(), 15, "{rule}");
+    assert!(rule.len() < 4_000, "{rule}");
+    let run = d.join("run");
+    let map = d.join("office");
+    assert!(semmap(&["synth", "office", "--out", map.to_str().unwrap()]).status.success());
+    let out = semmap(&[
+        "run",
+        map.join("map.yaml").to_str().unwrap(),
+        "--rules",
+        p.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}

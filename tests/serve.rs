@@ -206,6 +206,118 @@ fn a_slow_query_times_out_and_others_are_answered_meanwhile() {
     assert_eq!(s, 200);
 }
 
+/// CPU ticks (1/100 s) the server and its worker processes have used.
+fn cpu_ticks(pid: u32) -> u64 {
+    let ticks = |p: &str| -> u64 {
+        std::fs::read_to_string(format!("/proc/{p}/stat"))
+            .map(|s| {
+                let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+                f.get(11).and_then(|u| u.parse::<u64>().ok()).unwrap_or(0)
+                    + f.get(12).and_then(|u| u.parse::<u64>().ok()).unwrap_or(0)
+            })
+            .unwrap_or(0)
+    };
+    let children: Vec<String> = std::fs::read_dir(format!("/proc/{pid}/task"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|t| std::fs::read_to_string(t.path().join("children")).ok())
+        .flat_map(|c| c.split_whitespace().map(str::to_string).collect::<Vec<_>>())
+        .collect();
+    ticks(&pid.to_string()) + children.iter().map(|c| ticks(c)).sum::<u64>()
+}
+
+/// What a hostile client sent, unauthenticated, as found by probing the release binary: each
+/// request is refused or cancelled, and `/health` answers at once after every one. A query
+/// past `--timeout` gives its core back (its worker process is killed), idle connections are
+/// closed, and a client trickling its headers is cut off without slowing the others.
+#[test]
+fn no_request_stops_the_server() {
+    let t = tempfile::tempdir().unwrap();
+    let server = Server::start(&dataset(t.path(), 3000), &["--quiet", "--timeout", "1", "--max-connections", "64"]);
+    let post = |q: &str| server.send("POST", "/query", &[("Content-Type", "application/sparql-query")], q.as_bytes());
+    let healthy = || {
+        let started = std::time::Instant::now();
+        let (s, _, _) = server.get("/health", "*/*");
+        assert_eq!(s, 200);
+        started.elapsed()
+    };
+    let path = |n: usize| vec!["<http://x/p>"; n].join("/");
+    let cases: Vec<(String, u16)> = vec![
+        (format!("SELECT * WHERE {}{}", "{".repeat(1000), "}".repeat(1000)), 400),
+        (format!("SELECT * WHERE {{ FILTER{}1{} }}", "(".repeat(1000), ")".repeat(1000)), 400),
+        (format!("SELECT * WHERE {{ FILTER({}true) }}", "!".repeat(20_000)), 400),
+        (format!("SELECT * WHERE {{ ?a {} ?b }}", path(5000)), 400),
+        (format!("SELECT * WHERE {{ BIND({}1 AS ?x) }}", "1-".repeat(1900)), 200),
+        (format!("SELECT * WHERE {}{}", "{".repeat(60), "}".repeat(60)), 200),
+        ("SELECT * WHERE { SERVICE <http://127.0.0.1:9/sparql> { ?s ?p ?o } }".into(), 501),
+    ];
+    for (q, want) in &cases {
+        let (s, _, b) = post(q);
+        assert_eq!(s, *want, "{}…: {b}", &q[..40.min(q.len())]);
+        assert!(healthy() < std::time::Duration::from_millis(100));
+    }
+    // LOAD is refused, with or without a token
+    let (s, _, _) = server.send(
+        "POST",
+        "/update",
+        &[("Content-Type", "application/sparql-update")],
+        b"LOAD <http://127.0.0.1:9/x>",
+    );
+    assert_eq!(s, 403);
+    // queries whose work oxigraph does not check for cancellation: a cross product of sides
+    // already read, an aggregate over VALUES, a sort
+    let values = (0..8).map(|v| format!("VALUES ?v{v} {{1 2 3 4 5 6 7 8 9 10}}")).collect::<Vec<_>>().join(" ");
+    for q in [
+        "SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i }".to_string(),
+        format!("SELECT (COUNT(*) AS ?n) WHERE {{ {values} }}"),
+        "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f } ORDER BY ?c ?f".to_string(),
+    ] {
+        let started = std::time::Instant::now();
+        let (s, _, b) = post(&q);
+        assert!(s == 503 && b.contains("cancelled"), "{s} {b}");
+        assert!(started.elapsed() < std::time::Duration::from_secs(3));
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let before = cpu_ticks(server.pid());
+        std::thread::sleep(std::time::Duration::from_secs(1));
+        let used = cpu_ticks(server.pid()) - before;
+        assert!(used < 20, "{used} ticks in the second after the answer: the query still runs");
+        assert!(healthy() < std::time::Duration::from_millis(100));
+    }
+    // a client trickling its headers is closed after the header timeout, and others are served
+    // meanwhile
+    use std::io::{Read, Write};
+    let mut slow = std::net::TcpStream::connect(&server.addr).unwrap();
+    slow.write_all(b"GET /health HTTP/1.1\r\n").unwrap();
+    let started = std::time::Instant::now();
+    let mut cut = None;
+    while started.elapsed() < std::time::Duration::from_secs(12) {
+        if slow.write_all(b"X-Slow: 1\r\n").is_err() {
+            cut = Some(started.elapsed());
+            break;
+        }
+        assert!(healthy() < std::time::Duration::from_millis(100));
+        std::thread::sleep(std::time::Duration::from_millis(250));
+    }
+    let cut = cut.or_else(|| {
+        slow.set_read_timeout(Some(std::time::Duration::from_millis(100))).unwrap();
+        matches!(slow.read(&mut [0u8; 64]), Ok(0) | Err(_)).then(|| started.elapsed())
+    });
+    assert!(cut.is_some_and(|c| c < std::time::Duration::from_secs(8)), "{cut:?}");
+    // idle connections beyond the cap do not lock new clients out: reaching it closes them
+    let idle: Vec<_> = (0..300).filter_map(|_| std::net::TcpStream::connect(&server.addr).ok()).collect();
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    assert!(healthy() < std::time::Duration::from_millis(100));
+    let closed = idle
+        .into_iter()
+        .filter(|mut c| {
+            c.set_read_timeout(Some(std::time::Duration::from_millis(20))).unwrap();
+            matches!(c.read(&mut [0u8; 1]), Ok(0))
+        })
+        .count();
+    assert!(closed > 200, "{closed} of 300 idle connections closed");
+}
+
 #[test]
 fn bad_data_and_addresses_exit_with_status_2() {
     let t = tempfile::tempdir().unwrap();

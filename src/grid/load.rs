@@ -17,44 +17,48 @@ pub enum MapMode {
     Raw,
 }
 
-/// The fields of a map YAML. Unknown fields are ignored, as map_server does.
+/// The fields of a map YAML, required and typed as nav2's `map_io` reads them (`image`,
+/// `resolution`, `origin` with three values, `negate` 0 or 1, both thresholds; `mode` may be
+/// left out). Unknown fields are ignored, as map_server does.
 #[derive(Debug, Clone, Deserialize)]
 pub struct MapYaml {
     pub image: String,
     pub resolution: f64,
-    #[serde(default = "default_origin")]
     pub origin: Vec<f64>,
-    #[serde(default, deserialize_with = "bool_or_int")]
+    #[serde(deserialize_with = "zero_or_one")]
     pub negate: bool,
-    #[serde(default = "default_occupied")]
     pub occupied_thresh: f64,
-    #[serde(default = "default_free")]
     pub free_thresh: f64,
     #[serde(default)]
     pub mode: MapMode,
 }
 
-fn default_origin() -> Vec<f64> {
-    vec![0.0, 0.0, 0.0]
-}
-fn default_occupied() -> f64 {
-    0.65
-}
-fn default_free() -> f64 {
-    0.196
-}
-
-fn bool_or_int<'de, D: serde::Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
-    #[derive(Deserialize)]
-    #[serde(untagged)]
-    enum B {
-        Bool(bool),
-        Int(i64),
+/// `negate`: 0 or 1 as nav2 writes it (true and false are read too).
+fn zero_or_one<'de, D: serde::Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
+    struct Flag;
+    impl serde::de::Visitor<'_> for Flag {
+        type Value = bool;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("0 or 1")
+        }
+        fn visit_bool<E: serde::de::Error>(self, v: bool) -> Result<bool, E> {
+            Ok(v)
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<bool, E> {
+            match v {
+                0 => Ok(false),
+                1 => Ok(true),
+                _ => Err(E::invalid_value(serde::de::Unexpected::Unsigned(v), &self)),
+            }
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<bool, E> {
+            match u64::try_from(v) {
+                Ok(u) => self.visit_u64(u),
+                Err(_) => Err(E::invalid_value(serde::de::Unexpected::Signed(v), &self)),
+            }
+        }
     }
-    match B::deserialize(d)? {
-        B::Bool(b) => Ok(b),
-        B::Int(i) => Ok(i != 0),
-    }
+    d.deserialize_any(Flag)
 }
 
 /// How an image is turned into occupancy when there is no YAML (a bare image), or to
@@ -79,8 +83,8 @@ impl Default for LoadOptions {
             resolution: 0.05,
             origin: [0.0; 3],
             negate: false,
-            occupied_thresh: default_occupied(),
-            free_thresh: default_free(),
+            occupied_thresh: 0.65,
+            free_thresh: 0.196,
             mode: MapMode::Trinary,
             saver_unknown_is_unknown: true,
         }
@@ -102,14 +106,16 @@ pub fn load_map(path: &Path, bare: Option<&LoadOptions>) -> Result<OccupancyGrid
         let opts = bare.cloned().unwrap_or_default();
         return load_image(path, &opts);
     }
-    let text =
-        std::fs::read_to_string(path).map_err(|source| GridError::Io { path: path.display().to_string(), source })?;
+    let text = crate::files::read_text(path, MAX_YAML_BYTES).map_err(|e| file_error(path, e))?;
     let yaml: MapYaml = serde_norway::from_str(&text).map_err(|e| {
         let at = e.location().map(|l| format!(":{}:{}", l.line(), l.column())).unwrap_or_default();
         GridError::Yaml { path: format!("{}{at}", path.display()), message: e.to_string() }
     })?;
-    if yaml.origin.len() < 2 || yaml.origin.len() > 3 {
-        return Err(invalid(path, "origin must be [x, y] or [x, y, yaw]"));
+    if yaml.origin.len() != 3 {
+        return Err(invalid(
+            path,
+            format!("origin must be [x, y, yaw] (three values, as nav2 reads it), got {} values", yaml.origin.len()),
+        ));
     }
     let image: PathBuf = if Path::new(&yaml.image).is_absolute() {
         PathBuf::from(&yaml.image)
@@ -118,7 +124,7 @@ pub fn load_map(path: &Path, bare: Option<&LoadOptions>) -> Result<OccupancyGrid
     };
     let opts = LoadOptions {
         resolution: yaml.resolution,
-        origin: [yaml.origin[0], yaml.origin[1], yaml.origin.get(2).copied().unwrap_or(0.0)],
+        origin: [yaml.origin[0], yaml.origin[1], yaml.origin[2]],
         negate: yaml.negate,
         occupied_thresh: yaml.occupied_thresh,
         free_thresh: yaml.free_thresh,
@@ -129,9 +135,42 @@ pub fn load_map(path: &Path, bare: Option<&LoadOptions>) -> Result<OccupancyGrid
     load_image(&image, &opts)
 }
 
+/// Largest map YAML read, bytes.
+const MAX_YAML_BYTES: u64 = 1 << 20;
+/// Largest image file read, bytes.
+const MAX_IMAGE_BYTES: u64 = 1 << 30;
+/// Most pixels a map may have: beyond this the pipeline's working memory would pass what a
+/// 24 GiB machine holds (crop or downsample such a map).
+pub const MAX_PIXELS: u64 = 100_000_000;
+/// Resolutions outside this range (m/px) are no robot map's and would overflow the sizes
+/// derived from them (a 1e-300 resolution asked the texture stage for 28 GB).
+const RESOLUTION_RANGE: std::ops::RangeInclusive<f64> = 1e-4..=1e3;
+/// Largest side of a map, metres.
+const MAX_SIDE_M: f64 = 1e6;
+
+/// A file that is no regular file, too large or not text is invalid input; anything else
+/// could not be read.
+fn file_error(path: &Path, source: std::io::Error) -> GridError {
+    match source.kind() {
+        std::io::ErrorKind::InvalidInput | std::io::ErrorKind::InvalidData => invalid(path, source.to_string()),
+        _ => GridError::Io { path: path.display().to_string(), source },
+    }
+}
+
 fn validate(path: &Path, o: &LoadOptions) -> Result<(), GridError> {
     if !(o.resolution.is_finite() && o.resolution > 0.0) {
         return Err(invalid(path, format!("resolution must be positive, got {}", o.resolution)));
+    }
+    if !RESOLUTION_RANGE.contains(&o.resolution) {
+        return Err(invalid(
+            path,
+            format!(
+                "resolution {} m/px is outside {} to {} m/px",
+                o.resolution,
+                RESOLUTION_RANGE.start(),
+                RESOLUTION_RANGE.end()
+            ),
+        ));
     }
     if o.origin.iter().any(|v| !v.is_finite()) {
         return Err(invalid(path, "origin has a non-finite value"));
@@ -156,16 +195,39 @@ fn validate(path: &Path, o: &LoadOptions) -> Result<(), GridError> {
 /// p ≤ free → free, otherwise unknown.
 pub fn load_image(path: &Path, o: &LoadOptions) -> Result<OccupancyGrid, GridError> {
     validate(path, o)?;
-    let bytes = std::fs::read(path).map_err(|source| GridError::Io { path: path.display().to_string(), source })?;
+    let bytes = crate::files::read_regular(path, MAX_IMAGE_BYTES).map_err(|e| file_error(path, e))?;
+    let image_error =
+        |e: image::ImageError| GridError::Image { path: path.display().to_string(), message: e.to_string() };
+    let reader = image::ImageReader::new(std::io::Cursor::new(&bytes))
+        .with_guessed_format()
+        .map_err(|e| GridError::Image { path: path.display().to_string(), message: e.to_string() })?;
+    // the size is read from the header and checked before a pixel is allocated
+    let (w, h) = reader.into_dimensions().map_err(image_error)?;
+    if w == 0 || h == 0 {
+        return Err(invalid(path, "the image is empty (0 pixels)"));
+    }
+    if u64::from(w) * u64::from(h) > MAX_PIXELS {
+        return Err(invalid(
+            path,
+            format!("the image has {w} x {h} pixels, more than {MAX_PIXELS}: crop or downsample it"),
+        ));
+    }
+    if f64::from(w.max(h)) * o.resolution > MAX_SIDE_M {
+        return Err(invalid(
+            path,
+            format!(
+                "at {} m/px the map's longer side is {:.3e} m, more than {MAX_SIDE_M} m",
+                o.resolution,
+                f64::from(w.max(h)) * o.resolution
+            ),
+        ));
+    }
     let img = image::ImageReader::new(std::io::Cursor::new(&bytes))
         .with_guessed_format()
         .map_err(|e| GridError::Image { path: path.display().to_string(), message: e.to_string() })?
         .decode()
-        .map_err(|e| GridError::Image { path: path.display().to_string(), message: e.to_string() })?;
+        .map_err(image_error)?;
     let (w, h) = (img.width() as usize, img.height() as usize);
-    if w == 0 || h == 0 {
-        return Err(invalid(path, "the image is empty (0 pixels)"));
-    }
     // (grey, alpha) per pixel; grey is the mean of the colour channels.
     let grey_alpha: Vec<(u8, u8)> = match &img {
         image::DynamicImage::ImageLuma8(g) => g.pixels().map(|p| (p.0[0], 255)).collect(),

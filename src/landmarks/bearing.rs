@@ -51,7 +51,7 @@ impl Default for BearingParams {
 /// Reads observations: CSV with the header `x,y,theta,bearing,track`.
 pub fn read_observations(path: &Path) -> Result<Vec<Observation>, LandmarkError> {
     let err = |line: Option<usize>, message: String| LandmarkError { path: path.display().to_string(), line, message };
-    let text = std::fs::read_to_string(path).map_err(|e| err(None, e.to_string()))?;
+    let text = crate::files::read_text(path, 256 << 20).map_err(|e| err(None, e.to_string()))?;
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
     let header: Vec<&str> = lines.next().map(|(_, h)| h.split(',').map(str::trim).collect()).unwrap_or_default();
     if header != ["x", "y", "theta", "bearing", "track"] {

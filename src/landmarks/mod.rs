@@ -105,11 +105,15 @@ impl RackModel {
     }
 }
 
+/// Most landmarks a map may have: the segmentation holds all n(n−1)/2 pairs (12 bytes each),
+/// 216 MB and about 20 s at this size.
+pub const MAX_LANDMARKS: usize = 6_000;
+
 /// Reads a landmark map: CSV with the header `x,y,cov_xx,cov_xy,cov_yy`, or a JSON array of
 /// objects with those fields. Covariances must be positive definite.
 pub fn read(path: &Path) -> Result<Vec<Landmark>, LandmarkError> {
     let err = |line: Option<usize>, message: String| LandmarkError { path: path.display().to_string(), line, message };
-    let text = std::fs::read_to_string(path).map_err(|e| err(None, e.to_string()))?;
+    let text = crate::files::read_text(path, 256 << 20).map_err(|e| err(None, e.to_string()))?;
     let mut out = Vec::new();
     if text.trim_start().starts_with('[') {
         let items: Vec<Landmark> =
@@ -138,6 +142,16 @@ pub fn read(path: &Path) -> Result<Vec<Landmark>, LandmarkError> {
     }
     if out.len() < 3 {
         return Err(err(None, format!("{} landmarks: at least 3 are needed", out.len())));
+    }
+    if out.len() > MAX_LANDMARKS {
+        return Err(err(
+            None,
+            format!(
+                "{} landmarks: the closed-form Hough transform pairs every two of them, and more than {MAX_LANDMARKS} \
+                 would take minutes and gigabytes; model the map hall by hall",
+                out.len()
+            ),
+        ));
     }
     Ok(out)
 }

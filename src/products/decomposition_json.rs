@@ -326,7 +326,7 @@ impl DecompositionDoc {
 
     /// [`Self::from_json`] of a file; errors start with the file's path.
     pub fn read(path: &std::path::Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = crate::files::read_text(path, 1 << 30).map_err(|e| format!("{}: {e}", path.display()))?;
         Self::from_json(&text).map_err(|e| format!("{}:{e}", path.display()))
     }
 

@@ -238,6 +238,15 @@ impl Compiler<'_> {
                 let parts: Vec<String> = v.iter().map(|x| self.expr(x, positive, uses)).collect();
                 format!("({})", parts.join(op))
             }
+            // a negation holding another one becomes NOT EXISTS over its pattern: oxigraph
+            // evaluates nested `!(… && !(…))` expressions twice per level (15 levels took 1.7 s
+            // on a 243-face office), a nested NOT EXISTS once
+            Expr::Not(x) if has_negation(x) => {
+                let mut inner = Vec::new();
+                let p = self.pattern(x, &mut inner);
+                uses.extend(inner.into_iter().map(|(l, pos, span)| (l, pos != positive, span)));
+                format!("NOT EXISTS {{ {p} }}")
+            }
             Expr::Not(x) => format!("!({})", self.expr(x, !positive, uses)),
             Expr::Open => "EXISTS { ?f sm:isOpen true }".into(),
             Expr::CategoryExtreme { highest, stat, .. } => format!("EXISTS {{ {} }}", self.extreme(*highest, *stat)),
@@ -311,6 +320,15 @@ impl Compiler<'_> {
             }
             other => format!("FILTER({})", self.expr(other, true, uses)),
         }
+    }
+}
+
+/// Whether a condition holds a `not` (or a `no … neighbour`, a negation too).
+fn has_negation(e: &Expr) -> bool {
+    match e {
+        Expr::And(v) | Expr::Or(v) => v.iter().any(has_negation),
+        Expr::Not(_) | Expr::Neighbour { any: false, .. } => true,
+        _ => false,
     }
 }
 

@@ -35,18 +35,33 @@ impl Span {
         format!("{}:{l}:{c}", self.source.path)
     }
 
-    /// The source text of the span.
+    /// The source text of the span (shrunk to whole characters, so a span whose ends fall
+    /// inside a multi-byte character still yields text).
     pub fn text(&self) -> &str {
-        &self.source.text[self.start..self.end]
+        let t = &self.source.text;
+        let start = floor_char_boundary(t, self.start);
+        t.get(start..floor_char_boundary(t, self.end).max(start)).unwrap_or("")
     }
 }
 
+/// The largest character boundary of `text` at or before byte `at`.
+pub fn floor_char_boundary(text: &str, at: usize) -> usize {
+    let mut at = at.min(text.len());
+    while !text.is_char_boundary(at) {
+        at -= 1;
+    }
+    at
+}
+
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
+    let before = &text[..floor_char_boundary(text, offset)];
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, col)
 }
+
+/// The most characters of a source line a diagnostic shows.
+const WINDOW: usize = 120;
 
 /// One error in a rule file.
 #[derive(Debug, Clone)]
@@ -65,7 +80,21 @@ impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let (line, col) = self.span.line_col();
         let text = &self.span.source.text;
-        let src_line = text.lines().nth(line - 1).unwrap_or("");
+        let full: Vec<char> = text.lines().nth(line - 1).unwrap_or("").chars().collect();
+        // a long line is shown as a window around the error, so a generated rule file of a
+        // megabyte on one line still gives a readable message
+        let from = (col - 1).saturating_sub(WINDOW / 2).min(full.len().saturating_sub(WINDOW));
+        let to = (from + WINDOW).min(full.len());
+        let mut src_line: String = full[from..to].iter().collect();
+        let mut caret_col = col - from;
+        if from > 0 {
+            src_line.insert(0, '…');
+            caret_col += 1;
+        }
+        if to < full.len() {
+            src_line.push('…');
+        }
+        let col = caret_col;
         let width = self.span.text().lines().next().map_or(1, |t| t.chars().count().max(1));
         let width = width.min(src_line.chars().count().saturating_sub(col - 1).max(1));
         let gutter = line.to_string().len();

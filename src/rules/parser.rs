@@ -120,10 +120,77 @@ pub fn parse_file(path: &Path) -> Result<RuleFile, Vec<Diagnostic>> {
     }
 }
 
+/// Largest rule file (or include) read, bytes: rule files are written by people.
+pub const MAX_RULE_FILE: u64 = 4 << 20;
+/// Deepest nesting of parentheses and `not` in a condition.
+pub const MAX_CONDITION_DEPTH: usize = 32;
+/// Most atoms (comparisons, neighbour tests, facts) in one clause's condition.
+pub const MAX_CONDITION_TERMS: usize = 64;
+
+/// The first place where conditions nest deeper than [`MAX_CONDITION_DEPTH`], found by a scan
+/// of the text before the recursive-descent parser runs (which would overflow the stack on
+/// thousands of levels). Parentheses and each `not` in a row add a level.
+fn too_deep(text: &str) -> Option<usize> {
+    let b = text.as_bytes();
+    let (mut i, mut stack, mut chain) = (0usize, Vec::new(), 0usize);
+    while i < b.len() {
+        match b[i] {
+            b'#' => i = b[i..].iter().position(|&c| c == b'\n').map_or(b.len(), |n| i + n),
+            b'"' => {
+                let close: &[u8] = if b[i..].starts_with(b"\"\"\"") { b"\"\"\"" } else { b"\"" };
+                let from = i + close.len();
+                i = b[from..].windows(close.len()).position(|w| w == close).map_or(b.len(), |n| from + n + close.len());
+                chain = 0;
+            }
+            b'(' => {
+                stack.push(chain);
+                chain = 0;
+                if stack.len() + stack.iter().sum::<usize>() > MAX_CONDITION_DEPTH {
+                    return Some(i);
+                }
+                i += 1;
+            }
+            b')' => {
+                chain = 0;
+                stack.pop();
+                i += 1;
+            }
+            c if c.is_ascii_alphanumeric() || c == b'_' => {
+                let n = b[i..].iter().position(|c| !(c.is_ascii_alphanumeric() || *c == b'_')).unwrap_or(b.len() - i);
+                if &b[i..i + n] == b"not" {
+                    chain += 1;
+                    if stack.len() + stack.iter().sum::<usize>() + chain > MAX_CONDITION_DEPTH {
+                        return Some(i);
+                    }
+                } else {
+                    chain = 0;
+                }
+                i += n;
+            }
+            c if c.is_ascii_whitespace() => i += 1,
+            _ => {
+                chain = 0;
+                i += 1;
+            }
+        }
+    }
+    None
+}
+
+/// How many atoms a condition holds.
+fn terms(e: &Expr) -> usize {
+    match e {
+        Expr::Or(v) | Expr::And(v) => v.iter().map(terms).sum(),
+        Expr::Not(x) => terms(x),
+        _ => 1,
+    }
+}
+
 /// Parses rule text as if read from `path` (for tests and tools).
 pub fn parse_str(path: &str, text: &str) -> Result<RuleFile, Vec<Diagnostic>> {
     let mut out = RuleFile::default();
     let mut diags = Vec::new();
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let source = Arc::new(Source { path: path.to_string(), text: text.to_string() });
     parse_source(source, Path::new(path).parent(), &mut out, &mut diags, &mut Vec::new());
     if diags.is_empty() {
@@ -140,7 +207,7 @@ fn read_into(
     diags: &mut Vec<Diagnostic>,
     stack: &mut Vec<PathBuf>,
 ) {
-    let text = match std::fs::read_to_string(path) {
+    let text = match crate::files::read_text(path, MAX_RULE_FILE) {
         Ok(t) => t,
         Err(e) => {
             match from {
@@ -174,11 +241,21 @@ fn parse_source(
     stack: &mut Vec<PathBuf>,
 ) {
     out.files.push(source.path.clone());
+    if let Some(at) = too_deep(&source.text) {
+        let end = source.text[at..].chars().next().map_or(at, |c| at + c.len_utf8());
+        diags.push(Diagnostic::new(
+            &Span::new(&source, at, end),
+            format!("conditions nest deeper than {MAX_CONDITION_DEPTH} levels of parentheses and `not`"),
+        ));
+        return;
+    }
     let pairs = match RuleParser::parse(Rule::file, &source.text) {
         Ok(p) => p,
         Err(e) => {
             let (start, end) = match e.location {
-                pest::error::InputLocation::Pos(p) => (p, (p + 1).min(source.text.len())),
+                pest::error::InputLocation::Pos(p) => {
+                    (p, source.text[p..].chars().next().map_or(p, |c| p + c.len_utf8()))
+                }
                 pest::error::InputLocation::Span((a, b)) => (a, b),
             };
             let message = match &e.variant {
@@ -242,6 +319,12 @@ fn parse_source(
                             let mut it = c.into_inner();
                             let l = cx.name(&it.next().expect("label"));
                             let condition = expr(&mut cx, it.next().expect("expr"));
+                            if terms(&condition) > MAX_CONDITION_TERMS {
+                                cx.diags.push(Diagnostic::new(
+                                    &span,
+                                    format!("the condition holds more than {MAX_CONDITION_TERMS} terms: split the clause, or name the common part in a SPARQL rule"),
+                                ));
+                            }
                             out.classify.push(Clause { label: l, condition, span });
                         }
                         Rule::otherwise => out.otherwise = Some(cx.name(&c.into_inner().next().expect("label"))),
@@ -297,6 +380,9 @@ fn parse_source(
                 let body = it.next().expect("body");
                 let s = body.as_span();
                 let span = Span::new(&source, s.start() + 3, s.end() - 3);
+                if let Err(e) = crate::sparql::check_complexity(span.text()) {
+                    cx.diags.push(Diagnostic::new(&span, format!("the SPARQL rule: {e}")));
+                }
                 out.sparql.push(SparqlRule { name, text: body.as_str()[3..body.as_str().len() - 3].to_string(), span });
             }
             _ => {}
@@ -337,7 +423,14 @@ fn expr(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
         Rule::expr => expr(cx, p.into_inner().next().expect("or")),
         Rule::or_expr | Rule::and_expr => {
             let or = p.as_rule() == Rule::or_expr;
-            let mut parts: Vec<Expr> = p.into_inner().map(|q| expr(cx, q)).collect();
+            // `a and (b and c)` is one conjunction of three: the SPARQL stays flat
+            let mut parts: Vec<Expr> = Vec::new();
+            for q in p.into_inner() {
+                match (expr(cx, q), or) {
+                    (Expr::Or(v), true) | (Expr::And(v), false) => parts.extend(v),
+                    (e, _) => parts.push(e),
+                }
+            }
             if parts.len() == 1 {
                 parts.pop().expect("one")
             } else if or {
@@ -347,7 +440,10 @@ fn expr(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
             }
         }
         Rule::not_expr => expr(cx, p.into_inner().next().expect("inner")),
-        Rule::negation => Expr::Not(Box::new(expr(cx, p.into_inner().next().expect("inner")))),
+        Rule::negation => match expr(cx, p.into_inner().next().expect("inner")) {
+            Expr::Not(x) => *x,
+            e => Expr::Not(Box::new(e)),
+        },
         Rule::open_flag => Expr::Open,
         Rule::neighbour => {
             let span = cx.span(&p);
