@@ -68,12 +68,21 @@ struct Window {
     pairs: Vec<([f64; 2], u32, u32)>,
 }
 
-/// Pairs of landmarks, `(normal angle, i, j)`, for every i < j.
+/// Pairs of landmarks, `(normal angle, i, j)`, for every i < j whose two positions can be
+/// told apart: landmarks closer than three standard deviations of their difference (one
+/// pillar mapped twice) define no line, and hundreds of them made thousands of identical
+/// points that overflowed DBSCAN's ball tree.
 fn pairs(lms: &[Landmark]) -> Vec<(f32, u32, u32)> {
     let mut out = Vec::with_capacity(lms.len() * lms.len().saturating_sub(1) / 2);
     for i in 0..lms.len() {
         for j in i + 1..lms.len() {
-            out.push((intersection(&lms[i], &lms[j]).0 as f32, i as u32, j as u32));
+            let (a, b) = (&lms[i], &lms[j]);
+            let (dx, dy) = (b.x - a.x, b.y - a.y);
+            let dist = dx.hypot(dy);
+            let w = if dist > 0.0 { [dx / dist, dy / dist] } else { [1.0, 0.0] };
+            if dist > 3.0 * a.sd(w).hypot(b.sd(w)) {
+                out.push((intersection(a, b).0 as f32, i as u32, j as u32));
+            }
         }
     }
     out
@@ -256,6 +265,13 @@ mod tests {
         assert!((phi.abs() - PI / 2.0).abs() < 1e-12 && (rho.abs() - 1.0).abs() < 1e-12);
         let (phi, rho) = intersection(&lm(2.0, 0.0), &lm(2.0, 7.0));
         assert!(phi.abs() < 1e-12 && (rho - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn one_pillar_mapped_many_times_is_no_line() {
+        let lms = vec![lm(1.0, 2.0); 200];
+        assert!(pairs(&lms).is_empty());
+        assert!(segment(&lms, &LandmarkParams::default()).is_empty());
     }
 
     #[test]
