@@ -1,5 +1,6 @@
 //! Reading input files that a user names: only regular files (a FIFO or a device such as
-//! `/dev/urandom` would block or never end), and only up to a size the caller states.
+//! `/dev/urandom` would block or never end), and only up to a size the caller states; and
+//! positions in their text, for messages.
 
 use std::io::{Error, ErrorKind, Read};
 use std::path::Path;
@@ -27,4 +28,22 @@ pub fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
         Some(rest) => rest.to_string(),
         None => text,
     })
+}
+
+/// The largest character boundary of `text` at or before byte `at`.
+pub fn floor_char_boundary(text: &str, at: usize) -> usize {
+    let mut at = at.min(text.len());
+    while !text.is_char_boundary(at) {
+        at -= 1;
+    }
+    at
+}
+
+/// 1-based line and column (in characters, as editors count) of byte `offset` of `text`; an
+/// offset inside a multi-byte character counts as that character.
+pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..floor_char_boundary(text, offset)];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
 }

@@ -88,9 +88,7 @@ fn position(text: &str, e: &toml::de::Error) -> (String, String) {
     let position = e
         .span()
         .map(|s| {
-            let before = &text[..s.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            let (line, col) = crate::files::line_col(text, s.start);
             format!(":{line}:{col}")
         })
         .unwrap_or_default();

@@ -119,13 +119,8 @@ pub const MAX_OPERATORS: usize = 2_000;
 pub fn check_complexity(text: &str) -> Result<(), SparqlError> {
     let b = text.as_bytes();
     let (mut i, mut depth, mut operators) = (0usize, 0usize, 0usize);
-    let position = |mut at: usize| {
-        while !text.is_char_boundary(at) {
-            at -= 1;
-        }
-        let before = &text[..at];
-        let line = before.matches('\n').count() + 1;
-        let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    let position = |at: usize| {
+        let (line, col) = crate::files::line_col(text, at);
         format!("{line}:{col}")
     };
     while i < b.len() {

@@ -143,9 +143,7 @@ pub fn run_suite(
 fn toml_message(text: &str, e: &toml::de::Error) -> String {
     match e.span() {
         Some(span) => {
-            let before = &text[..span.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            let (line, col) = crate::files::line_col(text, span.start);
             format!("{line}:{col}: {}", e.message())
         }
         None => e.message().to_string(),

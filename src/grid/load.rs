@@ -198,11 +198,10 @@ pub fn load_image(path: &Path, o: &LoadOptions) -> Result<OccupancyGrid, GridErr
     let bytes = crate::files::read_regular(path, MAX_IMAGE_BYTES).map_err(|e| file_error(path, e))?;
     let image_error =
         |e: image::ImageError| GridError::Image { path: path.display().to_string(), message: e.to_string() };
-    let reader = image::ImageReader::new(std::io::Cursor::new(&bytes))
-        .with_guessed_format()
-        .map_err(|e| GridError::Image { path: path.display().to_string(), message: e.to_string() })?;
+    let format = image::guess_format(&bytes).map_err(image_error)?;
+    let reader = || image::ImageReader::with_format(std::io::Cursor::new(&bytes), format);
     // the size is read from the header and checked before a pixel is allocated
-    let (w, h) = reader.into_dimensions().map_err(image_error)?;
+    let (w, h) = reader().into_dimensions().map_err(image_error)?;
     if w == 0 || h == 0 {
         return Err(invalid(path, "the image is empty (0 pixels)"));
     }
@@ -222,11 +221,7 @@ pub fn load_image(path: &Path, o: &LoadOptions) -> Result<OccupancyGrid, GridErr
             ),
         ));
     }
-    let img = image::ImageReader::new(std::io::Cursor::new(&bytes))
-        .with_guessed_format()
-        .map_err(|e| GridError::Image { path: path.display().to_string(), message: e.to_string() })?
-        .decode()
-        .map_err(image_error)?;
+    let img = reader().decode().map_err(image_error)?;
     let (w, h) = (img.width() as usize, img.height() as usize);
     // (grey, alpha) per pixel; grey is the mean of the colour channels.
     let grey_alpha: Vec<(u8, u8)> = match &img {

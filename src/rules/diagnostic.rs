@@ -1,6 +1,7 @@
 //! Rule-language errors with their position: `file:line:column`, the source line and a caret
 //! under the offending text (habit 6 of DESIGN.md).
 
+use crate::files::{floor_char_boundary, line_col};
 use std::fmt;
 use std::sync::Arc;
 
@@ -42,22 +43,6 @@ impl Span {
         let start = floor_char_boundary(t, self.start);
         t.get(start..floor_char_boundary(t, self.end).max(start)).unwrap_or("")
     }
-}
-
-/// The largest character boundary of `text` at or before byte `at`.
-pub fn floor_char_boundary(text: &str, at: usize) -> usize {
-    let mut at = at.min(text.len());
-    while !text.is_char_boundary(at) {
-        at -= 1;
-    }
-    at
-}
-
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..floor_char_boundary(text, offset)];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, col)
 }
 
 /// The most characters of a source line a diagnostic shows.

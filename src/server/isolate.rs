@@ -43,9 +43,18 @@ impl Worker {
     }
 }
 
+/// The idle workers, and how many workers live or are being forked (at most `Pool::max`).
+type Slots = (Vec<Worker>, usize);
+
+/// Kills a worker and frees its slot.
+fn retire(slots: &mut Slots, w: Worker) {
+    w.kill();
+    slots.1 -= 1;
+}
+
 /// A pool of at most `max` worker processes.
 pub struct Pool {
-    idle: Mutex<(Vec<Worker>, usize)>,
+    idle: Mutex<Slots>,
     returned: Condvar,
     max: usize,
     generation: AtomicU64,
@@ -79,14 +88,15 @@ impl Pool {
     /// Workers forked before this call are retired (after an update: their store is stale).
     pub fn invalidate(&self) {
         self.generation.fetch_add(1, Ordering::SeqCst);
-        let stale: Vec<Worker> = std::mem::take(&mut self.lock().0);
-        let n = stale.len();
-        stale.into_iter().for_each(Worker::kill);
-        self.lock().1 -= n;
+        let mut g = self.lock();
+        for w in std::mem::take(&mut g.0) {
+            retire(&mut g, w);
+        }
+        drop(g);
         self.returned.notify_all();
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, (Vec<Worker>, usize)> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Slots> {
         self.idle.lock().unwrap_or_else(|e| e.into_inner())
     }
 
@@ -120,8 +130,7 @@ impl Pool {
                 if w.generation == now {
                     return Ok(w);
                 }
-                w.kill();
-                g.1 -= 1;
+                retire(&mut g, w);
             }
             if g.1 < self.max {
                 g.1 += 1;
@@ -164,8 +173,7 @@ impl Pool {
     }
 
     fn discard(&self, w: Worker) {
-        w.kill();
-        self.lock().1 -= 1;
+        retire(&mut self.lock(), w);
         self.returned.notify_one();
     }
 }
