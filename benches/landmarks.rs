@@ -1,66 +1,161 @@
-//! Landmark-map benchmark (issue #6): a synthetic warehouse of 250 m × 72 m with 77 lines of
-//! pillars (Paper A Fig. 6), 27 pillars each 2.6 m apart, uniform noise of ±5 cm and 3% of the
-//! pillars missing (over 2000 landmarks). The lines stand in pairs, a rack's front and back 1.1 m apart, with 5.4 m
-//! (an aisle and a flue) between pairs, so the rows across the corridors are not regular. Prints the median time of `landmarks::model` over several runs, the models
-//! found and the median distance from each true pillar to the nearest model point.
+//! Landmark-map benchmark (issues #6 and #18). Three maps:
 //!
-//! `cargo bench --bench landmarks` (`SEMMAP_BENCH_RUNS`).
+//! - **Fig. 6**: a synthetic warehouse of 250 m × 72 m with 77 lines of pillars (Paper A
+//!   Fig. 6), 27 pillars each 2.6 m apart, uniform noise of ±5 cm and 3% of the pillars
+//!   missing (over 2000 landmarks). The lines stand in pairs, a rack's front and back 1.1 m
+//!   apart, with 5.4 m (an aisle and a flue) between pairs, so the rows across the corridors
+//!   are not regular.
+//! - **Back to back**: other dimensions, as another generator would draw them: 76 lines of 42
+//!   pillars 2.7 m apart (3 000–3 200 landmarks), racks back to back (their pillars 0.3 m
+//!   apart) with 3.5 m aisles, turned 12°, Gaussian noise of 3 cm, 3% missing.
+//! - **Random**: 200 000 landmarks uniform over 1 km × 1 km (no line at all): bounded time
+//!   and memory.
+//!
+//! For each: the median time of `landmarks::model` over several runs, the models, the lines
+//! found (one model holds nine in ten of the line's pillars and none of another line's),
+//! lines with more than one model, and the median distance from each true pillar to the
+//! nearest model point. Last, the process's peak memory.
+//!
+//! `cargo bench --bench landmarks` (`SEMMAP_BENCH_RUNS`, `SEMMAP_BENCH_VERBOSE`).
 
 use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, Normal};
 use semmap::landmarks::{self, Landmark, LandmarkParams};
 use std::time::Instant;
 
 mod support;
 use support::median;
 
-fn main() {
-    let (runs, _, _) = support::settings(3);
-    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(6);
-    let (mut lms, mut truth, mut line_of) = (Vec::new(), Vec::new(), Vec::new());
-    for line in 0..77 {
-        let x = 1.0 + 6.5 * (line / 2) as f64 + 1.1 * (line % 2) as f64;
-        for j in 0..27 {
-            let p = [x, 1.0 + 2.6 * j as f64];
-            truth.push((p, line));
-            if rng.gen_bool(0.03) {
+type Rng64 = rand_xoshiro::Xoshiro256PlusPlus;
+
+/// Landmarks, the true pillars and, per landmark, its line.
+struct Map {
+    lms: Vec<Landmark>,
+    truth: Vec<[f64; 2]>,
+    line_of: Vec<usize>,
+    lines: usize,
+}
+
+/// `lines` lines of `per_line` pillars `pitch` apart along y, in pairs `pair` apart with `aisle`
+/// between pairs, turned by `turn_deg`; noise by `noise`, `missing` of the pillars left out.
+#[allow(clippy::too_many_arguments)]
+fn racks(
+    lines: usize,
+    per_line: usize,
+    pitch: f64,
+    pair: f64,
+    aisle: f64,
+    turn_deg: f64,
+    missing: f64,
+    rng: &mut Rng64,
+    noise: impl Fn(&mut Rng64) -> f64,
+    sd: f64,
+) -> Map {
+    let (s, c) = turn_deg.to_radians().sin_cos();
+    let mut map = Map { lms: Vec::new(), truth: Vec::new(), line_of: Vec::new(), lines };
+    for line in 0..lines {
+        let x = 1.0 + (pair + aisle) * (line / 2) as f64 + pair * (line % 2) as f64;
+        for j in 0..per_line {
+            let (px, py) = (x, 1.0 + pitch * j as f64);
+            let p = [px * c - py * s, px * s + py * c];
+            map.truth.push(p);
+            if rng.gen_bool(missing) {
                 continue;
             }
-            let noise = |rng: &mut rand_xoshiro::Xoshiro256PlusPlus| rng.gen_range(-0.05..=0.05);
-            line_of.push(line);
-            lms.push(Landmark {
-                x: p[0] + noise(&mut rng),
-                y: p[1] + noise(&mut rng),
-                cov_xx: 0.0025,
-                cov_xy: 0.0,
-                cov_yy: 0.0025,
-            });
+            map.line_of.push(line);
+            let (nx, ny) = (noise(rng), noise(rng));
+            map.lms.push(Landmark { x: p[0] + nx, y: p[1] + ny, cov_xx: sd * sd, cov_xy: 0.0, cov_yy: sd * sd });
         }
     }
+    map
+}
+
+fn report(name: &str, map: &Map, runs: usize) {
     let mut times = Vec::new();
     let mut models = Vec::new();
     for _ in 0..runs {
         let t = Instant::now();
-        models = landmarks::model(&lms, &LandmarkParams::default());
+        models = landmarks::model(&map.lms, &LandmarkParams::default());
         times.push(t.elapsed().as_secs_f64());
     }
-    let points: Vec<[f64; 2]> = models.iter().flat_map(|m| m.points()).collect();
-    // a line is found when one model holds nine in ten of its pillars and none of another's
-    let found = (0..77)
+    let pillars_of = |line: usize| map.line_of.iter().filter(|&&l| l == line).count();
+    let holds = |m: &landmarks::RackModel, line: usize| m.landmarks.iter().filter(|&&i| map.line_of[i] == line).count();
+    let found = (0..map.lines)
         .filter(|&line| {
-            let all = line_of.iter().filter(|&&l| l == line).count();
-            models.iter().any(|m| m.landmarks.iter().all(|&i| line_of[i] == line) && m.landmarks.len() * 10 >= all * 9)
+            models.iter().any(|m| {
+                m.landmarks.iter().all(|&i| map.line_of[i] == line) && holds(m, line) * 10 >= pillars_of(line) * 9
+            })
         })
         .count();
-    let mut dist: Vec<f64> = truth
-        .iter()
-        .map(|(p, _)| points.iter().map(|q| (p[0] - q[0]).hypot(p[1] - q[1])).fold(f64::INFINITY, f64::min))
-        .collect();
+    // SEMMAP_BENCH_VERBOSE: every line not modelled whole by one model of its own, with the
+    // models holding its pillars (model, its pillars of the line, all its pillars) and the
+    // pillars no model holds
+    if std::env::var_os("SEMMAP_BENCH_VERBOSE").is_some() {
+        let modelled: std::collections::BTreeSet<usize> =
+            models.iter().flat_map(|m| m.landmarks.iter().copied()).collect();
+        for line in 0..map.lines {
+            let held: Vec<(usize, usize, usize)> = models
+                .iter()
+                .enumerate()
+                .filter(|(_, m)| holds(m, line) > 0)
+                .map(|(k, m)| (k, holds(m, line), m.landmarks.len()))
+                .collect();
+            if held.len() != 1 || held[0].1 != pillars_of(line) || held[0].2 != held[0].1 {
+                let lost: Vec<(f64, f64)> = (0..map.lms.len())
+                    .filter(|&i| map.line_of[i] == line && !modelled.contains(&i))
+                    .map(|i| (map.lms[i].x, map.lms[i].y))
+                    .collect();
+                println!("  line {line} ({} pillars): models {held:?}, not modelled {lost:.2?}", pillars_of(line));
+            }
+        }
+    }
+    // a line is modelled twice when two models each hold a third of its pillars
+    let twice = (0..map.lines)
+        .filter(|&line| models.iter().filter(|m| holds(m, line) * 3 >= pillars_of(line)).count() > 1)
+        .count();
     println!(
-        "{} landmarks, {} intersections; {} models, {found} of the 77 lines found",
-        lms.len(),
-        lms.len() * (lms.len() - 1) / 2,
+        "{name}: {} landmarks, {} lines; {} models, {found} lines found, {twice} modelled twice",
+        map.lms.len(),
+        map.lines,
         models.len()
     );
-    println!("model: median {:.3} s over {runs} runs", median(&mut times));
-    println!("distance from true pillars to the nearest model point: median {:.3} m", median(&mut dist));
+    println!("  model: median {:.3} s over {runs} runs", median(&mut times));
+    if map.lines > 0 {
+        let points: Vec<[f64; 2]> = models.iter().flat_map(|m| m.points()).collect();
+        let mut dist: Vec<f64> = map
+            .truth
+            .iter()
+            .map(|p| points.iter().map(|q| (p[0] - q[0]).hypot(p[1] - q[1])).fold(f64::INFINITY, f64::min))
+            .collect();
+        println!("  distance from true pillars to the nearest model point: median {:.3} m", median(&mut dist));
+    }
+}
+
+fn main() {
+    let (runs, _, _) = support::settings(3);
+    let mut rng = Rng64::seed_from_u64(6);
+    let fig6 = racks(77, 27, 2.6, 1.1, 5.4, 0.0, 0.03, &mut rng, |r| r.gen_range(-0.05..=0.05), 0.05);
+    report("Fig. 6", &fig6, runs);
+    let gauss = Normal::new(0.0, 0.03).expect("a normal distribution");
+    let back = racks(76, 42, 2.7, 0.3, 3.5, 12.0, 0.03, &mut rng, |r| gauss.sample(r), 0.03);
+    report("Back to back", &back, runs);
+    let random = Map {
+        lms: (0..200_000)
+            .map(|_| Landmark {
+                x: rng.gen_range(0.0..1000.0),
+                y: rng.gen_range(0.0..1000.0),
+                cov_xx: 0.0025,
+                cov_xy: 0.0,
+                cov_yy: 0.0025,
+            })
+            .collect(),
+        truth: Vec::new(),
+        line_of: Vec::new(),
+        lines: 0,
+    };
+    report("Random", &random, runs.min(3));
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    if let Some(hwm) = status.lines().find(|l| l.starts_with("VmHWM")) {
+        println!("peak memory: {}", hwm.trim_start_matches("VmHWM:").trim());
+    }
 }

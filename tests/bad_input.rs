@@ -192,7 +192,8 @@ fn a_landmark_map_too_large_is_refused() {
     let out = semmap(&["landmarks", csv.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("many.csv") && err.contains("6001 landmarks"), "{err}");
+    let count = format!("{} landmarks", semmap::landmarks::MAX_LANDMARKS + 1);
+    assert!(err.contains("many.csv") && err.contains(&count), "{err}");
     assert!(started.elapsed() < std::time::Duration::from_secs(5));
     assert!(!out_dir.exists());
 }

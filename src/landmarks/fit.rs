@@ -47,12 +47,18 @@ pub(super) fn spacing(t: &[f64], sigma: &[f64]) -> Option<f64> {
             b.re += (-(x - tj).powi(2) / (2.0 * s * s)).exp() / (s * (2.0 * PI).sqrt());
         }
     }
-    rustfft::FftPlanner::new().plan_fft_forward(n).process(&mut buf);
-    let mag: Vec<f64> = buf[..n / 2].iter().map(|c| c.norm()).collect();
+    // a plan computes its twiddle factors (n sines and cosines): planned once per size and
+    // thread, not once per line, it was two thirds of a 3 000-pillar map's time
+    thread_local! {
+        static PLANNER: std::cell::RefCell<rustfft::FftPlanner<f64>> = std::cell::RefCell::new(rustfft::FftPlanner::new());
+    }
+    PLANNER.with(|p| p.borrow_mut().plan_fft_forward(n)).process(&mut buf);
+    // the peak of the squared magnitudes is the peak of the magnitudes, without n/2 roots
+    let power: Vec<f64> = buf[..n / 2].iter().map(|c| c.norm_sqr()).collect();
     // below one cycle over the span is the envelope, not the spacing
     let k_min = ((n as f64 * h / span).ceil() as usize + 1).max(2);
-    let k0 = (k_min..mag.len() - 1).max_by(|&a, &b| mag[a].total_cmp(&mag[b]))?;
-    let (a, b, c) = (mag[k0 - 1], mag[k0], mag[k0 + 1]);
+    let k0 = (k_min..power.len() - 1).max_by(|&a, &b| power[a].total_cmp(&power[b]))?;
+    let (a, b, c) = (buf[k0 - 1].norm(), buf[k0].norm(), buf[k0 + 1].norm());
     let shift = if a - 2.0 * b + c != 0.0 { 0.5 * (a - c) / (a - 2.0 * b + c) } else { 0.0 };
     Some(n as f64 * h / (k0 as f64 + shift))
 }
@@ -110,8 +116,9 @@ fn fundamental(pts: &[Projected], d: f64) -> f64 {
     (1..=4).rev().map(|k| k as f64 * d).find(|&m| share(m) >= 0.6).unwrap_or(d)
 }
 
-/// Fits models to an aligned set whose line has the normal angle `normal`: one model per run
-/// of landmarks on one grid (§2.2–2.3), under the global constraints when there are some.
+/// Fits models to an aligned set whose line has the normal angle `normal`: one model per row
+/// across and run of landmarks on one grid (§2.2–2.3), under the global constraints when
+/// there are some.
 pub(super) fn fit(lms: &[Landmark], set: &[usize], normal: f64, c: Option<&Constraints>) -> Vec<RackModel> {
     let theta = fold(normal + PI / 2.0);
     let (s, co) = theta.sin_cos();
@@ -123,16 +130,70 @@ pub(super) fn fit(lms: &[Landmark], set: &[usize], normal: f64, c: Option<&Const
             Projected { along: l.x * u[0] + l.y * u[1], across: l.x * v[0] + l.y * v[1], sd_along: l.sd(u), index: i }
         })
         .collect();
-    // a pillar of a crossing line that happens to lie near this one is not of it: off the
-    // line by more than three standard deviations
-    let mut across: Vec<f64> = pts.iter().map(|p| p.across).collect();
-    across.sort_by(f64::total_cmp);
-    let Some(&middle) = across.get(across.len() / 2) else { return Vec::new() };
-    pts.retain(|p| (p.across - middle).abs() <= 3.0 * lms[p.index].sd(v).max(0.02));
-    pts.sort_by(|a, b| a.along.total_cmp(&b.along));
-    if pts.len() < 3 {
+    // rows across the line: two rows of back-to-back racks 0.3 m apart can fall in one set
+    pts.sort_by(|a, b| a.across.total_cmp(&b.across).then(a.index.cmp(&b.index)));
+    if pts.is_empty() {
         return Vec::new();
     }
+    let mut sds: Vec<f64> = pts.iter().map(|p| lms[p.index].sd(v)).collect();
+    let mid = sds.len() / 2;
+    let sd = *sds.select_nth_unstable_by(mid, f64::total_cmp).1;
+    rows(pts, sd)
+        .into_iter()
+        .filter_map(|mut row| {
+            // a pillar of a crossing line that happens to lie near this one is not of it: off
+            // the row by more than four standard deviations (three dropped one pillar in 400
+            // of Gaussian noise)
+            let middle = row[row.len() / 2].across;
+            row.retain(|p| (p.across - middle).abs() <= 4.0 * lms[p.index].sd(v).max(0.02));
+            (row.len() >= 3).then_some(row)
+        })
+        .flat_map(|row| fit_row(lms, row, theta, c))
+        .collect()
+}
+
+/// Landmarks sorted across the line, split into rows: at the split that best separates two
+/// groups of three or more (the largest between-group variance), when their means lie
+/// farther apart than three standard deviations of the difference of two landmarks (`sd`
+/// each), and again within each group. One row of noisy pillars splits at its middle, its
+/// halves' means about 1.6 standard deviations apart.
+fn rows(pts: Vec<Projected>, sd: f64) -> Vec<Vec<Projected>> {
+    let n = pts.len();
+    if n < 6 {
+        return vec![pts];
+    }
+    let mut prefix = vec![0.0; n + 1];
+    for (k, p) in pts.iter().enumerate() {
+        prefix[k + 1] = prefix[k] + p.across;
+    }
+    let means = |k: usize| (prefix[k] / k as f64, (prefix[n] - prefix[k]) / (n - k) as f64);
+    let best = (3..=n - 3).max_by(|&a, &b| {
+        let between = |k: usize| {
+            let (ma, mb) = means(k);
+            (k * (n - k)) as f64 * (mb - ma).powi(2)
+        };
+        between(a).total_cmp(&between(b)).then(b.cmp(&a))
+    });
+    match best {
+        Some(k)
+            if {
+                let (ma, mb) = means(k);
+                mb - ma > 3.0 * std::f64::consts::SQRT_2 * sd
+            } =>
+        {
+            let mut pts = pts;
+            let upper = pts.split_off(k);
+            let mut out = rows(pts, sd);
+            out.extend(rows(upper, sd));
+            out
+        }
+        _ => vec![pts],
+    }
+}
+
+/// [`fit`] of one row of landmarks across the line.
+fn fit_row(lms: &[Landmark], mut pts: Vec<Projected>, theta: f64, c: Option<&Constraints>) -> Vec<RackModel> {
+    pts.sort_by(|a, b| a.along.total_cmp(&b.along));
     let t: Vec<f64> = pts.iter().map(|p| p.along).collect();
     let sig: Vec<f64> = pts.iter().map(|p| p.sd_along).collect();
     let Some(d0) = c.map(|c| c.d).or_else(|| spacing(&t, &sig).map(|d| fundamental(&pts, d))) else {
@@ -226,6 +287,22 @@ mod tests {
         let t: Vec<f64> = (0..12).map(|k| 1.0 + 2.5 * k as f64).collect();
         let d = spacing(&t, &[0.05; 12]).unwrap();
         assert!((d - 2.5).abs() < 0.05, "{d}");
+    }
+
+    #[test]
+    fn back_to_back_rows_in_one_set_give_a_model_each() {
+        // two rows of 12 pillars 0.3 m apart with ±4 cm across: one set, two models
+        let lm = |x: f64, y: f64| Landmark { x, y, cov_xx: 0.0009, cov_xy: 0.0, cov_yy: 0.0009 };
+        let wobble = |k: usize| [0.04, -0.03, 0.0, 0.02, -0.04, 0.01][k % 6];
+        let mut lms: Vec<Landmark> = (0..12).map(|k| lm(wobble(k), 2.7 * k as f64)).collect();
+        lms.extend((0..12).map(|k| lm(0.3 + wobble(k + 3), 2.7 * k as f64)));
+        let set: Vec<usize> = (0..lms.len()).collect();
+        let models = fit(&lms, &set, 0.0, None);
+        assert_eq!(models.len(), 2, "{models:?}");
+        assert_eq!(models[0].landmarks, (0..12).collect::<Vec<_>>());
+        assert_eq!(models[1].landmarks, (12..24).collect::<Vec<_>>());
+        // one row alone stays one
+        assert_eq!(fit(&lms, &set[..12], 0.0, None).len(), 1);
     }
 
     #[test]

@@ -6,11 +6,13 @@
 //! intersections within a window of one are kept, and DBSCAN clusters them per orientation.
 //! Each landmark joins the cluster it has the most intersections in.
 
+use super::near::Buckets;
 use super::{Landmark, LandmarkParams};
 use crate::grid::fold_half_turn as fold;
 use linfa::traits::Transformer;
 use linfa_clustering::Dbscan;
 use linfa_nn::{distance::L2Dist, CommonNearestNeighbour};
+use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
@@ -68,24 +70,42 @@ struct Window {
     pairs: Vec<([f64; 2], u32, u32)>,
 }
 
-/// Pairs of landmarks, `(normal angle, i, j)`, for every i < j whose two positions can be
-/// told apart: landmarks closer than three standard deviations of their difference (one
-/// pillar mapped twice) define no line, and hundreds of them made thousands of identical
-/// points that overflowed DBSCAN's ball tree.
-fn pairs(lms: &[Landmark]) -> Vec<(f32, u32, u32)> {
-    let mut out = Vec::with_capacity(lms.len() * lms.len().saturating_sub(1) / 2);
-    for i in 0..lms.len() {
-        for j in i + 1..lms.len() {
-            let (a, b) = (&lms[i], &lms[j]);
-            let (dx, dy) = (b.x - a.x, b.y - a.y);
-            let dist = dx.hypot(dy);
-            let w = if dist > 0.0 { [dx / dist, dy / dist] } else { [1.0, 0.0] };
-            if dist > 3.0 * a.sd(w).hypot(b.sd(w)) {
-                out.push((intersection(a, b).0 as f32, i as u32, j as u32));
+/// The most neighbours a landmark pairs with (see [`pairs`]).
+const MAX_NEIGHBOURS: usize = 128;
+
+/// Pairs of landmarks, `(normal angle, i, j)` with i < j, of every two landmarks at most
+/// `reach` apart whose positions can be told apart: landmarks closer than three standard
+/// deviations of their difference (one pillar mapped twice) define no line. Only neighbours
+/// pair: all n(n−1)/2 pairs of a 5 000-pillar map are 12.5 M, of 200 000 landmarks 240 GB,
+/// while the pairs within a few pillar spacings still put each line's pillars in one cluster.
+fn pairs(lms: &[Landmark], near: &Buckets, reach: f64) -> Vec<(f32, u32, u32)> {
+    (0..lms.len())
+        .into_par_iter()
+        .map(|i| {
+            let a = &lms[i];
+            let mut within = near.within(lms, i, reach);
+            // a dense crowd within reach (a map whose spacing comes from a sparser part) pairs
+            // with its nearest only, so a landmark makes at most `MAX_NEIGHBOURS` pairs
+            if within.len() > MAX_NEIGHBOURS {
+                let d = |j: usize| (lms[j].x - a.x).hypot(lms[j].y - a.y);
+                within.select_nth_unstable_by(MAX_NEIGHBOURS, |&j, &k| d(j).total_cmp(&d(k)).then(j.cmp(&k)));
+                within.truncate(MAX_NEIGHBOURS);
+                within.sort_unstable();
             }
-        }
-    }
-    out
+            within
+                .into_iter()
+                .filter(|&j| j > i)
+                .filter_map(|j| {
+                    let b = &lms[j];
+                    let (dx, dy) = (b.x - a.x, b.y - a.y);
+                    let dist = dx.hypot(dy);
+                    let w = if dist > 0.0 { [dx / dist, dy / dist] } else { [1.0, 0.0] };
+                    (dist > 3.0 * a.sd(w).hypot(b.sd(w))).then(|| (intersection(a, b).0 as f32, i as u32, j as u32))
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect::<Vec<_>>()
+        .concat()
 }
 
 /// The window of intersections around `coarse`. With `parallel` (the global constraints: every
@@ -120,40 +140,58 @@ fn window(lms: &[Landmark], inter: &[(f32, u32, u32)], coarse: f64, parallel: bo
     Window { dominant, pairs }
 }
 
-/// The normal angle of the corridors' lines: along a corridor every pillar stands midway
-/// between its two neighbours, d to either side, while across a rack (front and back pillars,
-/// then an aisle) and along the grid's diagonals its neighbours are one-sided. Each landmark
-/// votes with the closest pair of its eight nearest neighbours that it is the midpoint of (to
-/// within a tenth of their distance); the mode of the votes' 1° histogram, refined to their
-/// median, is the direction. A map of halls with racks at other angles has a mode per hall
+/// A landmark's vote for the direction of its line: the closest pair of its eight nearest
+/// neighbours that it stands midway between (to within a tenth of their distance), as
+/// (their distance, the normal angle of the line through them). Along a corridor every pillar
+/// has one, d to either side, while across a rack (front and back pillars, then an aisle) and
+/// along the grid's diagonals its neighbours are one-sided.
+fn midpoint_votes(lms: &[Landmark], near: &Buckets) -> Vec<Option<(f64, f64)>> {
+    const K: usize = 8;
+    (0..lms.len())
+        .into_par_iter()
+        .map(|i| {
+            let a = &lms[i];
+            let near = near.nearest(lms, i, K);
+            let k = near.len();
+            (0..k)
+                .flat_map(|u| (u + 1..k).map(move |v| (u, v)))
+                .filter_map(|(u, v)| {
+                    let (b, c) = (&lms[near[u].1], &lms[near[v].1]);
+                    let span = (b.x - c.x).hypot(b.y - c.y);
+                    let off = (b.x + c.x - 2.0 * a.x).hypot(b.y + c.y - 2.0 * a.y);
+                    (span > 0.0 && off <= 0.1 * span / 2.0)
+                        .then_some((span, fold((c.y - b.y).atan2(c.x - b.x) + PI / 2.0)))
+                })
+                .min_by(|x, y| x.0.total_cmp(&y.0))
+        })
+        .collect()
+}
+
+/// The pillar spacing measured from the map: the median of half the spans of the midpoint
+/// votes, or where fewer than a quarter of the landmarks vote (no corridors), the median
+/// distance from a landmark to its second nearest neighbour.
+fn spacing(lms: &[Landmark], near: &Buckets, votes: &[Option<(f64, f64)>]) -> f64 {
+    let mut d: Vec<f64> = votes.iter().flatten().map(|v| v.0 / 2.0).collect();
+    if d.len() * 4 < lms.len() {
+        d = (0..lms.len()).into_par_iter().filter_map(|i| near.nearest(lms, i, 2).get(1).map(|t| t.0)).collect();
+    }
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    *d.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
+/// The normal angle of the corridors' lines: the mode of the midpoint votes' 1° histogram,
+/// refined to their median. A map of halls with racks at other angles has a mode per hall
 /// (Paper A §3.2: regional constraints): every mode with a third of the top one's votes,
 /// farther than `window` from a stronger one, counts (the ends of lines in a regular grid
 /// vote across it, with fewer votes). None when fewer than a quarter of the landmarks vote.
-fn corridor_normals(lms: &[Landmark], window: f64) -> Vec<f64> {
+fn corridor_normals(votes: &[Option<(f64, f64)>], window: f64) -> Vec<f64> {
     const BINS: usize = 180;
-    const K: usize = 8;
-    let mut votes: Vec<f64> = Vec::new();
-    for (i, a) in lms.iter().enumerate() {
-        let mut near: Vec<(f64, usize)> =
-            lms.iter().enumerate().filter(|&(j, _)| j != i).map(|(j, b)| ((b.x - a.x).hypot(b.y - a.y), j)).collect();
-        let k = near.len().min(K);
-        if k < 2 {
-            return Vec::new();
-        }
-        near.select_nth_unstable_by(k - 1, |x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-        near.truncate(k);
-        near.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-        let symmetric = (0..k).flat_map(|u| (u + 1..k).map(move |v| (u, v))).filter_map(|(u, v)| {
-            let (b, c) = (&lms[near[u].1], &lms[near[v].1]);
-            let span = (b.x - c.x).hypot(b.y - c.y);
-            let off = (b.x + c.x - 2.0 * a.x).hypot(b.y + c.y - 2.0 * a.y);
-            (off <= 0.1 * span / 2.0).then_some((span, fold((c.y - b.y).atan2(c.x - b.x) + PI / 2.0)))
-        });
-        if let Some((_, normal)) = symmetric.min_by(|x, y| x.0.total_cmp(&y.0)) {
-            votes.push(normal);
-        }
-    }
-    if votes.len() * 4 < lms.len() {
+    let landmarks = votes.len();
+    let votes: Vec<f64> = votes.iter().flatten().map(|v| v.1).collect();
+    if votes.is_empty() || votes.len() * 4 < landmarks {
         return Vec::new();
     }
     let mut h = [0usize; BINS];
@@ -184,10 +222,125 @@ fn corridor_normals(lms: &[Landmark], window: f64) -> Vec<f64> {
 /// orientations are clustered (§3.1: this is what keeps the two million intersections of a
 /// large map tractable), and every set takes its window's angle.
 pub(super) fn segment(lms: &[Landmark], p: &LandmarkParams) -> Vec<AlignedSet> {
-    let inter = pairs(lms);
+    let (pillars, of) = distinct(lms);
+    let mut landmarks_of = vec![Vec::new(); pillars.len()];
+    for (i, &k) in of.iter().enumerate() {
+        landmarks_of[k].push(i);
+    }
+    let mut sets: Vec<AlignedSet> = segment_pillars(&pillars, p)
+        .into_iter()
+        .map(|s| {
+            let mut members: Vec<usize> = s.members.iter().flat_map(|&k| landmarks_of[k].iter().copied()).collect();
+            members.sort_unstable();
+            AlignedSet { members, normal: s.normal }
+        })
+        .collect();
+    sets.sort_by(|a, b| a.members.cmp(&b.members));
+    sets
+}
+
+/// The map with each pillar mapped several times kept once: landmarks in one square of the
+/// median standard deviation's side cannot be told apart (see [`pairs`]), and thousands of
+/// them in one place would make every neighbour search scan them all. Returns the distinct
+/// landmarks (the first of each square, in map order) and, for each landmark, its distinct one.
+fn distinct(lms: &[Landmark]) -> (Vec<Landmark>, Vec<usize>) {
+    let mut sd: Vec<f64> = lms.iter().map(|l| ((l.cov_xx + l.cov_yy) / 2.0).sqrt()).collect();
+    let mid = sd.len() / 2;
+    let q = sd.select_nth_unstable_by(mid, f64::total_cmp).1.max(f64::MIN_POSITIVE);
+    let mut first: std::collections::HashMap<(i64, i64), usize> = Default::default();
+    let mut kept = Vec::new();
+    let of = lms
+        .iter()
+        .map(|l| {
+            *first.entry(((l.x / q).floor() as i64, (l.y / q).floor() as i64)).or_insert_with(|| {
+                kept.push(*l);
+                kept.len() - 1
+            })
+        })
+        .collect();
+    (kept, of)
+}
+
+/// Two sets of one direction that are one line of pillars modelled twice merge: their lines
+/// lie less than a pillar spacing apart across, they overlap along, and their pillars do not
+/// stand side by side (those of back-to-back racks, or of a rack's front and back, do: each
+/// has a partner at its position along the line).
+fn merge_twins(lms: &[Landmark], sets: Vec<AlignedSet>, spacing: f64) -> Vec<AlignedSet> {
+    let parallel = super::PARALLEL_SIN.asin();
+    let centroids: Vec<[f64; 2]> = sets
+        .iter()
+        .map(|s| {
+            let m = s.members.len() as f64;
+            let (x, y) = s.members.iter().fold((0.0, 0.0), |(x, y), &i| (x + lms[i].x, y + lms[i].y));
+            [x / m, y / m]
+        })
+        .collect();
+    let mut twins = crate::disjoint::Disjoint::new(sets.len());
+    for a in 0..sets.len() {
+        let (sin, cos) = sets[a].normal.sin_cos();
+        // positions along a's line, in a's frame (b's direction is within 5° of it)
+        let along = |k: usize| -> Vec<f64> {
+            let mut t: Vec<f64> = sets[k].members.iter().map(|&i| -lms[i].x * sin + lms[i].y * cos).collect();
+            t.sort_by(f64::total_cmp);
+            t
+        };
+        let mut along_a: Option<Vec<f64>> = None;
+        for b in a + 1..sets.len() {
+            let across = (centroids[b][0] - centroids[a][0]) * cos + (centroids[b][1] - centroids[a][1]) * sin;
+            if fold(sets[a].normal - sets[b].normal).abs() > parallel || across.abs() >= spacing {
+                continue;
+            }
+            let along_a = along_a.get_or_insert_with(|| along(a));
+            let along_b = along(b);
+            let overlap = along_a[along_a.len() - 1].min(along_b[along_b.len() - 1]) - along_a[0].max(along_b[0]);
+            if overlap <= 0.0 {
+                continue;
+            }
+            let beside = along_b
+                .iter()
+                .filter(|&&t| {
+                    let k = along_a.partition_point(|&u| u < t);
+                    [k.wrapping_sub(1), k]
+                        .iter()
+                        .any(|&k| along_a.get(k).is_some_and(|&u| (u - t).abs() < spacing / 4.0))
+                })
+                .count();
+            if beside * 2 < along_b.len().min(along_a.len()) {
+                twins.join(a, b);
+            }
+        }
+    }
+    let mut groups: BTreeMap<usize, AlignedSet> = BTreeMap::new();
+    for (k, s) in sets.into_iter().enumerate() {
+        let root = twins.root(k);
+        match groups.get_mut(&root) {
+            Some(g) => {
+                if s.members.len() > g.members.len() {
+                    g.normal = s.normal;
+                }
+                g.members.extend(s.members);
+                g.members.sort_unstable();
+            }
+            None => {
+                groups.insert(root, s);
+            }
+        }
+    }
+    groups.into_values().collect()
+}
+
+/// [`segment`] on distinct landmarks.
+fn segment_pillars(lms: &[Landmark], p: &LandmarkParams) -> Vec<AlignedSet> {
+    let near = Buckets::new(lms);
+    let votes = midpoint_votes(lms, &near);
+    let spacing = spacing(lms, &near, &votes);
+    if spacing <= 0.0 {
+        return Vec::new();
+    }
+    let inter = pairs(lms, &near, p.pair_reach * spacing);
     let min_points = (p.min_pillars * p.min_pillars.saturating_sub(1) / 4).max(2);
     let window_rad = p.orientation_window_deg.to_radians();
-    let corridors = if p.global_constraints { corridor_normals(lms, window_rad) } else { Vec::new() };
+    let corridors = if p.global_constraints { corridor_normals(&votes, window_rad) } else { Vec::new() };
     let parallel = !corridors.is_empty();
     let orientations =
         if parallel { corridors } else { dominant_orientations(inter.iter().map(|t| f64::from(t.0)), window_rad) };
@@ -219,11 +372,13 @@ pub(super) fn segment(lms: &[Landmark], p: &LandmarkParams) -> Vec<AlignedSet> {
         }
     }
     // each landmark joins the cluster it meets most often (a pillar where two lines cross
-    // goes to one of them)
+    // goes to one of them), when it meets it in half the pairs it could: those with its
+    // line's other pillars, of which the one at a line's end pairs with `pair_reach`
+    let could = (p.min_pillars.saturating_sub(1) as f64).min(p.pair_reach.floor());
     let mut members = vec![Vec::new(); clusters.len()];
     for (i, v) in votes.iter().enumerate() {
         if let Some((&c, &n)) = v.iter().max_by_key(|&(c, n)| (*n, std::cmp::Reverse(*c))) {
-            if n * 2 >= p.min_pillars.saturating_sub(1) {
+            if n as f64 * 2.0 >= could {
                 members[c].push(i);
             }
         }
@@ -237,7 +392,7 @@ pub(super) fn segment(lms: &[Landmark], p: &LandmarkParams) -> Vec<AlignedSet> {
             all.get(all.len() / 2).copied().filter(|_| p.global_constraints)
         })
         .collect();
-    let mut sets: Vec<AlignedSet> = members
+    let sets: Vec<AlignedSet> = members
         .into_iter()
         .zip(clusters)
         .filter(|(m, _)| m.len() >= p.min_pillars)
@@ -247,31 +402,40 @@ pub(super) fn segment(lms: &[Landmark], p: &LandmarkParams) -> Vec<AlignedSet> {
             AlignedSet { members, normal: fold(windows[w].dominant + off) }
         })
         .collect();
-    sets.sort_by(|a, b| a.members.cmp(&b.members));
-    sets
+    merge_twins(lms, sets, spacing)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn lm(x: f64, y: f64) -> Landmark {
-        Landmark { x, y, cov_xx: 0.0025, cov_xy: 0.0, cov_yy: 0.0025 }
-    }
-
     #[test]
     fn sinusoids_of_two_points_meet_at_their_line() {
-        let (phi, rho) = intersection(&lm(0.0, 1.0), &lm(5.0, 1.0));
+        let (phi, rho) = intersection(&Landmark::at(0.0, 1.0), &Landmark::at(5.0, 1.0));
         assert!((phi.abs() - PI / 2.0).abs() < 1e-12 && (rho.abs() - 1.0).abs() < 1e-12);
-        let (phi, rho) = intersection(&lm(2.0, 0.0), &lm(2.0, 7.0));
+        let (phi, rho) = intersection(&Landmark::at(2.0, 0.0), &Landmark::at(2.0, 7.0));
         assert!(phi.abs() < 1e-12 && (rho - 2.0).abs() < 1e-12);
     }
 
     #[test]
     fn one_pillar_mapped_many_times_is_no_line() {
-        let lms = vec![lm(1.0, 2.0); 200];
-        assert!(pairs(&lms).is_empty());
+        let lms = vec![Landmark::at(1.0, 2.0); 200];
+        assert_eq!(distinct(&lms).0.len(), 1);
         assert!(segment(&lms, &LandmarkParams::default()).is_empty());
+    }
+
+    #[test]
+    fn a_line_split_in_two_sets_merges_and_back_to_back_rows_do_not() {
+        // one line along y of 20 pillars 2.7 m apart, its pillars dealt to two sets in turn;
+        // a second line 0.3 m beside it (back to back), its pillars at the same positions
+        let mut lms: Vec<Landmark> = (0..20).map(|j| Landmark::at(0.0, 2.7 * f64::from(j))).collect();
+        lms.extend((0..20).map(|j| Landmark::at(0.3, 2.7 * f64::from(j))));
+        let set = |members: Vec<usize>| AlignedSet { members, normal: 0.0 };
+        let sets = vec![set((0..20).step_by(2).collect()), set((1..20).step_by(2).collect()), set((20..40).collect())];
+        let merged = merge_twins(&lms, sets, 2.7);
+        assert_eq!(merged.len(), 2);
+        assert_eq!(merged[0].members, (0..20).collect::<Vec<_>>());
+        assert_eq!(merged[1].members, (20..40).collect::<Vec<_>>());
     }
 
     #[test]
@@ -279,7 +443,7 @@ mod tests {
         // 12 lines of 8 pillars along y: the 8 rows across them have more pairs each, but
         // there are fewer of them
         let lms: Vec<Landmark> =
-            (0..12).flat_map(|i| (0..8).map(move |j| lm(f64::from(i) * 3.0, f64::from(j) * 2.5))).collect();
+            (0..12).flat_map(|i| (0..8).map(move |j| Landmark::at(f64::from(i) * 3.0, f64::from(j) * 2.5))).collect();
         let p = LandmarkParams::default();
         let sets = segment(&lms, &p);
         assert_eq!(sets.len(), 12);

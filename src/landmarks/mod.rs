@@ -11,9 +11,11 @@ mod bearing;
 mod fit;
 mod global;
 mod hough;
+mod near;
 
 pub use bearing::{map_bearings, read_observations, BearingParams, Observation};
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -31,6 +33,14 @@ impl Landmark {
     /// Standard deviation of the position along the unit vector `w`.
     pub fn sd(&self, w: [f64; 2]) -> f64 {
         (w[0] * w[0] * self.cov_xx + 2.0 * w[0] * w[1] * self.cov_xy + w[1] * w[1] * self.cov_yy).sqrt()
+    }
+}
+
+#[cfg(test)]
+impl Landmark {
+    /// A landmark at (x, y) with a standard deviation of 5 cm, for tests.
+    pub(crate) fn at(x: f64, y: f64) -> Self {
+        Self { x, y, cov_xx: 0.0025, cov_xy: 0.0, cov_yy: 0.0025 }
     }
 }
 
@@ -55,6 +65,10 @@ pub struct LandmarkParams {
     pub cluster_radius_m: f64,
     /// Metres per radian of Hough angle when clustering.
     pub angle_scale_m: f64,
+    /// Landmarks pair in the Hough transform when at most this many pillar spacings apart
+    /// (the spacing measured from the map): enough to bridge missing pillars and to give
+    /// each line's pairs a precise angle, while keeping the pairs linear in the map's size.
+    pub pair_reach: f64,
     /// Paper A §3.1: one orientation for all lines (the corridors', where most Hough peaks
     /// are), the dominant spacing and length, and initialisation lines. Off for maps whose
     /// lines of pillars run several ways.
@@ -68,6 +82,7 @@ impl Default for LandmarkParams {
             orientation_window_deg: 5.0,
             cluster_radius_m: 0.15,
             angle_scale_m: 10.0,
+            pair_reach: 4.0,
             global_constraints: true,
         }
     }
@@ -105,9 +120,9 @@ impl RackModel {
     }
 }
 
-/// Most landmarks a map may have: the segmentation holds all n(n−1)/2 pairs (12 bytes each),
-/// 216 MB and about 20 s at this size.
-pub const MAX_LANDMARKS: usize = 6_000;
+/// Most landmarks a map may have. The segmentation pairs each landmark with at most 128
+/// neighbours (12 bytes a pair); 200 000 random landmarks take 5 s and 130 MB on two cores.
+pub const MAX_LANDMARKS: usize = 1_000_000;
 
 /// Reads a landmark map: CSV with the header `x,y,cov_xx,cov_xy,cov_yy`, or a JSON array of
 /// objects with those fields. Covariances must be positive definite.
@@ -147,8 +162,7 @@ pub fn read(path: &Path) -> Result<Vec<Landmark>, LandmarkError> {
         return Err(err(
             None,
             format!(
-                "{} landmarks: the closed-form Hough transform pairs every two of them, and more than {MAX_LANDMARKS} \
-                 would take minutes and gigabytes; model the map hall by hall",
+                "{} landmarks, more than {MAX_LANDMARKS} (a minute and gigabytes of pairs): model the map hall by hall",
                 out.len()
             ),
         ));
@@ -186,7 +200,7 @@ fn check(l: &Landmark) -> Result<(), String> {
 /// constraints).
 pub fn model(lms: &[Landmark], p: &LandmarkParams) -> Vec<RackModel> {
     let sets = hough::segment(lms, p);
-    let free: Vec<Vec<RackModel>> = sets.iter().map(|s| fit::fit(lms, &s.members, s.normal, None)).collect();
+    let free: Vec<Vec<RackModel>> = sets.par_iter().map(|s| fit::fit(lms, &s.members, s.normal, None)).collect();
     let mut models: Vec<RackModel> = if p.global_constraints {
         let mut halls: std::collections::BTreeMap<u64, Vec<usize>> = Default::default();
         for (k, s) in sets.iter().enumerate() {
@@ -196,9 +210,13 @@ pub fn model(lms: &[Landmark], p: &LandmarkParams) -> Vec<RackModel> {
         for members in halls.values() {
             let all: Vec<RackModel> = members.iter().flat_map(|&k| free[k].iter().cloned()).collect();
             match global::constraints(&all) {
-                Some(c) => {
-                    out.extend(members.iter().flat_map(|&k| fit::fit(lms, &sets[k].members, sets[k].normal, Some(&c))))
-                }
+                Some(c) => out.extend(
+                    members
+                        .par_iter()
+                        .map(|&k| fit::fit(lms, &sets[k].members, sets[k].normal, Some(&c)))
+                        .collect::<Vec<_>>()
+                        .concat(),
+                ),
                 None => out.extend(all),
             }
         }
