@@ -71,7 +71,8 @@ impl Buckets {
     /// Every landmark other than `i` within `radius` of landmark `i`, in increasing order.
     pub fn within(&self, lms: &[Landmark], i: usize, radius: f64) -> Vec<usize> {
         let a = &lms[i];
-        let rings = (radius / self.cell).ceil() as usize + 1;
+        // saturating: a map at coordinates near f64::MAX has an infinite radius
+        let rings = ((radius / self.cell).ceil() as usize).saturating_add(1);
         let mut out: Vec<usize> = (0..=rings.min(self.cols.max(self.rows)))
             .flat_map(|r| self.ring(a.x, a.y, r))
             .filter(|&j| j != i && (lms[j].x - a.x).hypot(lms[j].y - a.y) <= radius)
