@@ -24,9 +24,16 @@ pub(super) struct AlignedSet {
 
 /// The intersection of the sinusoids of two points: the normal angle φ ∈ [−π/2, π/2) of the
 /// line through both, and its offset ρ.
-pub(super) fn intersection(a: &Landmark, b: &Landmark) -> (f64, f64) {
-    let phi = fold((b.y - a.y).atan2(b.x - a.x) + PI / 2.0);
+#[cfg(test)]
+fn intersection(a: &Landmark, b: &Landmark) -> (f64, f64) {
+    let phi = normal_angle(a, b);
     (phi, a.x * phi.cos() + a.y * phi.sin())
+}
+
+/// The normal angle φ ∈ [−π/2, π/2) of the line through two points: the first half of their
+/// intersection of sinusoids, all the segmentation needs of each pair.
+fn normal_angle(a: &Landmark, b: &Landmark) -> f64 {
+    fold((b.y - a.y).atan2(b.x - a.x) + PI / 2.0)
 }
 
 /// Dominant orientations (normal angles) of the intersections: peaks of a 1° histogram
@@ -100,7 +107,7 @@ fn pairs(lms: &[Landmark], near: &Buckets, reach: f64) -> Vec<(f32, u32, u32)> {
                     let (dx, dy) = (b.x - a.x, b.y - a.y);
                     let dist = dx.hypot(dy);
                     let w = if dist > 0.0 { [dx / dist, dy / dist] } else { [1.0, 0.0] };
-                    (dist > 3.0 * a.sd(w).hypot(b.sd(w))).then(|| (intersection(a, b).0 as f32, i as u32, j as u32))
+                    (dist > 3.0 * a.sd(w).hypot(b.sd(w))).then(|| (normal_angle(a, b) as f32, i as u32, j as u32))
                 })
                 .collect::<Vec<_>>()
         })
@@ -159,8 +166,7 @@ fn midpoint_votes(lms: &[Landmark], near: &Buckets) -> Vec<Option<(f64, f64)>> {
                     let (b, c) = (&lms[near[u].1], &lms[near[v].1]);
                     let span = (b.x - c.x).hypot(b.y - c.y);
                     let off = (b.x + c.x - 2.0 * a.x).hypot(b.y + c.y - 2.0 * a.y);
-                    (span > 0.0 && off <= 0.1 * span / 2.0)
-                        .then_some((span, fold((c.y - b.y).atan2(c.x - b.x) + PI / 2.0)))
+                    (span > 0.0 && off <= 0.1 * span / 2.0).then_some((span, normal_angle(b, c)))
                 })
                 .min_by(|x, y| x.0.total_cmp(&y.0))
         })
@@ -319,14 +325,19 @@ fn merge_twins(lms: &[Landmark], sets: Vec<AlignedSet>, spacing: f64) -> Vec<Ali
                     g.normal = s.normal;
                 }
                 g.members.extend(s.members);
-                g.members.sort_unstable();
             }
             None => {
                 groups.insert(root, s);
             }
         }
     }
-    groups.into_values().collect()
+    groups
+        .into_values()
+        .map(|mut g| {
+            g.members.sort_unstable();
+            g
+        })
+        .collect()
 }
 
 /// [`segment`] on distinct landmarks.
