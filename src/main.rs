@@ -906,7 +906,8 @@ fn serve_cmd(a: &ServeArgs) -> Result<(), Failure> {
     let updates = config.update_token.is_some();
     let run_dir = a.data.is_dir().then_some(a.data.as_path());
     let state = std::sync::Arc::new(AppState::new(data, run_dir, config));
-    // Queries parse and evaluate on the blocking pool within MAX_NESTING and MAX_OPERATORS;
+    // Updates, and queries under --no-isolate, parse and evaluate on the blocking pool within
+    // MAX_NESTING and MAX_OPERATORS (worker processes run on a copy of their own 64-MiB thread);
     // 64 MiB of stack holds their deepest recursion (reserved, touched only as needed). A
     // handful of threads suffices on a small machine, and a query whose time ran out no longer
     // holds one once it notices its cancellation.

@@ -4,9 +4,10 @@
 //!
 //! Handlers are plain functions from a request's parts to `Result<Response, HttpError>`, so
 //! tests call them on an in-memory store; every error becomes an HTTP status with a plain
-//! message in [`HttpError`]'s one `IntoResponse`. Queries are parsed and run on tokio's
-//! blocking pool, each in a child process (`isolate`): when their time runs out the child is
-//! killed and the query answered 503, and the server goes on answering others.
+//! message in [`HttpError`]'s one `IntoResponse`. Queries are parsed and run each in a child
+//! process (`isolate`), reached over asynchronous pipes: when their time runs out the child is
+//! killed and the query answered 503, and the server goes on answering others. With
+//! `--no-isolate` they run on tokio's blocking pool instead.
 
 mod isolate;
 
@@ -372,36 +373,43 @@ async fn with_timeout<T: Send + 'static>(
         Ok(Err(e)) => Err(HttpError(StatusCode::INTERNAL_SERVER_ERROR, format!("the query failed: {e}"))),
         Err(_) => {
             cancel.cancel();
-            Err(HttpError(
-                StatusCode::SERVICE_UNAVAILABLE,
-                format!("the query ran longer than {:?} and was cancelled", state.config.timeout),
-            ))
+            Err(timed_out(state))
         }
     }
+}
+
+fn timed_out(state: &AppState) -> HttpError {
+    let message = format!("the query ran longer than {:?} and was cancelled", state.config.timeout);
+    HttpError(StatusCode::SERVICE_UNAVAILABLE, message)
 }
 
 /// Evaluates a query of the protocol: the text, the request's graphs and its Accept header.
 pub async fn run_query(state: &Arc<AppState>, text: String, graphs: GraphSelection, headers: &HeaderMap) -> Handled {
     let deadline = Instant::now() + state.config.timeout;
     let accept = accepted(headers);
-    let answer = with_timeout(state, move |s, cancel| match &s.pool {
+    let answer = match &state.pool {
         Some(pool) => {
             let request = WorkerRequest {
                 text,
                 default_graphs: graphs.default_graphs,
                 named_graphs: graphs.named_graphs,
                 accept,
-                max_rows: s.config.max_rows,
+                max_rows: state.config.max_rows,
             };
             let bytes = serde_json::to_vec(&request).map_err(|e| SparqlError::Evaluation(e.to_string()))?;
-            pool.run(&bytes, deadline)
+            pool.run(&bytes, deadline).await.map_err(|e| match e {
+                SparqlError::Cancelled => timed_out(state),
+                e => e.into(),
+            })?
         }
         None => {
-            let limits = Limits { max_rows: s.config.max_rows, cancel };
-            answer(&s.dataset.store, &s.dataset.prefixes, &text, &graphs, &accept, &limits)
+            with_timeout(state, move |s, cancel| {
+                let limits = Limits { max_rows: s.config.max_rows, cancel };
+                answer(&s.dataset.store, &s.dataset.prefixes, &text, &graphs, &accept, &limits)
+            })
+            .await?
         }
-    })
-    .await?;
+    };
     let mut r = answer.body.into_response();
     r.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(answer.output.media_type()));
     if answer.truncated {

@@ -9,62 +9,113 @@
 //! the worker is killed with SIGKILL (its memory goes back to the system at once) and a new one
 //! is forked when next needed. Forking per query instead cost 3 ms a query.
 //!
+//! The server's side of the pipes is asynchronous: a request waits for its worker on the
+//! server's own threads, with no hop through a blocking thread (two thread wake-ups a query,
+//! about a fifth of the throughput under load).
+//!
 //! All forks happen on one thread of the pool's own, which lives as long as the pool: a worker
 //! is killed when that thread ends (`PR_SET_PDEATHSIG`), so no worker outlives the server.
 //! After an update the workers' copies are stale: [`Pool::invalidate`] retires them.
 
 use crate::sparql::{Answer, Output, SparqlError};
+use std::os::fd::{FromRawFd, OwnedFd};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{mpsc, Condvar, Mutex};
+use std::sync::{mpsc, Mutex};
 use std::time::Instant;
+use tokio::net::unix::pipe;
+use tokio::sync::{oneshot, Semaphore};
 
 /// What a worker answers a request with (it runs in the worker, after the fork).
 pub type Handler = dyn Fn(&[u8]) -> Result<Answer, SparqlError> + Send + Sync;
 
-/// One worker process and its two pipes.
-struct Worker {
-    pid: i32,
-    to: i32,
-    from: i32,
-    generation: u64,
-}
+/// A worker process, killed and reaped when dropped: a worker dropped mid-request (its
+/// deadline passed, its client left) is in a state nobody knows.
+struct Process(i32);
 
-impl Worker {
-    fn kill(self) {
-        // SAFETY: pid is this process's own child, not yet reaped; the descriptors are the
-        // worker's pipes, closed once here.
-        unsafe {
-            libc::kill(self.pid, libc::SIGKILL);
+impl Drop for Process {
+    fn drop(&mut self) {
+        let pid = self.0;
+        // SAFETY: pid is this process's own child, not yet reaped (reaped once, below).
+        unsafe { libc::kill(pid, libc::SIGKILL) };
+        let reap = move || {
             let mut status = 0;
-            libc::waitpid(self.pid, &mut status, 0);
-            libc::close(self.to);
-            libc::close(self.from);
+            // SAFETY: as above.
+            unsafe { libc::waitpid(pid, &mut status, 0) };
+        };
+        // the kernel frees a large worker's memory before the wait returns: not on a server thread
+        match tokio::runtime::Handle::try_current() {
+            Ok(h) => drop(h.spawn_blocking(reap)),
+            Err(_) => reap(),
         }
     }
 }
 
-/// The idle workers, and how many workers live or are being forked (at most `Pool::max`).
-type Slots = (Vec<Worker>, usize);
+/// A forked process and the server's ends of its request and answer pipes.
+type Forked = (Process, OwnedFd, OwnedFd);
 
-/// Kills a worker and frees its slot.
-fn retire(slots: &mut Slots, w: Worker) {
-    w.kill();
-    slots.1 -= 1;
+/// A live worker with its pipes, and the pool generation it was forked in.
+struct Worker {
+    to: pipe::Sender,
+    from: pipe::Receiver,
+    generation: u64,
+    _process: Process,
+}
+
+impl Worker {
+    /// Sends one request and waits for its answer.
+    async fn ask(&self, request: &[u8]) -> std::io::Result<Vec<u8>> {
+        let len = u32::try_from(request.len()).map_err(|_| std::io::ErrorKind::InvalidInput)?;
+        let mut frame = Vec::with_capacity(4 + request.len());
+        frame.extend_from_slice(&len.to_le_bytes());
+        frame.extend_from_slice(request);
+        let mut sent = 0;
+        while sent < frame.len() {
+            self.to.writable().await?;
+            match self.to.try_write(&frame[sent..]) {
+                Ok(n) => sent += n,
+                Err(e) if retry(&e) => {}
+                Err(e) => return Err(e),
+            }
+        }
+        let mut len = [0u8; 4];
+        self.receive(&mut len).await?;
+        let mut answer = vec![0u8; u32::from_le_bytes(len) as usize];
+        self.receive(&mut answer).await?;
+        Ok(answer)
+    }
+
+    async fn receive(&self, mut buf: &mut [u8]) -> std::io::Result<()> {
+        while !buf.is_empty() {
+            self.from.readable().await?;
+            match self.from.try_read(buf) {
+                Ok(0) => return Err(std::io::ErrorKind::UnexpectedEof.into()),
+                Ok(n) => buf = &mut buf[n..],
+                Err(e) if retry(&e) => {}
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(())
+    }
+}
+
+fn retry(e: &std::io::Error) -> bool {
+    matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::Interrupted)
 }
 
 /// A pool of at most `max` worker processes.
 pub struct Pool {
-    idle: Mutex<Slots>,
-    returned: Condvar,
+    idle: Mutex<Vec<Worker>>,
+    /// One permit per worker process the pool may have; a request holds one while it runs.
+    slots: Semaphore,
     max: usize,
     generation: AtomicU64,
-    spawner: Mutex<mpsc::Sender<mpsc::Sender<Result<Worker, String>>>>,
+    spawner: mpsc::Sender<oneshot::Sender<Result<Forked, String>>>,
 }
 
 impl Pool {
     /// A pool whose workers answer with `handler`; none is forked before the first request.
     pub fn new(max: usize, handler: Box<Handler>) -> Self {
-        let (tx, rx) = mpsc::channel::<mpsc::Sender<Result<Worker, String>>>();
+        let (tx, rx) = mpsc::channel::<oneshot::Sender<Result<Forked, String>>>();
         std::thread::Builder::new()
             .name("semmap-query-workers".into())
             // a worker runs on a copy of this thread's stack: room for the deepest query
@@ -72,120 +123,88 @@ impl Pool {
             .stack_size(64 << 20)
             .spawn(move || {
                 for reply in rx {
+                    // a requester gone meanwhile drops the new worker, which kills it
                     let _ = reply.send(fork_worker(&*handler));
                 }
             })
             .expect("a thread for the query workers");
+        let max = max.max(1);
         Self {
-            idle: Mutex::new((Vec::new(), 0)),
-            returned: Condvar::new(),
-            max: max.max(1),
+            idle: Mutex::new(Vec::new()),
+            slots: Semaphore::new(max),
+            max,
             generation: AtomicU64::new(0),
-            spawner: Mutex::new(tx),
+            spawner: tx,
         }
     }
 
     /// Workers forked before this call are retired (after an update: their store is stale).
     pub fn invalidate(&self) {
         self.generation.fetch_add(1, Ordering::SeqCst);
-        let mut g = self.lock();
-        for w in std::mem::take(&mut g.0) {
-            retire(&mut g, w);
-        }
-        drop(g);
-        self.returned.notify_all();
+        drop(std::mem::take(&mut *self.lock()));
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, Slots> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<Worker>> {
         self.idle.lock().unwrap_or_else(|e| e.into_inner())
     }
 
     /// Sends `request` to a worker and returns its answer, or [`SparqlError::Cancelled`] when
     /// `deadline` passes first (waiting for a free worker included).
-    pub fn run(&self, request: &[u8], deadline: Instant) -> Result<Answer, SparqlError> {
-        let worker = self.acquire(deadline)?;
-        let answer = write_frame(worker.to, request).then(|| read_frame(worker.from, deadline));
-        match answer {
-            Some(Ok(bytes)) => {
+    pub async fn run(&self, request: &[u8], deadline: Instant) -> Result<Answer, SparqlError> {
+        let deadline = tokio::time::Instant::from_std(deadline);
+        let _slot = match tokio::time::timeout_at(deadline, self.slots.acquire()).await {
+            Ok(Ok(permit)) => permit,
+            Ok(Err(_)) => return Err(SparqlError::Evaluation("the query workers are shut down".into())),
+            Err(_) => return Err(SparqlError::Cancelled),
+        };
+        let worker = match self.take_idle() {
+            Some(w) => w,
+            None => self.fork().await?,
+        };
+        match tokio::time::timeout_at(deadline, worker.ask(request)).await {
+            Ok(Ok(bytes)) => {
                 self.release(worker);
                 decode(&bytes)
             }
-            Some(Err(Timeout)) => {
-                self.discard(worker);
-                Err(SparqlError::Cancelled)
-            }
-            // the worker died (its pipe closed): a new one is forked for the next query
-            _ => {
-                self.discard(worker);
-                Err(SparqlError::Evaluation("the query's worker process ended without an answer".into()))
-            }
+            // the worker died (its pipe closed): dropped, and a new one forked when needed
+            Ok(Err(_)) => Err(SparqlError::Evaluation("the query's worker process ended without an answer".into())),
+            Err(_) => Err(SparqlError::Cancelled),
         }
     }
 
-    fn acquire(&self, deadline: Instant) -> Result<Worker, SparqlError> {
+    /// An idle worker of the current generation; stale ones met on the way are dropped.
+    fn take_idle(&self) -> Option<Worker> {
         let now = self.generation.load(Ordering::SeqCst);
-        let mut g = self.lock();
-        loop {
-            while let Some(w) = g.0.pop() {
-                if w.generation == now {
-                    return Ok(w);
-                }
-                retire(&mut g, w);
+        let mut idle = self.lock();
+        while let Some(w) = idle.pop() {
+            if w.generation == now {
+                return Some(w);
             }
-            if g.1 < self.max {
-                g.1 += 1;
-                drop(g);
-                let forked = self.fork();
-                return forked.map(|mut w| {
-                    w.generation = now;
-                    w
-                });
-            }
-            let left = deadline.checked_duration_since(Instant::now()).ok_or(SparqlError::Cancelled)?;
-            g = self.returned.wait_timeout(g, left).unwrap_or_else(|e| e.into_inner()).0;
         }
+        None
     }
 
-    fn fork(&self) -> Result<Worker, SparqlError> {
-        let (tx, rx) = mpsc::channel();
-        let sent = self.spawner.lock().unwrap_or_else(|e| e.into_inner()).send(tx).is_ok();
-        match rx.recv().ok().filter(|_| sent) {
-            Some(Ok(w)) => Ok(w),
-            other => {
-                self.lock().1 -= 1;
-                self.returned.notify_one();
-                let why = match other {
-                    Some(Err(e)) => e,
-                    _ => "the pool's thread is gone".into(),
-                };
-                Err(SparqlError::Evaluation(format!("cannot start a process for the query: {why}")))
-            }
-        }
+    async fn fork(&self) -> Result<Worker, SparqlError> {
+        let generation = self.generation.load(Ordering::SeqCst);
+        let failed = |why: String| SparqlError::Evaluation(format!("cannot start a process for the query: {why}"));
+        let (tx, rx) = oneshot::channel();
+        self.spawner.send(tx).map_err(|_| failed("the pool's thread is gone".into()))?;
+        let (process, to, from) = rx.await.map_err(|_| failed("the pool's thread is gone".into()))?.map_err(failed)?;
+        let to = pipe::Sender::from_owned_fd(to).map_err(|e| failed(e.to_string()))?;
+        let from = pipe::Receiver::from_owned_fd(from).map_err(|e| failed(e.to_string()))?;
+        Ok(Worker { to, from, generation, _process: process })
     }
 
     fn release(&self, w: Worker) {
-        if w.generation == self.generation.load(Ordering::SeqCst) {
-            self.lock().0.push(w);
-            self.returned.notify_one();
-        } else {
-            self.discard(w);
+        let mut idle = self.lock();
+        if w.generation == self.generation.load(Ordering::SeqCst) && idle.len() < self.max {
+            idle.push(w);
         }
-    }
-
-    fn discard(&self, w: Worker) {
-        retire(&mut self.lock(), w);
-        self.returned.notify_one();
-    }
-}
-
-impl Drop for Pool {
-    fn drop(&mut self) {
-        std::mem::take(&mut self.lock().0).into_iter().for_each(Worker::kill);
     }
 }
 
 /// Forks a worker that answers requests with `handler` until its request pipe closes.
-fn fork_worker(handler: &Handler) -> Result<Worker, String> {
+fn fork_worker(handler: &Handler) -> Result<Forked, String> {
     let pipe = || {
         let mut fds = [0; 2];
         // SAFETY: pipe2 writes two descriptors into the array it is given.
@@ -236,12 +255,13 @@ fn fork_worker(handler: &Handler) -> Result<Worker, String> {
         }
         return Err(e);
     }
-    Ok(Worker { pid, to: req_w, from: ans_r, generation: 0 })
+    // SAFETY: the parent's ends, owned from here on by the worker's pipes.
+    Ok(unsafe { (Process(pid), OwnedFd::from_raw_fd(req_w), OwnedFd::from_raw_fd(ans_r)) })
 }
 
 /// The worker's loop: a request in, an answer out, until the server closes the pipe.
 fn serve_requests(from: i32, to: i32, handler: &Handler) -> ! {
-    while let Ok(request) = read_frame(from, Instant::now() + std::time::Duration::from_secs(86_400 * 365)) {
+    while let Some(request) = read_frame(from) {
         let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| handler(&request)))
             .unwrap_or_else(|_| Err(SparqlError::Evaluation("the query's evaluation failed".into())));
         if !write_frame(to, &encode(&answer)) {
@@ -258,10 +278,7 @@ fn write_frame(fd: i32, payload: &[u8]) -> bool {
     let mut frame = Vec::with_capacity(4 + payload.len());
     frame.extend_from_slice(&len.to_le_bytes());
     frame.extend_from_slice(payload);
-    write_all(fd, &frame)
-}
-
-fn write_all(fd: i32, mut bytes: &[u8]) -> bool {
+    let mut bytes = &frame[..];
     while !bytes.is_empty() {
         // SAFETY: writes from a live slice of the given length.
         let n = unsafe { libc::write(fd, bytes.as_ptr().cast(), bytes.len()) };
@@ -276,48 +293,28 @@ fn write_all(fd: i32, mut bytes: &[u8]) -> bool {
     true
 }
 
-/// Why a frame did not arrive.
-#[derive(Debug)]
-enum FrameError {
-    /// The deadline passed.
-    Timeout,
-    /// The other end closed or failed.
-    Closed,
-}
-use FrameError::{Closed, Timeout};
-
-fn read_frame(fd: i32, deadline: Instant) -> Result<Vec<u8>, FrameError> {
+/// The next frame, or `None` when the server closed the pipe.
+fn read_frame(fd: i32) -> Option<Vec<u8>> {
     let mut len = [0u8; 4];
-    read_exact(fd, &mut len, deadline)?;
+    read_exact(fd, &mut len)?;
     let mut out = vec![0u8; u32::from_le_bytes(len) as usize];
-    read_exact(fd, &mut out, deadline)?;
-    Ok(out)
+    read_exact(fd, &mut out)?;
+    Some(out)
 }
 
-fn read_exact(fd: i32, mut buf: &mut [u8], deadline: Instant) -> Result<(), FrameError> {
+fn read_exact(fd: i32, mut buf: &mut [u8]) -> Option<()> {
     while !buf.is_empty() {
-        let left = deadline.checked_duration_since(Instant::now()).ok_or(Timeout)?;
-        let mut poll = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
-        let ms = left.as_millis().clamp(1, i32::MAX as u128) as i32;
-        // SAFETY: polls one descriptor described by a live struct.
-        let ready = unsafe { libc::poll(&mut poll, 1, ms) };
-        if ready <= 0 {
-            if ready < 0 && std::io::Error::last_os_error().kind() != std::io::ErrorKind::Interrupted {
-                return Err(Closed);
-            }
-            continue;
-        }
         // SAFETY: reads into a live buffer of the given length.
         let n = unsafe { libc::read(fd, buf.as_mut_ptr().cast(), buf.len()) };
         if n < 0 && std::io::Error::last_os_error().kind() == std::io::ErrorKind::Interrupted {
             continue;
         }
         if n <= 0 {
-            return Err(Closed);
+            return None;
         }
         buf = &mut buf[n as usize..];
     }
-    Ok(())
+    Some(())
 }
 
 /// The answer as bytes: 0, truncated, rows (u64 LE), body; or 1, the error's kind, its message.
@@ -376,8 +373,8 @@ mod tests {
     use super::*;
     use std::time::Duration;
 
-    #[test]
-    fn answers_and_errors_come_back_and_a_runaway_is_killed() {
+    #[tokio::test]
+    async fn answers_and_errors_come_back_and_a_runaway_is_killed() {
         let pool = Pool::new(
             2,
             Box::new(|req: &[u8]| match req {
@@ -389,20 +386,23 @@ mod tests {
             }),
         );
         let soon = || Instant::now() + Duration::from_secs(5);
-        let a = pool.run(b"n\r\n3\r\n", soon()).unwrap();
+        let a = pool.run(b"n\r\n3\r\n", soon()).await.unwrap();
         assert_eq!((a.body.as_slice(), a.rows, a.truncated, a.output), (&b"n\r\n3\r\n"[..], 1, true, Output::Table));
-        let e = pool.run(b"fail", soon()).unwrap_err();
+        let e = pool.run(b"fail", soon()).await.unwrap_err();
         assert!(matches!(e, SparqlError::Unsupported(ref m) if m == "no SERVICE"), "{e:?}");
         let t = Instant::now();
-        let e = pool.run(b"spin", Instant::now() + Duration::from_millis(200)).unwrap_err();
+        let e = pool.run(b"spin", Instant::now() + Duration::from_millis(200)).await.unwrap_err();
         assert!(matches!(e, SparqlError::Cancelled), "{e:?}");
         assert!(t.elapsed() < Duration::from_secs(2), "{:?}", t.elapsed());
-        // the killed worker is replaced; the pool never holds more than its two
+        // the killed worker is replaced; two at a time share the pool's two workers
         for i in 0..5u8 {
-            assert_eq!(pool.run(&[i], soon()).unwrap().body, vec![i]);
+            let (one, two) = ([i], [i, i]);
+            let (a, b) = tokio::join!(pool.run(&one, soon()), pool.run(&two, soon()));
+            assert_eq!((a.unwrap().body, b.unwrap().body), (vec![i], vec![i, i]));
         }
-        assert!(pool.lock().1 <= 2);
+        assert!(pool.lock().len() <= 2 && pool.slots.available_permits() == 2);
         pool.invalidate();
-        assert_eq!(pool.run(b"x", soon()).unwrap().body, b"x");
+        assert!(pool.lock().is_empty());
+        assert_eq!(pool.run(b"x", soon()).await.unwrap().body, b"x");
     }
 }
