@@ -1,9 +1,8 @@
-//! The decomposition JSON reader and the facts made of what it accepts (`semmap facts`).
+//! libFuzzer's entry to `targets::decomposition` (fuzz/targets.rs says what it exercises).
 #![no_main]
-libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    if let Ok(text) = std::str::from_utf8(data) {
-        if let Ok(doc) = semmap::products::DecompositionDoc::from_json(text) {
-            let _ = semmap::facts::document_facts(&doc, "https://example.org/m/");
-        }
-    }
-});
+// each target binary calls one of the shared functions
+#[allow(dead_code)]
+#[path = "../targets.rs"]
+mod targets;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| targets::decomposition(data));

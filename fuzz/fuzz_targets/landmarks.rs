@@ -1,12 +1,8 @@
-//! The landmark and bearing readers, and the modelling of what they accept when it is small.
+//! libFuzzer's entry to `targets::landmarks` (fuzz/targets.rs says what it exercises).
 #![no_main]
-libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    let path = std::env::temp_dir().join(format!("semmap-fuzz-landmarks-{}.csv", std::process::id()));
-    std::fs::write(&path, data).unwrap();
-    if let Ok(lms) = semmap::landmarks::read(&path) {
-        if lms.len() <= 64 {
-            let _ = semmap::landmarks::model(&lms, &semmap::landmarks::LandmarkParams::default());
-        }
-    }
-    let _ = semmap::landmarks::read_observations(&path);
-});
+// each target binary calls one of the shared functions
+#[allow(dead_code)]
+#[path = "../targets.rs"]
+mod targets;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| targets::landmarks(data));
