@@ -10,6 +10,10 @@
 //!   apart) with 3.5 m aisles, turned 12°, Gaussian noise of 3 cm, 3% missing.
 //! - **Random**: 200 000 landmarks uniform over 1 km × 1 km (no line at all): bounded time
 //!   and memory.
+//! - **Draws**: 40 rack layouts drawn at random (fixed seed): 20–100 lines of 15–60 pillars,
+//!   pitch 1.8–3.6 m, a rack's two lines 0.3–1.5 m apart, aisles 2.8–6 m, any direction,
+//!   0–8% missing, Gaussian noise of 1–5 cm; the distribution of the share of lines found,
+//!   of lines modelled twice and of the time.
 //!
 //! For each: the median time of `landmarks::model` over several runs, the models, the lines
 //! found (one model holds nine in ten of the line's pillars and none of another line's),
@@ -70,7 +74,15 @@ fn racks(
     map
 }
 
-fn report(name: &str, map: &Map, runs: usize) {
+/// What modelling a map gave: the models, the lines found and modelled twice, the median time.
+struct Outcome {
+    models: Vec<landmarks::RackModel>,
+    found: usize,
+    twice: usize,
+    seconds: f64,
+}
+
+fn measure(map: &Map, runs: usize) -> Outcome {
     let mut times = Vec::new();
     let mut models = Vec::new();
     for _ in 0..runs {
@@ -87,6 +99,17 @@ fn report(name: &str, map: &Map, runs: usize) {
             })
         })
         .count();
+    // a line is modelled twice when two models each hold a third of its pillars
+    let twice = (0..map.lines)
+        .filter(|&line| models.iter().filter(|m| holds(m, line) * 3 >= pillars_of(line)).count() > 1)
+        .count();
+    Outcome { models, found, twice, seconds: median(&mut times) }
+}
+
+fn report(name: &str, map: &Map, runs: usize) {
+    let Outcome { models, found, twice, seconds } = measure(map, runs);
+    let pillars_of = |line: usize| map.line_of.iter().filter(|&&l| l == line).count();
+    let holds = |m: &landmarks::RackModel, line: usize| m.landmarks.iter().filter(|&&i| map.line_of[i] == line).count();
     // SEMMAP_BENCH_VERBOSE: every line not modelled whole by one model of its own, with the
     // models holding its pillars (model, its pillars of the line, all its pillars) and the
     // pillars no model holds
@@ -109,17 +132,13 @@ fn report(name: &str, map: &Map, runs: usize) {
             }
         }
     }
-    // a line is modelled twice when two models each hold a third of its pillars
-    let twice = (0..map.lines)
-        .filter(|&line| models.iter().filter(|m| holds(m, line) * 3 >= pillars_of(line)).count() > 1)
-        .count();
     println!(
         "{name}: {} landmarks, {} lines; {} models, {found} lines found, {twice} modelled twice",
         map.lms.len(),
         map.lines,
         models.len()
     );
-    println!("  model: median {:.3} s over {runs} runs", median(&mut times));
+    println!("  model: median {seconds:.3} s over {runs} runs");
     if map.lines > 0 {
         let points: Vec<[f64; 2]> = models.iter().flat_map(|m| m.points()).collect();
         let mut dist: Vec<f64> = map
@@ -129,6 +148,48 @@ fn report(name: &str, map: &Map, runs: usize) {
             .collect();
         println!("  distance from true pillars to the nearest model point: median {:.3} m", median(&mut dist));
     }
+}
+
+/// Rack layouts of other dimensions than ours, drawn at random: the spread of the outcomes.
+fn draws(rng: &mut Rng64) {
+    let (mut share, mut twice, mut seconds, mut sizes) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..40 {
+        let lines = 2 * rng.gen_range(10..=50);
+        let sd = rng.gen_range(0.01..0.05);
+        let gauss = Normal::new(0.0, sd).expect("a normal distribution");
+        let (per_line, pitch, pair, aisle) =
+            (rng.gen_range(15..=60), rng.gen_range(1.8..3.6), rng.gen_range(0.3..1.5), rng.gen_range(2.8..6.0));
+        let (turn, missing) = (rng.gen_range(0.0..180.0), rng.gen_range(0.0..0.08));
+        let map = racks(lines, per_line, pitch, pair, aisle, turn, missing, rng, |r| gauss.sample(r), sd);
+        let o = measure(&map, 1);
+        if o.found * 10 < lines * 9 || o.twice > 0 {
+            println!(
+                "  a weak draw: {lines} lines of {per_line}, pitch {pitch:.2} m, pair {pair:.2} m, aisle {aisle:.2} m, \
+                 {turn:.1}°, {:.0}% missing, noise {:.3} m: {} found, {} twice, {} models",
+                missing * 100.0,
+                sd,
+                o.found,
+                o.twice,
+                o.models.len()
+            );
+        }
+        share.push(o.found as f64 / lines as f64);
+        twice.push(o.twice as f64);
+        seconds.push(o.seconds);
+        sizes.push(map.lms.len() as f64);
+    }
+    let spread = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (v[0], v[v.len() / 10], median(v), v[v.len() - 1])
+    };
+    let (lo, _, _, hi) = spread(&mut sizes);
+    println!("Draws: 40 layouts of {lo}–{hi} landmarks (min / 10th percentile / median / max)");
+    let (a, b, c, d) = spread(&mut share);
+    println!("  share of lines found: {a:.3} / {b:.3} / {c:.3} / {d:.3}");
+    let (a, b, c, d) = spread(&mut twice);
+    println!("  lines modelled twice: {a} / {b} / {c} / {d}");
+    let (a, b, c, d) = spread(&mut seconds);
+    println!("  model time: {a:.3} / {b:.3} / {c:.3} / {d:.3} s");
 }
 
 fn main() {
@@ -154,6 +215,7 @@ fn main() {
         lines: 0,
     };
     report("Random", &random, runs.min(3));
+    draws(&mut rng);
     let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
     if let Some(hwm) = status.lines().find(|l| l.starts_with("VmHWM")) {
         println!("peak memory: {}", hwm.trim_start_matches("VmHWM:").trim());

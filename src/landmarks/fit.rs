@@ -104,7 +104,8 @@ fn runs(pts: &[Projected], d: f64) -> Vec<Vec<Projected>> {
 /// pillars missing in it.
 fn on_grid(a: &Projected, b: &Projected, d: f64) -> bool {
     let k = ((b.along - a.along) / d).round();
-    let tol = (3.0 * a.sd_along.hypot(b.sd_along)).max(0.05 * d).min(d / 4.0);
+    // 4σ of the gap: at 3σ, noise alone cuts one gap in 370, a 44-pillar line one time in nine
+    let tol = (4.0 * a.sd_along.hypot(b.sd_along)).max(0.05 * d).min(d / 4.0);
     (1.0..=MAX_MISSING + 1.0).contains(&k) && (b.along - a.along - k * d).abs() <= tol
 }
 
@@ -306,12 +307,40 @@ mod tests {
     }
 
     #[test]
+    fn long_noisy_lines_stay_one_model_each() {
+        // twelve lines of 60 pillars 2.2 m apart with Gaussian noise of 4 cm (fixed draws):
+        // 59 gaps each, of which noise alone puts one past 3σ one time in six
+        let mut state = 0x2545_F491_4F6C_DD1D_u64;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut gauss = || (-2.0 * uniform().max(1e-300).ln()).sqrt() * (2.0 * PI * uniform()).cos() * 0.04;
+        for _ in 0..12 {
+            let lms: Vec<Landmark> = (0..60)
+                .map(|k| Landmark {
+                    x: gauss(),
+                    y: 2.2 * k as f64 + gauss(),
+                    cov_xx: 0.0016,
+                    cov_xy: 0.0,
+                    cov_yy: 0.0016,
+                })
+                .collect();
+            let set: Vec<usize> = (0..lms.len()).collect();
+            let models = fit(&lms, &set, 0.0, None);
+            assert_eq!(models.iter().map(|m| m.landmarks.len()).collect::<Vec<_>>(), [60], "{models:?}");
+        }
+    }
+
+    #[test]
     fn a_cross_aisle_splits_a_line_and_an_intruder_is_dropped() {
         let lm = |y: f64| Landmark { x: 0.0, y, cov_xx: 0.0025, cov_xy: 0.0, cov_yy: 0.0025 };
-        // two racks of 6 pillars 2.7 m apart on x = 0, a 3 m cross aisle between them, and a
-        // stray pillar between two of the first rack's
+        // two racks of 6 pillars 2.7 m apart on x = 0, a 3.5 m cross aisle between them (off
+        // the grid by 11σ of a gap), and a stray pillar between two of the first rack's
         let mut lms: Vec<Landmark> = (0..6).map(|k| lm(2.7 * k as f64)).collect();
-        lms.extend((0..6).map(|k| lm(13.5 + 3.0 + 2.7 * k as f64)));
+        lms.extend((0..6).map(|k| lm(13.5 + 3.5 + 2.7 * k as f64)));
         lms.push(lm(4.0));
         let set: Vec<usize> = (0..lms.len()).collect();
         let models = fit(&lms, &set, 0.0, None);

@@ -149,9 +149,11 @@ fn window(lms: &[Landmark], inter: &[(f32, u32, u32)], coarse: f64, parallel: bo
 
 /// A landmark's vote for the direction of its line: the closest pair of its eight nearest
 /// neighbours that it stands midway between (to within a tenth of their distance), as
-/// (their distance, the normal angle of the line through them). Along a corridor every pillar
-/// has one, d to either side, while across a rack (front and back pillars, then an aisle) and
-/// along the grid's diagonals its neighbours are one-sided.
+/// (their distance, the normal angle of the line through them), with no other of the eight
+/// between it and either. Along a corridor every pillar has one, d to either side, while
+/// across a rack (front and back pillars, then an aisle) and along the grid's diagonals its
+/// neighbours are one-sided, and its like pillars of the racks to either side stand beyond
+/// its rack's other pillar.
 fn midpoint_votes(lms: &[Landmark], near: &Buckets) -> Vec<Option<(f64, f64)>> {
     const K: usize = 8;
     (0..lms.len())
@@ -166,7 +168,17 @@ fn midpoint_votes(lms: &[Landmark], near: &Buckets) -> Vec<Option<(f64, f64)>> {
                     let (b, c) = (&lms[near[u].1], &lms[near[v].1]);
                     let span = (b.x - c.x).hypot(b.y - c.y);
                     let off = (b.x + c.x - 2.0 * a.x).hypot(b.y + c.y - 2.0 * a.y);
-                    (span > 0.0 && off <= 0.1 * span / 2.0).then_some((span, normal_angle(b, c)))
+                    let tolerance = 0.1 * span / 2.0;
+                    // b and c must be a's next neighbours on their line: with a pillar
+                    // between, a stands midway between two racks' like pillars across an aisle
+                    let (ux, uy) = ((c.x - b.x) / span, (c.y - b.y) / span);
+                    let between = |q: &Landmark| {
+                        let t = (q.x - b.x) * ux + (q.y - b.y) * uy;
+                        let across = (-(q.x - b.x) * uy + (q.y - b.y) * ux).abs();
+                        t > tolerance && t < span - tolerance && across <= tolerance
+                    };
+                    (span > 0.0 && off <= tolerance && !near.iter().any(|&(_, q)| between(&lms[q])))
+                        .then_some((span, normal_angle(b, c)))
                 })
                 .min_by(|x, y| x.0.total_cmp(&y.0))
         })
@@ -175,17 +187,18 @@ fn midpoint_votes(lms: &[Landmark], near: &Buckets) -> Vec<Option<(f64, f64)>> {
 
 /// The pillar spacing measured from the map: the median of half the spans of the midpoint
 /// votes, or where fewer than a quarter of the landmarks vote (no corridors), the median
-/// distance from a landmark to its second nearest neighbour.
-fn spacing(lms: &[Landmark], near: &Buckets, votes: &[Option<(f64, f64)>]) -> f64 {
+/// distance from a landmark to its second nearest neighbour; and the same distances' 90th
+/// percentile, the spacing of the map's wider-spaced lines (a map may mix pitches).
+fn spacing(lms: &[Landmark], near: &Buckets, votes: &[Option<(f64, f64)>]) -> (f64, f64) {
     let mut d: Vec<f64> = votes.iter().flatten().map(|v| v.0 / 2.0).collect();
     if d.len() * 4 < lms.len() {
         d = (0..lms.len()).into_par_iter().filter_map(|i| near.nearest(lms, i, 2).get(1).map(|t| t.0)).collect();
     }
     if d.is_empty() {
-        return 0.0;
+        return (0.0, 0.0);
     }
-    let mid = d.len() / 2;
-    *d.select_nth_unstable_by(mid, f64::total_cmp).1
+    d.sort_by(f64::total_cmp);
+    (d[d.len() / 2], d[d.len() * 9 / 10])
 }
 
 /// The normal angle of the corridors' lines: the mode of the midpoint votes' 1° histogram,
@@ -344,11 +357,13 @@ fn merge_twins(lms: &[Landmark], sets: Vec<AlignedSet>, spacing: f64) -> Vec<Ali
 fn segment_pillars(lms: &[Landmark], p: &LandmarkParams) -> Vec<AlignedSet> {
     let near = Buckets::new(lms);
     let votes = midpoint_votes(lms, &near);
-    let spacing = spacing(lms, &near, &votes);
+    let (spacing, wide) = spacing(lms, &near, &votes);
     if spacing <= 0.0 {
         return Vec::new();
     }
-    let inter = pairs(lms, &near, p.pair_reach * spacing);
+    // reaching as far along the wider-spaced lines as along the others: an end pillar's
+    // pairs decide whether it joins its line (`could` below)
+    let inter = pairs(lms, &near, p.pair_reach * wide);
     let min_points = (p.min_pillars * p.min_pillars.saturating_sub(1) / 4).max(2);
     let window_rad = p.orientation_window_deg.to_radians();
     let corridors = if p.global_constraints { corridor_normals(&votes, window_rad) } else { Vec::new() };
@@ -447,6 +462,24 @@ mod tests {
         assert_eq!(merged.len(), 2);
         assert_eq!(merged[0].members, (0..20).collect::<Vec<_>>());
         assert_eq!(merged[1].members, (20..40).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn like_pillars_of_racks_across_an_aisle_are_no_corridor() {
+        // 12 lines of 30 pillars 1.9 m apart along y, racks of two lines 0.4 m apart with
+        // 3 m aisles, one pillar in seven missing: beside a gap a pillar stands midway
+        // between its like pillars of the racks to either side, its rack's other pillar
+        // between, which must not make the rows across a second corridor orientation
+        let lms: Vec<Landmark> = (0..12)
+            .flat_map(|i: i32| {
+                let x = f64::from(i / 2) * 3.4 + f64::from(i % 2) * 0.4;
+                (0..30).filter(move |j| (j + i) % 7 != 3).map(move |j| Landmark::at(x, f64::from(j) * 1.9))
+            })
+            .collect();
+        let near = Buckets::new(&lms);
+        let normals = corridor_normals(&midpoint_votes(&lms, &near), 5f64.to_radians());
+        assert_eq!(normals.len(), 1, "{normals:?}");
+        assert!(normals[0].abs() < 1e-6);
     }
 
     #[test]

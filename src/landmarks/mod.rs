@@ -66,8 +66,9 @@ pub struct LandmarkParams {
     /// Metres per radian of Hough angle when clustering.
     pub angle_scale_m: f64,
     /// Landmarks pair in the Hough transform when at most this many pillar spacings apart
-    /// (the spacing measured from the map): enough to bridge missing pillars and to give
-    /// each line's pairs a precise angle, while keeping the pairs linear in the map's size.
+    /// (the spacing measured from the map, that of its wider-spaced lines): enough to bridge
+    /// missing pillars and to give each line's pairs a precise angle, while keeping the
+    /// pairs linear in the map's size.
     pub pair_reach: f64,
     /// Paper A §3.1: one orientation for all lines (the corridors', where most Hough peaks
     /// are), the dominant spacing and length, and initialisation lines. Off for maps whose
