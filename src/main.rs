@@ -727,7 +727,7 @@ fn export_cmd(a: &ExportArgs) -> Result<(), Failure> {
             let graph = RouteGraph::from_store(&data.store).map_err(internal)?;
             if graph.nodes.is_empty() {
                 return Err(bad_input(format!(
-                    "{}: no face has a label with the functionality `drivable`: is this the output of `semmap run`?",
+                    "{}: no face has a label with a drivable functionality (`drivable`, or one declared `function NAME role drivable;`): is this the output of `semmap run`?",
                     a.data.display()
                 )));
             }

@@ -242,7 +242,7 @@ pub fn insert_cell_pitches(
     let rows = select_rows(
         store,
         &format!(
-            "{PREFIXES}SELECT DISTINCT ?f WHERE {{ GRAPH ?g {{ ?f sm:hasLabel ?l }} GRAPH ?t {{ ?l sm:hasFunctionality ?x . ?x rdfs:label \"storage\" }} }}"
+            "{PREFIXES}SELECT DISTINCT ?f WHERE {{ GRAPH ?g {{ ?f sm:hasLabel ?l }} GRAPH ?t {{ ?l sm:hasFunctionality ?x . ?x sm:hasRole sm:StorageRole }} }}"
         ),
         &["f"],
     )?;

@@ -446,9 +446,9 @@ fn capped<T>(
 }
 
 /// `sm:route(from, to)`: the shortest drivable route between two faces as their IRIs, space
-/// separated, in order; "" when there is none. Faces are drivable when their label has the
-/// functionality labelled "drivable" and links passable when their connectivity is labelled
-/// "connected", as the rules inferred them (any graph). Breadth-first over the dual graph,
+/// separated, in order; "" when there is none. Faces are drivable when their label has a
+/// functionality of the drivable role (`sm:DrivableRole`, whatever its name) and links passable
+/// when their connectivity is labelled "connected", as the rules inferred them (any graph). Breadth-first over the dual graph,
 /// neighbours in IRI order, so ties resolve the same way every time; O(faces + links) lookups.
 /// Unbound (an error) once `cancel` is cancelled, so a timed-out query stops searching.
 fn route(store: &Store, from: &NamedNode, to: &NamedNode, cancel: &CancellationToken) -> Option<String> {
@@ -467,9 +467,11 @@ fn route(store: &Store, from: &NamedNode, to: &NamedNode, cancel: &CancellationT
             .any(|l| matches!(l.as_ref(), TermRef::Literal(l) if l.value() == name)),
         _ => false,
     };
-    let (has_label, functionality, dual_node, dual_face, links_node, connectivity) = (
+    let (has_label, functionality, has_role, drivable_role, dual_node, dual_face, links_node, connectivity) = (
         sm("hasLabel"),
         sm("hasFunctionality"),
+        sm("hasRole"),
+        Term::from(sm(crate::rules::ast::Role::Drivable.term())),
         sm("dualNode"),
         sm("dualFace"),
         sm("linksNode"),
@@ -479,9 +481,10 @@ fn route(store: &Store, from: &NamedNode, to: &NamedNode, cancel: &CancellationT
     let mut drivable = |f: &NamedNode| {
         objects(f.as_ref().into(), &has_label).into_iter().any(|l| {
             *drivable_labels.entry(l.clone()).or_insert_with(|| match &l {
-                Term::NamedNode(n) => {
-                    objects(n.as_ref().into(), &functionality).iter().any(|x| labelled(x, "drivable"))
-                }
+                Term::NamedNode(n) => objects(n.as_ref().into(), &functionality).iter().any(|x| match x {
+                    Term::NamedNode(x) => objects(x.as_ref().into(), &has_role).contains(&drivable_role),
+                    _ => false,
+                }),
                 _ => false,
             })
         })

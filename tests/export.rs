@@ -237,14 +237,24 @@ fn a_one_way_rule_gives_one_direction() {
     assert!(b.edges.len() < a.edges.len());
 }
 
-#[test]
-fn export_from_the_command_line() {
-    let t = tempfile::tempdir().unwrap();
-    let run = |args: &[&str]| Command::new(EXE).args(args).env("SOURCE_DATE_EPOCH", "1797422400").output().unwrap();
-    let map = t.path().join("w");
+/// `semmap` with a fixed clock.
+fn run(args: &[&str]) -> std::process::Output {
+    Command::new(EXE).args(args).env("SOURCE_DATE_EPOCH", "1797422400").output().unwrap()
+}
+
+/// A 40 m × 30 m synthetic warehouse in `dir/w`.
+fn small_warehouse(dir: &Path) -> std::path::PathBuf {
+    let map = dir.join("w");
     let out =
         run(&["synth", "warehouse", "--seed", "3", "--width", "40", "--length", "30", "--out", map.to_str().unwrap()]);
     assert!(out.status.success());
+    map
+}
+
+#[test]
+fn export_from_the_command_line() {
+    let t = tempfile::tempdir().unwrap();
+    let map = small_warehouse(t.path());
     let dir = t.path().join("run");
     let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules");
     let out = run(&["run", map.join("map.yaml").to_str().unwrap(), "--rules", rules, "--out", dir.to_str().unwrap()]);
@@ -279,4 +289,57 @@ fn export_from_the_command_line() {
         run(&["export", "lif", dir.to_str().unwrap(), "--out", none.to_str().unwrap(), "--timestamp", "yesterday"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(!none.exists());
+}
+
+/// A rule file for a garage, as a user would write one for another environment: the
+/// warehouse's table and clauses under other names, its functionalities given their roles by
+/// declaration. The route graph must serve it exactly as it serves the warehouse.
+#[test]
+fn a_garage_rule_file_gets_its_stations_from_the_roles_of_its_functionalities() {
+    let t = tempfile::tempdir().unwrap();
+    let map = small_warehouse(t.path());
+    let warehouse = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules")).unwrap();
+    let mut garage = warehouse.replace("warehouse#", "garage#");
+    for (from, to) in [
+        ("storage_access", "parking_access"),
+        ("storage", "parking"),
+        ("drivable", "road"),
+        ("pallet_cell", "bay"),
+        ("corridor", "lane"),
+        ("junction", "crossing"),
+    ] {
+        garage = garage.replace(from, to);
+    }
+    garage.insert_str(
+        0,
+        "function road role drivable;\nfunction parking role storage;\nfunction parking_access role storage_access;\n",
+    );
+    let garage_rules = t.path().join("garage.rules");
+    std::fs::write(&garage_rules, &garage).unwrap();
+    let stations = |rules: &str, name: &str| -> Vec<(f64, f64)> {
+        let dir = t.path().join(name);
+        let out =
+            run(&["run", map.join("map.yaml").to_str().unwrap(), "--rules", rules, "--out", dir.to_str().unwrap()]);
+        assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        let f = t.path().join(format!("{name}.json"));
+        let out = run(&["export", "lif", dir.to_str().unwrap(), "--out", f.to_str().unwrap()]);
+        assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        let lif: Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
+        validate_lif(&lif);
+        let mut s: Vec<(f64, f64)> = lif["layouts"][0]["stations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| (s["stationPosition"]["x"].as_f64().unwrap(), s["stationPosition"]["y"].as_f64().unwrap()))
+            .collect();
+        s.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        s
+    };
+    let of_warehouse = stations(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"), "warehouse");
+    let of_garage = stations(garage_rules.to_str().unwrap(), "garage");
+    assert!(of_warehouse.len() > 20, "{}", of_warehouse.len());
+    assert_eq!(of_garage, of_warehouse);
+    // the roles are in the table the WMS reads
+    let trig = std::fs::read_to_string(t.path().join("garage/semantic-map.trig")).unwrap();
+    assert!(trig.contains("parking_access") && trig.contains("StorageAccessRole"), "no role facts");
 }

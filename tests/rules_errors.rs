@@ -225,3 +225,20 @@ fn nested_negations_do_not_explode() {
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn function_roles_are_checked() {
+    let t = tempfile::tempdir().unwrap();
+    let text = format!(
+        "function road role drivable;\nfunction road role storage;\nfunction rail role drivable;\nfunction lift role flying;\n{TABLE}"
+    );
+    let err = check(t.path(), "f.rules", &text);
+    assert!(err.contains("f.rules:4:20") && err.contains("a role (drivable, storage, storage_access)"), "{err}");
+    let text = format!(
+        "function road role drivable;\nfunction road role storage;\nfunction rail role drivable;\n\
+         label lane functions road connects lane;\n{TABLE}"
+    );
+    let err = check(t.path(), "g.rules", &text);
+    assert!(err.contains("g.rules:2:10") && err.contains("function `road` is declared twice"), "{err}");
+    assert!(err.contains("g.rules:3:10") && err.contains("no label has the functionality `rail`"), "{err}");
+}

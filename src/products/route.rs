@@ -22,8 +22,9 @@
 //! call corridor inside a rack, say) are left out, and so are the stations they would serve.
 
 use crate::disjoint::Disjoint;
-use crate::facts::select_rows;
+use crate::facts::{select_rows, SM};
 use crate::geometry::Segment;
+use crate::rules::ast::Role;
 use oxigraph::store::Store;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -122,14 +123,15 @@ fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
 #[derive(Debug, Clone)]
 struct FaceInfo {
     label: String,
-    functions: BTreeSet<String>,
+    /// The roles of its label's functionalities (drivable, storage, storage access).
+    roles: BTreeSet<Role>,
     centroid: [f64; 2],
     region: Option<usize>,
     /// m²; 0 where the facts do not say.
     area: f64,
 }
 
-/// Every labelled face with its label's functionalities, centroid, region and area.
+/// Every labelled face with the roles of its label's functionalities, centroid, region and area.
 fn faces(store: &Store) -> Result<Faces, String> {
     let rows = select_rows(
         store,
@@ -139,7 +141,7 @@ fn faces(store: &Store) -> Result<Faces, String> {
   GRAPH ?t {{ ?l rdfs:label ?name }}
   ?f sm:dualNode ?n . ?n geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
   OPTIONAL {{ ?f sm:inRegion ?r . ?r sm:regionIndex ?region }}
-  OPTIONAL {{ GRAPH ?t2 {{ ?l sm:hasFunctionality ?x . ?x rdfs:label ?fn }} }}
+  OPTIONAL {{ GRAPH ?t2 {{ ?l sm:hasFunctionality ?x . ?x sm:hasRole ?fn }} }}
   OPTIONAL {{ ?f sm:area ?area }}
 }}"
         ),
@@ -151,15 +153,15 @@ fn faces(store: &Store) -> Result<Faces, String> {
         let entry = out.entry(local_number(&r[0])).or_insert_with(|| {
             let info = FaceInfo {
                 label: r[1].clone(),
-                functions: BTreeSet::new(),
+                roles: BTreeSet::new(),
                 centroid,
                 region: r[3].parse().ok(),
                 area: r[5].parse().unwrap_or(0.0),
             };
             (r[0].clone(), info)
         });
-        if !r[4].is_empty() {
-            entry.1.functions.insert(r[4].clone());
+        if let Some(role) = Role::ALL.into_iter().find(|role| r[4].strip_prefix(SM) == Some(role.term())) {
+            entry.1.roles.insert(role);
         }
     }
     Ok(out)
@@ -293,8 +295,8 @@ fn openings(store: &Store) -> Result<Vec<Opening>, String> {
 type Faces = BTreeMap<usize, (String, FaceInfo)>;
 
 /// Whether face `f`'s label has the functionality `function`.
-fn has(faces: &Faces, f: usize, function: &str) -> bool {
-    faces.get(&f).is_some_and(|(_, i)| i.functions.contains(function))
+fn has(faces: &Faces, f: usize, role: Role) -> bool {
+    faces.get(&f).is_some_and(|(_, i)| i.roles.contains(&role))
 }
 
 /// A storage face's storage-access boundary on one side: the links across it (to faces of the
@@ -665,13 +667,13 @@ fn face_stations(
     // the pitch and racks' direction of a face's region, where measured
     let measured = |cell: usize| faces[&cell].1.region.and_then(|r| pitches.get(&r));
     let mut fronts: BTreeMap<usize, Vec<Front>> = BTreeMap::new();
-    let gives = |f: usize| has(faces, f, "storage_access") && served.contains_key(&f);
+    let gives = |f: usize| has(faces, f, Role::StorageAccess) && served.contains_key(&f);
     // floor giving storage access that no vehicle reaches, and its edges on faces that do
     let mut slivers: BTreeMap<usize, Vec<(usize, Segment)>> = BTreeMap::new();
     for l in links {
         if let ([a, b], [p, q, ..]) = (l.faces, l.edge.as_slice()) {
             for (s, g) in [(a, b), (b, a)] {
-                if has(faces, s, "storage_access") && !served.contains_key(&s) && gives(g) {
+                if has(faces, s, Role::StorageAccess) && !served.contains_key(&s) && gives(g) {
                     slivers.entry(s).or_default().push((g, [*p, *q]));
                 }
             }
@@ -684,13 +686,13 @@ fn face_stations(
             _ => continue,
         };
         let beyond = |s: usize| slivers.get(&s).and_then(|edges| across_sliver(edges, [p, q]));
-        let (cell, from_face, [p, q]) = if has(faces, a, "storage") && gives(b) {
+        let (cell, from_face, [p, q]) = if has(faces, a, Role::Storage) && gives(b) {
             (a, b, [p, q])
-        } else if has(faces, b, "storage") && gives(a) {
+        } else if has(faces, b, Role::Storage) && gives(a) {
             (b, a, [p, q])
-        } else if let Some((g, e)) = beyond(b).filter(|_| has(faces, a, "storage")) {
+        } else if let Some((g, e)) = beyond(b).filter(|_| has(faces, a, Role::Storage)) {
             (a, g, e)
-        } else if let Some((g, e)) = beyond(a).filter(|_| has(faces, b, "storage")) {
+        } else if let Some((g, e)) = beyond(a).filter(|_| has(faces, b, Role::Storage)) {
             (b, g, e)
         } else {
             continue;
@@ -921,8 +923,8 @@ fn opening_stations(
 ) -> Vec<(usize, usize, StationAt)> {
     let mut candidates = Vec::new();
     for o in openings {
-        let serve = o.fronts.iter().copied().find(|&f| has(faces, f, "storage_access") && served.contains_key(&f));
-        let cell = o.faces.iter().copied().find(|&f| has(faces, f, "storage"));
+        let serve = o.fronts.iter().copied().find(|&f| has(faces, f, Role::StorageAccess) && served.contains_key(&f));
+        let cell = o.faces.iter().copied().find(|&f| has(faces, f, Role::Storage));
         let (Some(serve), Some(cell)) = (serve, cell) else { continue };
         let mid = [(o.ends[0][0] + o.ends[1][0]) / 2.0, (o.ends[0][1] + o.ends[1][1]) / 2.0];
         // the cell's side of the opening, a little way in
@@ -961,11 +963,11 @@ impl RouteGraph {
     pub fn from_store(store: &Store) -> Result<Self, String> {
         let faces = faces(store)?;
         let links = links(store)?;
-        let has = |f: usize, function: &str| has(&faces, f, function);
+        let has = |f: usize, role: Role| has(&faces, f, role);
         let mut g = RouteGraph::default();
         let mut node_of: BTreeMap<usize, usize> = BTreeMap::new();
         for (&f, (iri, info)) in &faces {
-            if info.functions.contains("drivable") {
+            if info.roles.contains(&Role::Drivable) {
                 node_of.insert(f, g.nodes.len());
                 g.nodes.push(RouteNode {
                     id: format!("face-{f}"),
@@ -979,7 +981,7 @@ impl RouteGraph {
         let class = |a: &str, b: &str| if a == b { a.to_string() } else { format!("{}/{}", a.min(b), a.max(b)) };
         let drivable_link = |l: &LinkRow| {
             let [a, b] = l.faces;
-            l.connectivity == "connected" && has(a, "drivable") && has(b, "drivable")
+            l.connectivity == "connected" && has(a, Role::Drivable) && has(b, Role::Drivable)
         };
         // how wide the way between two faces is: their shared edges may be several
         let mut passage: BTreeMap<[usize; 2], f64> = BTreeMap::new();

@@ -21,6 +21,46 @@ pub struct LabelDecl {
     pub span: Span,
 }
 
+/// What semmap's products do with faces of a functionality, whatever its name: the route
+/// graph drives on `Drivable` faces, serves `Storage` faces from `StorageAccess` ones, and the
+/// derived cogency makes their shared edges storage access.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Role {
+    Drivable,
+    Storage,
+    StorageAccess,
+}
+
+impl Role {
+    pub const ALL: [Role; 3] = [Role::Drivable, Role::Storage, Role::StorageAccess];
+
+    /// The name in rule files; a functionality so named has the role unless declared otherwise.
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Drivable => "drivable",
+            Role::Storage => "storage",
+            Role::StorageAccess => "storage_access",
+        }
+    }
+
+    /// The role's individual in the ontology (`sm:` prefix).
+    pub fn term(self) -> &'static str {
+        match self {
+            Role::Drivable => "DrivableRole",
+            Role::Storage => "StorageRole",
+            Role::StorageAccess => "StorageAccessRole",
+        }
+    }
+}
+
+/// `function NAME role ROLE;`
+#[derive(Debug, Clone)]
+pub struct FunctionDecl {
+    pub name: Name,
+    pub role: Role,
+    pub span: Span,
+}
+
 /// A face attribute usable in conditions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Attr {
@@ -150,6 +190,7 @@ pub struct RuleFile {
     pub params: Vec<(Name, f64)>,
     /// `categories N`: k of the place categories.
     pub categories: Option<(usize, Span)>,
+    pub functions: Vec<FunctionDecl>,
     pub labels: Vec<LabelDecl>,
     pub classify: Vec<Clause>,
     pub otherwise: Option<Name>,

@@ -418,6 +418,26 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
         }
     }
 
+    // the roles of the functionalities: declared, or by name
+    let used: BTreeSet<&str> = f.labels.iter().flat_map(|l| l.functions.iter().map(|n| n.text.as_str())).collect();
+    let mut roles: BTreeMap<String, Role> = BTreeMap::new();
+    for d in &f.functions {
+        if roles.insert(d.name.text.clone(), d.role).is_some() {
+            c.diags.push(Diagnostic::new(&d.name.span, format!("function `{}` is declared twice", d.name.text)));
+        }
+        if !used.contains(d.name.text.as_str()) {
+            c.diags.push(Diagnostic::new(
+                &d.name.span,
+                format!("no label has the functionality `{}` (`functions` of a label declaration)", d.name.text),
+            ));
+        }
+    }
+    for name in &used {
+        if let Some(r) = Role::ALL.into_iter().find(|r| r.name() == *name) {
+            roles.entry(name.to_string()).or_insert(r);
+        }
+    }
+
     // the label table as facts
     let table_graph = format!("{ns}table");
     let mut table = format!("{}INSERT DATA {{ GRAPH <{table_graph}> {{\n", prologue(&ns, &f.prefixes));
@@ -437,6 +457,9 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
     }
     for func in &functions {
         table.push_str(&format!("  <{ns}{func}> a sm:Functionality ; rdfs:label \"{func}\" .\n"));
+        if let Some(r) = roles.get(func) {
+            table.push_str(&format!("  <{ns}{func}> sm:hasRole sm:{} .\n", r.term()));
+        }
     }
     for v in COGENCY_VALUES {
         table.push_str(&format!("  <{ns}{v}> a sm:CogencyValue ; rdfs:label \"{v}\" .\n"));
@@ -612,7 +635,7 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
         (
             "storage_access when one side is for storage and the other gives storage access".into(),
             "storage_access",
-            format!("  FILTER((EXISTS {{ GRAPH ?t3 {{ ?la sm:hasFunctionality <{ns}storage> }} }} && EXISTS {{ GRAPH ?t4 {{ ?lb sm:hasFunctionality <{ns}storage_access> }} }}) || (EXISTS {{ GRAPH ?t5 {{ ?lb sm:hasFunctionality <{ns}storage> }} }} && EXISTS {{ GRAPH ?t6 {{ ?la sm:hasFunctionality <{ns}storage_access> }} }}))\n"),
+            "  FILTER((EXISTS { GRAPH ?t3 { ?la sm:hasFunctionality ?f3 . ?f3 sm:hasRole sm:StorageRole } } && EXISTS { GRAPH ?t4 { ?lb sm:hasFunctionality ?f4 . ?f4 sm:hasRole sm:StorageAccessRole } }) || (EXISTS { GRAPH ?t5 { ?lb sm:hasFunctionality ?f5 . ?f5 sm:hasRole sm:StorageRole } } && EXISTS { GRAPH ?t6 { ?la sm:hasFunctionality ?f6 . ?f6 sm:hasRole sm:StorageAccessRole } }))\n".into(),
         ),
     ];
     let fallback = f.cogency_otherwise.as_ref().map_or("invalid".to_string(), |n| {

@@ -21,6 +21,8 @@ fn human(rule: &Rule) -> String {
         Rule::include_decl => "an include",
         Rule::param_decl => "a parameter",
         Rule::label_decl => "a label declaration",
+        Rule::function_decl => "a function declaration `function NAME role ROLE;`",
+        Rule::role_name => "a role (drivable, storage, storage_access)",
         Rule::code_field => "`code`",
         Rule::colour_field => "`colour`",
         Rule::functions_field => "`functions`",
@@ -65,7 +67,7 @@ fn human(rule: &Rule) -> String {
         Rule::number => "a number",
         Rule::WHITESPACE | Rule::COMMENT => "white space",
         Rule::item => {
-            "a declaration (namespace, prefix, include, param, categories, label, classify, cogency, connectivity, sparql)"
+            "a declaration (namespace, prefix, include, param, categories, function, label, classify, cogency, connectivity, sparql)"
         }
         Rule::label_field => "a label field (code, colour, functions, connects) or `;`",
         Rule::atom => "a condition",
@@ -309,6 +311,14 @@ fn parse_source(
                     Ok(k) if (1..=64).contains(&k) => out.categories = Some((k, span)),
                     _ => cx.diags.push(Diagnostic::new(&span, "`categories N`: N must be a whole number from 1 to 64")),
                 }
+            }
+            Rule::function_decl => {
+                let span = cx.span(&item);
+                let mut it = item.into_inner();
+                let name = cx.name(&it.next().expect("name"));
+                let role = it.next().expect("role").as_str();
+                let role = Role::ALL.into_iter().find(|r| r.name() == role).expect("the grammar's roles");
+                out.functions.push(FunctionDecl { name, role, span });
             }
             Rule::label_decl => out.labels.push(label(&cx, item)),
             Rule::classify_block => {
