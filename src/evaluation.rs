@@ -207,7 +207,12 @@ pub fn evaluate(
     let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
     let route = crate::products::RouteGraph::from_store(&sm.store).map_err(|e| anyhow::anyhow!(e))?;
     let stations: Vec<[f64; 2]> = route.stations.iter().map(|s| s.position).collect();
-    let drivable = ["corridor", "junction"];
+    let drivable: Vec<&str> = program
+        .labels
+        .iter()
+        .filter(|l| l.roles.contains(&crate::rules::ast::Role::Drivable))
+        .map(|l| l.name.as_str())
+        .collect();
     let score = score(d, &map.truth, &map.labels, &inf.face_label, &names, &drivable, &stations);
     Ok((score, hall_orientation_errors(map.grid.frame(), &map.truth, &s.regions)))
 }

@@ -36,6 +36,8 @@ pub struct LabelInfo {
     pub iri: String,
     pub code: String,
     pub colour: [u8; 3],
+    /// The roles of its functionalities.
+    pub roles: BTreeSet<Role>,
 }
 
 /// A rule set ready to run: the label table as facts and the rules in strata order.
@@ -404,7 +406,8 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
             None => PALETTE[i % PALETTE.len()],
         };
         let code = l.code.as_ref().map_or_else(|| l.name.text.chars().take(2).collect(), |n| n.text.clone());
-        labels.push(LabelInfo { name: l.name.text.clone(), iri: format!("{ns}{}", l.name.text), code, colour });
+        let (name, iri, roles) = (l.name.text.clone(), format!("{ns}{}", l.name.text), BTreeSet::new());
+        labels.push(LabelInfo { name, iri, code, colour, roles });
     }
     if f.labels.is_empty() {
         let span = f.classify.first().map(|c| c.span.clone());
@@ -436,6 +439,10 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
         if let Some(r) = Role::ALL.into_iter().find(|r| r.name() == *name) {
             roles.entry(name.to_string()).or_insert(r);
         }
+    }
+
+    for (info, l) in labels.iter_mut().zip(&f.labels) {
+        info.roles = l.functions.iter().filter_map(|n| roles.get(&n.text).copied()).collect();
     }
 
     // the label table as facts
