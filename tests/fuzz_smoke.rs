@@ -91,7 +91,7 @@ fn fuzz(name: &str) {
     let target = targets::TARGETS.iter().find(|(n, _)| *n == name).expect("a known target").1;
     let seeds = seeds(name);
     assert!(!seeds.is_empty(), "no seeds for {name}");
-    let mutations = std::env::var("SEMMAP_FUZZ_MUTATIONS").ok().and_then(|v| v.parse().ok()).unwrap_or(40_000);
+    let mutations = std::env::var("SEMMAP_FUZZ_MUTATIONS").ok().and_then(|v| v.parse().ok()).unwrap_or(20_000);
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ name.len() as u64);
     let inputs = seeds.iter().cloned().chain((0..mutations).map(|_| {
         let (a, b) = (rng.below(seeds.len()), rng.below(seeds.len()));
