@@ -7,22 +7,15 @@
 #[path = "../fuzz/targets.rs"]
 mod targets;
 
+use rand::{Rng as _, RngCore, SeedableRng};
 use std::path::Path;
 
-/// A fixed-seed xorshift generator: the same mutations on every machine.
-struct Rng(u64);
+/// A fixed-seed generator: the same mutations on every machine.
+type Rng = rand_xoshiro::Xoshiro256PlusPlus;
 
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
+/// A number below `n` (0 when `n` is 0).
+fn below(rng: &mut Rng, n: usize) -> usize {
+    rng.gen_range(0..n.max(1))
 }
 
 /// Bytes that open or close structure, or start a multi-byte character.
@@ -32,39 +25,39 @@ const MAX_LEN: usize = 65_536;
 /// One to four stacked edits of `input`, bytes from `other` spliced in for some.
 fn mutate(rng: &mut Rng, input: &[u8], other: &[u8]) -> Vec<u8> {
     let mut b = input.to_vec();
-    for _ in 0..1 + rng.below(4) {
-        let at = rng.below(b.len() + 1);
-        match rng.below(7) {
+    for _ in 0..1 + below(rng, 4) {
+        let at = below(rng, b.len() + 1);
+        match below(rng, 7) {
             0 if !b.is_empty() => {
                 let i = at.min(b.len() - 1);
-                b[i] ^= 1 << rng.below(8);
+                b[i] ^= 1 << below(rng, 8);
             }
             1 if !b.is_empty() => {
                 let i = at.min(b.len() - 1);
-                b[i] = INTERESTING[rng.below(INTERESTING.len())];
+                b[i] = INTERESTING[below(rng, INTERESTING.len())];
             }
             2 => {
-                let end = (at + 1 + rng.below(16)).min(b.len());
+                let end = (at + 1 + below(rng, 16)).min(b.len());
                 b.drain(at.min(end)..end);
             }
             3 => {
                 // a stretch repeated in place: deeper nesting, longer lists
-                let end = (at + 1 + rng.below(64)).min(b.len());
-                let chunk = b[at.min(end)..end].repeat(1 + rng.below(8));
+                let end = (at + 1 + below(rng, 64)).min(b.len());
+                let chunk = b[at.min(end)..end].repeat(1 + below(rng, 8));
                 b.splice(end..end, chunk);
             }
             4 => {
-                let bytes: Vec<u8> = (0..1 + rng.below(8)).map(|_| rng.next() as u8).collect();
+                let bytes: Vec<u8> = (0..1 + below(rng, 8)).map(|_| rng.next_u64() as u8).collect();
                 b.splice(at..at, bytes);
             }
             5 if !other.is_empty() => {
-                let from = rng.below(other.len());
+                let from = below(rng, other.len());
                 b.truncate(at);
                 b.extend_from_slice(&other[from..]);
             }
             _ if !other.is_empty() => {
-                let from = rng.below(other.len());
-                let end = (from + 1 + rng.below(256)).min(other.len());
+                let from = below(rng, other.len());
+                let end = (from + 1 + below(rng, 256)).min(other.len());
                 b.splice(at..at, other[from..end].iter().copied());
             }
             _ => {}
@@ -92,9 +85,9 @@ fn fuzz(name: &str) {
     let seeds = seeds(name);
     assert!(!seeds.is_empty(), "no seeds for {name}");
     let mutations = std::env::var("SEMMAP_FUZZ_MUTATIONS").ok().and_then(|v| v.parse().ok()).unwrap_or(20_000);
-    let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ name.len() as u64);
+    let mut rng = Rng::seed_from_u64(0x9E37_79B9_7F4A_7C15 ^ name.len() as u64);
     let inputs = seeds.iter().cloned().chain((0..mutations).map(|_| {
-        let (a, b) = (rng.below(seeds.len()), rng.below(seeds.len()));
+        let (a, b) = (below(&mut rng, seeds.len()), below(&mut rng, seeds.len()));
         mutate(&mut rng, &seeds[a], &seeds[b])
     }));
     for (i, input) in inputs.enumerate() {
