@@ -1,25 +1,93 @@
 //! Scores `rules/warehouse.rules` and `rules/office.rules` on synthetic maps with ground
-//! truth: pallet-cell detection, drivable IoU and the faces taken for pallet cells on the
-//! truth's aisles on warehouses (goods and foot height, rotated, two halls), the share of rooms labelled office on offices, and the stations of the
-//! route graph (`semmap export lif`): how many, how many lie in no true cell, and the detected
-//! cells with 0 / 1 / more of them.
+//! truth: pallet-cell detection, drivable and junction IoU and the faces taken for pallet
+//! cells on the truth's aisles on warehouses (goods and foot height, rotated, two halls), the
+//! share of rooms labelled office on offices, and the stations of the route graph
+//! (`semmap export lif`): how many, how many lie in no true cell, and the detected cells with
+//! 0 / 1 / more of them.
 //!
-//! `cargo run --release --example evaluate [SEED ...]` (default seeds: 1 2 for warehouses)
+//! `cargo run --release --example evaluate [SEED ...]`: the classic layouts (default seeds 1 2)
+//! `cargo run --release --example evaluate family [DRAWS] [FIRST]`: DRAWS layouts of the
+//! warehouse family (default 40, seeds FIRST.., default 1) at each scanner height, one line a
+//! draw and the distribution (minimum, 10th percentile, median) of each score
 
+use semmap::evaluation::{distribution, Score};
 use semmap::synth::{self, OfficeParams, ScannerHeight, SynthMap, WarehouseParams};
 use semmap::Params;
 
 /// The score, and the worst error of a hall's orientations in the region holding it.
-fn labelled(map: &SynthMap, rules: &str) -> anyhow::Result<(semmap::evaluation::Score, f64)> {
-    let program = semmap::rules::load(std::path::Path::new(rules)).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let (score, errors) = semmap::evaluation::evaluate(map, &program, &Params::default())?;
+fn labelled(map: &SynthMap, program: &semmap::rules::Program) -> anyhow::Result<(Score, f64)> {
+    let (score, errors) = semmap::evaluation::evaluate(map, program, &Params::default())?;
     Ok((score, errors.into_iter().map(|e| e.unwrap_or(f64::INFINITY)).fold(0.0, f64::max)))
 }
 
+fn load(rules: &str) -> anyhow::Result<semmap::rules::Program> {
+    semmap::rules::load(std::path::Path::new(rules)).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+fn family(draws: u64, first: u64) -> anyhow::Result<()> {
+    let program = load("rules/warehouse.rules")?;
+    println!("scanner\tseed\tcell w×d\taisle\tflue\tdeg\twall racks\tuprights\tsolid\texplored\tcells\tdetected\tdrivable IoU\tjunction IoU\tone station\tstations outside cells");
+    for scanner in [ScannerHeight::Goods, ScannerHeight::Foot] {
+        let mut columns: [Vec<f64>; 5] = Default::default();
+        for seed in first..first + draws {
+            let p = WarehouseParams { scanner, ..WarehouseParams::family(seed) };
+            let (s, _) = labelled(&synth::warehouse(&p, seed), &program)?;
+            let uprights = if p.uprights_in_scan { format!("{:.2}", p.upright) } else { "unseen".into() };
+            let outside = s.stations.outside_cells as f64 / s.stations.stations.max(1) as f64;
+            println!(
+                "{scanner:?}\t{seed}\t{:.2}×{:.2}\t{:.2}\t{:.2}\t{:.1}\t{}\t{uprights}\t{}\t{:.2}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{} of {}",
+                p.cell_width,
+                p.rack_depth,
+                p.aisle_width,
+                p.flue,
+                p.rotation_deg,
+                p.wall_racks,
+                p.solid_racks,
+                p.explored,
+                s.pallet_cells,
+                s.pallet_detection,
+                s.drivable_iou,
+                s.junction_iou,
+                s.stations.one_per_cell(),
+                s.stations.outside_cells,
+                s.stations.stations,
+            );
+            for (c, v) in columns.iter_mut().zip([
+                s.pallet_detection,
+                s.drivable_iou,
+                s.junction_iou,
+                s.stations.one_per_cell(),
+                outside,
+            ]) {
+                c.push(v);
+            }
+        }
+        let names = [
+            "pallet cells detected",
+            "drivable IoU",
+            "junction IoU",
+            "cells with one station",
+            "stations outside cells",
+        ];
+        for (name, c) in names.iter().zip(&columns) {
+            let [min, p10, median] = distribution(c);
+            println!("# {scanner:?}, {draws} draws: {name}: min {min:.3}, p10 {p10:.3}, median {median:.3}");
+        }
+    }
+    Ok(())
+}
+
 fn main() -> anyhow::Result<()> {
-    let seeds: Vec<u64> = std::env::args().skip(1).map(|a| a.parse()).collect::<Result<_, _>>()?;
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("family") {
+        let draws = args.get(1).map_or(Ok(40), |a| a.parse())?;
+        let first = args.get(2).map_or(Ok(1), |a| a.parse())?;
+        return family(draws, first);
+    }
+    let seeds: Vec<u64> = args.iter().map(|a| a.parse()).collect::<Result<_, _>>()?;
     let seeds = if seeds.is_empty() { vec![1, 2] } else { seeds };
-    println!("case\tpallet cells\tdetected\tdrivable IoU\tpallet faces on aisles\thall orientations (worst, deg)\trooms as office\tstations (outside cells)\tdetected cells with 0 / 1 / more stations");
+    let (warehouse, office) = (load("rules/warehouse.rules")?, load("rules/office.rules")?);
+    println!("case\tpallet cells\tdetected\tdrivable IoU\tjunction IoU\tpallet faces on aisles\thall orientations (worst, deg)\trooms as office\tstations (outside cells)\tdetected cells with 0 / 1 / more stations");
     let cases: Vec<(String, WarehouseParams)> = vec![
         ("warehouse goods 0deg".into(), WarehouseParams::default()),
         ("warehouse goods 17deg".into(), WarehouseParams { rotation_deg: 17.0, ..Default::default() }),
@@ -39,13 +107,14 @@ fn main() -> anyhow::Result<()> {
     ];
     for (name, p) in cases {
         for &seed in &seeds {
-            let (s, err) = labelled(&synth::warehouse(&p, seed), "rules/warehouse.rules")?;
+            let (s, err) = labelled(&synth::warehouse(&p, seed), &warehouse)?;
             let t = &s.stations;
             println!(
-                "{name} seed {seed}\t{}\t{:.3}\t{:.3}\t{}\t{err:.2}\t-\t{} ({})\t{} / {} / {}",
+                "{name} seed {seed}\t{}\t{:.3}\t{:.3}\t{:.3}\t{}\t{err:.2}\t-\t{} ({})\t{} / {} / {}",
                 s.pallet_cells,
                 s.pallet_detection,
                 s.drivable_iou,
+                s.junction_iou,
                 s.pallet_faces_on_drivable,
                 t.stations,
                 t.outside_cells,
@@ -56,9 +125,9 @@ fn main() -> anyhow::Result<()> {
         }
     }
     for seed in [1, 2, 3] {
-        let (s, _) = labelled(&synth::office(&OfficeParams::default(), seed), "rules/office.rules")?;
+        let (s, _) = labelled(&synth::office(&OfficeParams::default(), seed), &office)?;
         println!(
-            "office seed {seed}\t-\t-\t{:.3}\t-\t-\t{:.3} ({} of {})\t-\t-",
+            "office seed {seed}\t-\t-\t{:.3}\t-\t-\t-\t{:.3} ({} of {})\t-\t-",
             s.drivable_iou, s.office_rate, s.rooms_as_office, s.rooms
         );
     }

@@ -1,6 +1,6 @@
 //! Scores a semantic map against a synthetic map's ground truth: pallet-cell detection (a
 //! cell counts when most of its area is labelled pallet cell), intersection over union of
-//! drivable space (corridor ∪ junction), faces taken for pallet cells on the truth's drivable
+//! drivable space (corridor ∪ junction) and of junctions (floor never explored left out), faces taken for pallet cells on the truth's drivable
 //! floor, the share of rooms labelled office, and how the route graph's stations sit in the
 //! true cells (issue #7: one station per detected cell, none where the hall has no cell).
 
@@ -18,6 +18,8 @@ pub struct Score {
     pub pallet_cells_detected: usize,
     pub pallet_detection: f64,
     pub drivable_iou: f64,
+    /// Intersection over union of the truth's junctions and the faces labelled `junction`.
+    pub junction_iou: f64,
     /// Faces labelled pallet cell on the truth's drivable floor ([`pallet_faces_on_drivable`]).
     pub pallet_faces_on_drivable: usize,
     pub rooms: usize,
@@ -141,19 +143,25 @@ pub fn score(
     let cells = detected_cells(frame, truth, &predicted, names);
     let detected = cells.iter().filter(|&&d| d).count();
     let offices = truth.rooms.iter().filter(|p| share(frame, p, &predicted, names, "office") > 0.5).count();
-    let (mut inter, mut union) = (0usize, 0usize);
-    for (t, p) in truth_raster.iter().zip(&predicted) {
-        let a = truly_drivable(*t);
-        let b = drivable.contains(&name_of(*p));
-        inter += usize::from(a && b);
-        union += usize::from(a || b);
+    // (intersection, union) of drivable floor and of junctions, where the robot has been
+    let (mut drive, mut junction) = ([0usize; 2], [0usize; 2]);
+    for (&t, &p) in truth_raster.iter().zip(&predicted).filter(|(&t, _)| t != label::UNEXPLORED) {
+        let name = name_of(p);
+        for (counts, a, b) in [
+            (&mut drive, truly_drivable(t), drivable.contains(&name)),
+            (&mut junction, t == label::JUNCTION, name == "junction"),
+        ] {
+            counts[0] += usize::from(a && b);
+            counts[1] += usize::from(a || b);
+        }
     }
     let ratio = |a: usize, b: usize| if b == 0 { 1.0 } else { a as f64 / b as f64 };
     Score {
         pallet_cells: truth.pallet_cells.len(),
         pallet_cells_detected: detected,
         pallet_detection: ratio(detected, truth.pallet_cells.len()),
-        drivable_iou: ratio(inter, union),
+        drivable_iou: ratio(drive[0], drive[1]),
+        junction_iou: ratio(junction[0], junction[1]),
         pallet_faces_on_drivable: pallet_faces_on_drivable(frame, &d.spans, face_labels, names, truth_raster),
         rooms: truth.rooms.len(),
         rooms_as_office: offices,
@@ -215,4 +223,24 @@ pub fn evaluate(
         .collect();
     let score = score(d, &map.truth, &map.labels, &inf.face_label, &names, &drivable, &stations);
     Ok((score, hall_orientation_errors(map.grid.frame(), &map.truth, &s.regions)))
+}
+
+/// The minimum, 10th percentile and median of `values` (nearest rank), NaN for none.
+pub fn distribution(values: &[f64]) -> [f64; 3] {
+    let mut v: Vec<f64> = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| v.get(((q * v.len() as f64).ceil() as usize).saturating_sub(1)).copied().unwrap_or(f64::NAN);
+    [at(0.0), at(0.1), at(0.5)]
+}
+
+impl StationScore {
+    /// The share of detected cells with exactly one station (1 when none is detected).
+    pub fn one_per_cell(&self) -> f64 {
+        let n = self.detected_without + self.detected_with_one + self.detected_with_more;
+        if n == 0 {
+            1.0
+        } else {
+            self.detected_with_one as f64 / n as f64
+        }
+    }
 }

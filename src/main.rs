@@ -243,6 +243,15 @@ enum Kind {
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum Preset {
+    /// A layout drawn from the seed: cell and aisle sizes, rack kinds, pallets, uprights,
+    /// scanner height, rotation, noise, exploration (the warehouse family of issue #19).
+    Family,
+    /// The fixed layout of 2.7 m cells and 3.2 m aisles the goldens are made of.
+    Classic,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
 enum SensorArg {
     /// A simulated 2-D lidar driving the corridors (free / occupied / unknown like SLAM).
     Lidar,
@@ -257,33 +266,37 @@ struct SynthArgs {
     seed: u64,
     #[arg(long)]
     out: PathBuf,
-    /// Width of a hall or building, metres (warehouse default 60, office 40).
+    /// Warehouse: draw the layout from the seed, or the classic layout; the options below
+    /// override what is drawn.
+    #[arg(long, value_enum, default_value = "family")]
+    preset: Preset,
+    /// Width of a hall or building, metres (classic warehouse 60, office 40).
     #[arg(long)]
     width: Option<f64>,
-    /// Length of a hall or building, metres (warehouse default 45, office 24).
+    /// Length of a hall or building, metres (classic warehouse 45, office 24).
     #[arg(long)]
     length: Option<f64>,
     /// Metres per pixel.
     #[arg(long, default_value_t = 0.05)]
     resolution: f64,
-    /// Rotation of the (first) hall, degrees.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    rotation: f64,
+    /// Rotation of the (first) hall, degrees (default 0 but for a drawn warehouse).
+    #[arg(long, allow_negative_numbers = true)]
+    rotation: Option<f64>,
     /// Warehouse: add a second hall at this rotation (degrees).
     #[arg(long, allow_negative_numbers = true)]
     second_hall: Option<f64>,
-    /// Warehouse: what the scanner sees (goods height or pallet-foot height).
-    #[arg(long, value_enum, default_value = "goods")]
-    scanner: ScannerHeight,
-    /// How the map is surveyed.
-    #[arg(long, value_enum, default_value = "lidar")]
-    sensor: SensorArg,
-    /// Lidar: metres between scans along the path.
-    #[arg(long, default_value_t = 1.0)]
-    scan_step: f64,
-    /// Lidar: range noise (standard deviation), metres.
-    #[arg(long, default_value_t = 0.01)]
-    range_noise: f64,
+    /// Warehouse: what the scanner sees (goods height or pallet-foot height; classic: goods).
+    #[arg(long, value_enum)]
+    scanner: Option<ScannerHeight>,
+    /// How the map is surveyed (default lidar but for a drawn warehouse).
+    #[arg(long, value_enum)]
+    sensor: Option<SensorArg>,
+    /// Lidar: metres between scans along the path (default 1).
+    #[arg(long)]
+    scan_step: Option<f64>,
+    /// Lidar: range noise (standard deviation), metres (default 0.01).
+    #[arg(long)]
+    range_noise: Option<f64>,
     /// Warehouse: pallet cells per rack block.
     #[arg(long)]
     cells_per_block: Option<usize>,
@@ -404,18 +417,27 @@ fn main() -> ExitCode {
     }
 }
 
-fn survey(a: &SynthArgs) -> Result<Survey, Failure> {
-    if !(a.scan_step > 0.0 && a.range_noise >= 0.0) {
+/// The survey `drawn` (or the default lidar) with the command line's choices applied.
+fn survey(a: &SynthArgs, drawn: Survey) -> Result<Survey, Failure> {
+    if !(a.scan_step.unwrap_or(1.0) > 0.0 && a.range_noise.unwrap_or(0.0) >= 0.0) {
         return Err(Failure {
             code: 2,
             error: anyhow::anyhow!("--scan-step must be positive and --range-noise not negative"),
         });
     }
-    Ok(match a.sensor {
-        SensorArg::Ideal => Survey::Ideal,
-        SensorArg::Lidar => {
-            Survey::Lidar(LidarParams { step_m: a.scan_step, range_noise_m: a.range_noise, ..LidarParams::default() })
-        }
+    let lidar = |base: LidarParams| {
+        Survey::Lidar(LidarParams {
+            step_m: a.scan_step.unwrap_or(base.step_m),
+            range_noise_m: a.range_noise.unwrap_or(base.range_noise_m),
+            ..base
+        })
+    };
+    Ok(match (a.sensor, drawn) {
+        (Some(SensorArg::Ideal), _) => Survey::Ideal,
+        (_, Survey::Lidar(base)) => lidar(base),
+        (Some(SensorArg::Lidar), Survey::Ideal) => lidar(LidarParams::default()),
+        (None, Survey::Ideal) if a.scan_step.is_some() || a.range_noise.is_some() => lidar(LidarParams::default()),
+        (None, Survey::Ideal) => Survey::Ideal,
     })
 }
 
@@ -431,26 +453,31 @@ fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
     for v in [a.width, a.length].into_iter().flatten() {
         check(v > 2.0 && v <= 400.0, "--width and --length must be between 2 and 400 metres")?;
     }
-    let (w, l) = (a.width.unwrap_or(60.0), a.length.unwrap_or(45.0));
-    let halls = if a.second_hall.is_some() { 2.0 } else { 1.0 };
-    let pixels = halls * (w + 3.0) * (l + 3.0) * 2.0 / (a.resolution * a.resolution);
-    check(pixels <= 4e8, "the map would exceed 400 million pixels: use a coarser --resolution or a smaller size")?;
-    let spinner = spinner("synthesising");
+    let lidar = Survey::Lidar(LidarParams::default());
+    let rotation = a.rotation.unwrap_or(0.0);
     let map = match a.kind {
         Kind::Warehouse => {
-            let d = synth::WarehouseParams::default();
+            let d = match a.preset {
+                Preset::Family => synth::WarehouseParams::family(a.seed),
+                Preset::Classic => synth::WarehouseParams::default(),
+            };
             let p = synth::WarehouseParams {
                 width_m: a.width.unwrap_or(d.width_m),
                 length_m: a.length.unwrap_or(d.length_m),
                 resolution: a.resolution,
-                rotation_deg: a.rotation,
-                second_hall_deg: a.second_hall,
-                scanner: a.scanner,
+                rotation_deg: a.rotation.unwrap_or(d.rotation_deg),
+                second_hall_deg: a.second_hall.or(d.second_hall_deg),
+                scanner: a.scanner.unwrap_or(d.scanner),
                 cells_per_block: a.cells_per_block.unwrap_or(d.cells_per_block).max(1),
-                survey: survey(a)?,
+                survey: survey(a, d.survey.clone())?,
                 ..d
             };
-            synth::warehouse(&p, a.seed)
+            let halls = if p.second_hall_deg.is_some() { 2.0 } else { 1.0 };
+            check_pixels(halls * (p.width_m + 3.0) * (p.length_m + 3.0) * 2.0 / (a.resolution * a.resolution))?;
+            let spinner = spinner("synthesising");
+            let map = synth::warehouse(&p, a.seed);
+            spinner.finish_and_clear();
+            map
         }
         Kind::Office => {
             let d = synth::OfficeParams::default();
@@ -458,10 +485,11 @@ fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
                 width_m: a.width.unwrap_or(d.width_m),
                 length_m: a.length.unwrap_or(d.length_m),
                 resolution: a.resolution,
-                rotation_deg: a.rotation,
-                survey: survey(a)?,
+                rotation_deg: rotation,
+                survey: survey(a, lidar)?,
                 ..d
             };
+            check_pixels((p.width_m + 3.0) * (p.length_m + 3.0) / (a.resolution * a.resolution))?;
             synth::office(&p, a.seed)
         }
         Kind::Polygon => {
@@ -471,10 +499,11 @@ fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
                 sides: a.sides,
                 radius_m: a.width.map_or(d.radius_m, |w| w / 2.0),
                 resolution: a.resolution,
-                rotation_deg: a.rotation,
-                survey: if a.sensor == SensorArg::Ideal { Survey::Ideal } else { survey(a)? },
+                rotation_deg: rotation,
+                survey: survey(a, lidar)?,
                 ..d
             };
+            check_pixels((2.0 * p.radius_m + 3.0).powi(2) / (a.resolution * a.resolution))?;
             synth::polygon_building(&p, a.seed)
         }
     };
@@ -484,7 +513,6 @@ fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
     } else {
         Vec::new()
     };
-    spinner.finish_and_clear();
     let dir = synth::write(&map, &observations, &a.out).map_err(output_failure)?;
     println!(
         "wrote {} ({} x {} px at {} m/px)",
@@ -494,6 +522,19 @@ fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
         map.grid.frame().resolution
     );
     Ok(())
+}
+
+fn check_pixels(pixels: f64) -> Result<(), Failure> {
+    if pixels <= 4e8 {
+        Ok(())
+    } else {
+        Err(Failure {
+            code: 2,
+            error: anyhow::anyhow!(
+                "the map would exceed 400 million pixels: use a coarser --resolution or a smaller size"
+            ),
+        })
+    }
 }
 
 fn spinner(msg: &str) -> ProgressBar {
@@ -1170,15 +1211,16 @@ fn demo(out: &Path) -> Result<(), Failure> {
         kind: Kind::Warehouse,
         seed: 7,
         out: map_dir.clone(),
+        preset: Preset::Classic,
         width: None,
         length: None,
         resolution: 0.05,
-        rotation: 0.0,
+        rotation: None,
         second_hall: None,
-        scanner: ScannerHeight::Goods,
-        sensor: SensorArg::Lidar,
-        scan_step: 1.0,
-        range_noise: 0.01,
+        scanner: None,
+        sensor: None,
+        scan_step: None,
+        range_noise: None,
         cells_per_block: None,
         sides: 5,
         pillars: false,

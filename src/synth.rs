@@ -18,7 +18,7 @@ pub use office::{office, OfficeParams};
 pub use pillars::{observe_pillars, PillarSurvey};
 pub use polygon::{polygon_building, PolygonParams};
 pub use scene::{Scene, Survey};
-pub use warehouse::{warehouse, ScannerHeight, WarehouseParams};
+pub use warehouse::{warehouse, FootPattern, Pallet, ScannerHeight, WarehouseParams};
 
 use crate::grid::{OccupancyGrid, UNKNOWN};
 use crate::output::{OutputDir, OutputError};
@@ -32,8 +32,10 @@ pub mod label {
     pub const PALLET_CELL: u8 = 3;
     pub const OFFICE: u8 = 4;
     pub const STRUCTURE: u8 = 5;
+    /// Floor the surveying robot never drove to: scored neither way.
+    pub const UNEXPLORED: u8 = 6;
     /// Names by value, as written to `truth.json`.
-    pub const NAMES: [&str; 6] = ["none", "corridor", "junction", "pallet_cell", "office", "structure"];
+    pub const NAMES: [&str; 7] = ["none", "corridor", "junction", "pallet_cell", "office", "structure", "unexplored"];
 }
 
 pub use crate::geometry::Segment;
@@ -73,6 +75,13 @@ pub struct GroundTruth {
     pub rack_faces: Vec<Segment>,
     /// Rack ends facing a cross aisle or a main corridor.
     pub cross_aisle_boundaries: Vec<Segment>,
+    /// Footprints of the racks (a block of a rack row, both rows of a double rack).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub racks: Vec<Polygon>,
+    /// The aisles and corridors the robot drove: one rectangle along each strip between
+    /// racks, one across each strip between blocks (they overlap at the junctions).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub aisles: Vec<Polygon>,
 }
 
 /// A synthetic map: the occupancy grid, the label raster (row-major, values of [`label`])

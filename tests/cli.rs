@@ -23,7 +23,20 @@ fn p(path: &Path) -> &str {
 fn synth_then_decompose_writes_the_contract() {
     let t = tempfile::tempdir().unwrap();
     let map = t.path().join("map");
-    ok(&semmap(&["synth", "warehouse", "--seed", "3", "--out", p(&map), "--width", "40", "--length", "30"]));
+    ok(&semmap(&[
+        "synth",
+        "warehouse",
+        "--preset",
+        "classic",
+        "--seed",
+        "3",
+        "--out",
+        p(&map),
+        "--width",
+        "40",
+        "--length",
+        "30",
+    ]));
     for f in ["map.yaml", "map.pgm", "truth.png", "truth.json"] {
         assert!(map.join(f).is_file(), "{f}");
     }
@@ -153,7 +166,20 @@ fn params_prints_toml_that_reads_back() {
     let f = t.path().join("p.toml");
     std::fs::write(&f, &out).unwrap();
     let map = t.path().join("m");
-    ok(&semmap(&["synth", "warehouse", "--sensor", "ideal", "--out", p(&map), "--width", "30", "--length", "30"]));
+    ok(&semmap(&[
+        "synth",
+        "warehouse",
+        "--preset",
+        "classic",
+        "--sensor",
+        "ideal",
+        "--out",
+        p(&map),
+        "--width",
+        "30",
+        "--length",
+        "30",
+    ]));
     ok(&semmap(&["decompose", p(&map.join("map.yaml")), "--out", p(&t.path().join("d")), "--params", p(&f)]));
 }
 

@@ -245,8 +245,20 @@ fn run(args: &[&str]) -> std::process::Output {
 /// A 40 m × 30 m synthetic warehouse in `dir/w`.
 fn small_warehouse(dir: &Path) -> std::path::PathBuf {
     let map = dir.join("w");
-    let out =
-        run(&["synth", "warehouse", "--seed", "3", "--width", "40", "--length", "30", "--out", map.to_str().unwrap()]);
+    let out = run(&[
+        "synth",
+        "warehouse",
+        "--preset",
+        "classic",
+        "--seed",
+        "3",
+        "--width",
+        "40",
+        "--length",
+        "30",
+        "--out",
+        map.to_str().unwrap(),
+    ]);
     assert!(out.status.success());
     map
 }

@@ -187,6 +187,8 @@ fn facts_command_writes_parseable_deterministic_files() {
     assert!(run(&[
         "synth",
         "warehouse",
+        "--preset",
+        "classic",
         "--sensor",
         "ideal",
         "--width",

@@ -199,7 +199,7 @@ fn pillars_mapped_from_bearings_and_modelled() {
     let dir = t.path().join("w");
     let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_semmap")).args(args).output().unwrap();
     let path = |p: &std::path::Path| p.to_str().unwrap().to_string();
-    let o = run(&["synth", "warehouse", "--seed", "3", "--pillars", "--out", &path(&dir)]);
+    let o = run(&["synth", "warehouse", "--preset", "classic", "--seed", "3", "--pillars", "--out", &path(&dir)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let map = dir.join("map.csv");
     let o = run(&["bearings", &path(&dir.join("observations.csv")), "--out", &path(&map)]);

@@ -36,7 +36,20 @@ fn fixture() -> &'static Fixture {
     F.get_or_init(|| {
         let tmp = tempfile::tempdir().unwrap();
         let map = tmp.path().join("w");
-        ok(&["synth", "warehouse", "--seed", "3", "--width", "40", "--length", "30", "--out", map.to_str().unwrap()]);
+        ok(&[
+            "synth",
+            "warehouse",
+            "--preset",
+            "classic",
+            "--seed",
+            "3",
+            "--width",
+            "40",
+            "--length",
+            "30",
+            "--out",
+            map.to_str().unwrap(),
+        ]);
         let rules = Path::new(env!("CARGO_MANIFEST_DIR")).join("rules/warehouse.rules");
         let run = tmp.path().join("run");
         let yaml = map.join("map.yaml");

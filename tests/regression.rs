@@ -34,6 +34,8 @@ fn wrong_expectations_fail_with_a_diff_and_bless_writes_goldens() {
     assert!(semmap(&[
         "synth",
         "warehouse",
+        "--preset",
+        "classic",
         "--seed",
         "3",
         "--width",

@@ -15,7 +15,20 @@ fn run_writes_the_semantic_map() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         String::from_utf8_lossy(&o.stdout).into_owned()
     };
-    ok(&["synth", "warehouse", "--seed", "5", "--width", "40", "--length", "30", "--out", map.to_str().unwrap()]);
+    ok(&[
+        "synth",
+        "warehouse",
+        "--preset",
+        "classic",
+        "--seed",
+        "5",
+        "--width",
+        "40",
+        "--length",
+        "30",
+        "--out",
+        map.to_str().unwrap(),
+    ]);
     let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules");
     let (a, b) = (t.path().join("a"), t.path().join("b"));
     for d in [&a, &b] {
@@ -138,7 +151,20 @@ fn the_report_page_renders_in_headless_chromium() {
         let o = Command::new(env!("CARGO_BIN_EXE_semmap")).args(args).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     };
-    ok(&["synth", "warehouse", "--seed", "6", "--width", "40", "--length", "30", "--out", map.to_str().unwrap()]);
+    ok(&[
+        "synth",
+        "warehouse",
+        "--preset",
+        "classic",
+        "--seed",
+        "6",
+        "--width",
+        "40",
+        "--length",
+        "30",
+        "--out",
+        map.to_str().unwrap(),
+    ]);
     let dir = t.path().join("run");
     let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules");
     ok(&["run", map.join("map.yaml").to_str().unwrap(), "--rules", rules, "--out", dir.to_str().unwrap()]);
