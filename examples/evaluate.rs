@@ -9,6 +9,9 @@
 //! `cargo run --release --example evaluate family [DRAWS] [FIRST]`: DRAWS layouts of the
 //! warehouse family (default 40, seeds FIRST.., default 1) at each scanner height, one line a
 //! draw and the distribution (minimum, 10th percentile, median) of each score
+//! `cargo run --release --example evaluate public [MAPS] [RULES]`: the public maps in MAPS
+//! (default ../shared/data/maps) against the racks and floor marked by hand in
+//! tests/public_maps, with RULES (default rules/warehouse.rules)
 
 use semmap::evaluation::{distribution, Score};
 use semmap::synth::{self, OfficeParams, ScannerHeight, SynthMap, WarehouseParams};
@@ -77,8 +80,39 @@ fn family(draws: u64, first: u64) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn public(maps: &str, rules: &str) -> anyhow::Result<()> {
+    let program = load(rules)?;
+    let mut fixtures: Vec<_> = std::fs::read_dir("tests/public_maps")?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    fixtures.sort();
+    println!("map\track m²\track area storage\tdrivable m²\tdrivable labelled drivable\tstorage on floor m²\tstorage faces < 0.6 m wide\tstorage faces outside the hall");
+    for f in fixtures {
+        let marked: semmap::evaluation::MarkedMap = serde_json::from_slice(&std::fs::read(&f)?)?;
+        let grid = semmap::grid::load_map(&std::path::Path::new(maps).join(&marked.map), None)?;
+        let s = semmap::evaluation::evaluate_marked(&grid, &marked, &program, &Params::default())?;
+        println!(
+            "{}\t{:.1}\t{:.3}\t{:.1}\t{:.3}\t{:.2}\t{}\t{}",
+            marked.map,
+            s.rack_area_m2,
+            s.rack_storage,
+            s.drivable_area_m2,
+            s.drivable_recall,
+            s.storage_on_floor_m2,
+            s.thin_storage_faces,
+            s.exterior_storage_faces
+        );
+    }
+    Ok(())
+}
+
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("public") {
+        let maps = args.get(1).map_or("../shared/data/maps", String::as_str);
+        return public(maps, args.get(2).map_or("rules/warehouse.rules", String::as_str));
+    }
     if args.first().map(String::as_str) == Some("family") {
         let draws = args.get(1).map_or(Ok(40), |a| a.parse())?;
         let first = args.get(2).map_or(Ok(1), |a| a.parse())?;

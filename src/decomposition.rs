@@ -10,7 +10,7 @@ pub use abstraction::{cogency, corridor_chains, effective_occupancy, match_templ
 pub use arrangement::{
     build as build_subdivision, build_regions, chord, polygon_area, Carrier, Edge, Face, Subdivision,
 };
-pub use stats::{edge_stats, face_raster, face_spans, face_stats, EdgeStats, FaceStats, Span};
+pub use stats::{edge_stats, face_raster, face_spans, face_stats, rectangle_sides, EdgeStats, FaceStats, Span};
 
 use crate::grid::{MapFrame, OccupancyGrid, UNKNOWN};
 use crate::structure::{Line, Partition};

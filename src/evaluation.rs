@@ -61,15 +61,20 @@ pub fn station_score(truth: &GroundTruth, detected: &[bool], stations: &[[f64; 2
     s
 }
 
-/// The share of a (convex, map-metre) polygon's pixels whose predicted label is `want`.
-fn share(frame: &MapFrame, poly: &[[f64; 2]], predicted: &[u8], names: &[&str], want: &str) -> f64 {
+/// The names of `program`'s labels with a functionality of `role`, in the table's order.
+pub fn labels_with(program: &crate::rules::Program, role: crate::rules::ast::Role) -> Vec<&str> {
+    program.labels.iter().filter(|l| l.roles.contains(&role)).map(|l| l.name.as_str()).collect()
+}
+
+/// The share of a (convex, map-metre) polygon's pixels whose predicted label is one of `want`.
+fn share(frame: &MapFrame, poly: &[[f64; 2]], predicted: &[u8], names: &[&str], want: &[&str]) -> f64 {
     let g: Vec<[f64; 2]> = poly.iter().map(|&p| frame.to_grid(p)).collect();
     let (mut n, mut hit) = (0usize, 0usize);
     for s in convex_spans(&polygon_edges(&g), frame.height, frame.width) {
         for c in s.cols.0..s.cols.1 {
             n += 1;
             let v = predicted[s.row * frame.width + c];
-            if v > 0 && names.get(v as usize - 1) == Some(&want) {
+            if v > 0 && names.get(v as usize - 1).is_some_and(|n| want.contains(n)) {
                 hit += 1;
             }
         }
@@ -81,10 +86,16 @@ fn share(frame: &MapFrame, poly: &[[f64; 2]], predicted: &[u8], names: &[&str], 
     }
 }
 
-/// Whether each of the truth's pallet cells is detected: most of its area labelled
-/// `pallet_cell` (`predicted[i]` indexes `names`, 0 = none).
-pub fn detected_cells(frame: &MapFrame, truth: &GroundTruth, predicted: &[u8], names: &[&str]) -> Vec<bool> {
-    truth.pallet_cells.iter().map(|p| share(frame, p, predicted, names, "pallet_cell") > 0.5).collect()
+/// Whether each of the truth's pallet cells is detected: most of its area labelled with one
+/// of the `storage` labels (`predicted[i]` indexes `names`, 0 = none).
+pub fn detected_cells(
+    frame: &MapFrame,
+    truth: &GroundTruth,
+    predicted: &[u8],
+    names: &[&str],
+    storage: &[&str],
+) -> Vec<bool> {
+    truth.pallet_cells.iter().map(|p| share(frame, p, predicted, names, storage) > 0.5).collect()
 }
 
 /// Corridor or junction in the truth raster.
@@ -96,7 +107,7 @@ fn truly_drivable(t: u8) -> bool {
 /// piece of aisle, not a sliver along a rack's front.
 const DRIVABLE_FACE_MIN_M2: f64 = 0.5;
 
-/// Faces labelled `pallet_cell` (`face_labels` index `names`) most of whose pixels, and at
+/// Faces with a `storage` label (`face_labels` index `names`) most of whose pixels, and at
 /// least `DRIVABLE_FACE_MIN_M2` of them, the truth raster calls corridor or junction: a
 /// strip of aisle taken for an empty cell cuts the aisle for the route graph.
 pub fn pallet_faces_on_drivable(
@@ -104,14 +115,14 @@ pub fn pallet_faces_on_drivable(
     faces: &[Vec<Span>],
     face_labels: &[Option<usize>],
     names: &[&str],
+    storage: &[&str],
     truth_raster: &[u8],
 ) -> usize {
-    let pallet = names.iter().position(|&n| n == "pallet_cell");
     let pixel_m2 = frame.resolution * frame.resolution;
     faces
         .iter()
         .zip(face_labels)
-        .filter(|(_, &l)| l.is_some() && l == pallet)
+        .filter(|(_, l)| l.is_some_and(|k| storage.contains(&names[k])))
         .filter(|(spans, _)| {
             let (mut n, mut on) = (0usize, 0usize);
             for s in spans.iter() {
@@ -125,30 +136,42 @@ pub fn pallet_faces_on_drivable(
         .count()
 }
 
+/// The labels of a rule file that count as drivable floor and as storage.
+pub struct Roles<'a> {
+    pub drivable: Vec<&'a str>,
+    pub storage: Vec<&'a str>,
+}
+
+impl<'a> Roles<'a> {
+    pub fn of(program: &'a crate::rules::Program) -> Self {
+        use crate::rules::ast::Role;
+        Roles { drivable: labels_with(program, Role::Drivable), storage: labels_with(program, Role::Storage) }
+    }
+}
+
 /// Compares the labelled faces (`face_labels[f]` indexes `names`) with the truth raster and
-/// polygons, and `stations` (map metres) with the truth's cells. `drivable` names the labels
-/// that count as drivable.
+/// polygons, and `stations` (map metres) with the truth's cells.
 pub fn score(
     d: &Decomposition,
     truth: &GroundTruth,
     truth_raster: &[u8],
     face_labels: &[Option<usize>],
     names: &[&str],
-    drivable: &[&str],
+    roles: &Roles,
     stations: &[[f64; 2]],
 ) -> Score {
     let frame = &d.frame;
     let predicted = crate::products::labels_raster(d, face_labels);
     let name_of = |v: u8| if v == 0 { "" } else { names.get(v as usize - 1).copied().unwrap_or("") };
-    let cells = detected_cells(frame, truth, &predicted, names);
+    let cells = detected_cells(frame, truth, &predicted, names, &roles.storage);
     let detected = cells.iter().filter(|&&d| d).count();
-    let offices = truth.rooms.iter().filter(|p| share(frame, p, &predicted, names, "office") > 0.5).count();
+    let offices = truth.rooms.iter().filter(|p| share(frame, p, &predicted, names, &["office"]) > 0.5).count();
     // (intersection, union) of drivable floor and of junctions, where the robot has been
     let (mut drive, mut junction) = ([0usize; 2], [0usize; 2]);
     for (&t, &p) in truth_raster.iter().zip(&predicted).filter(|(&t, _)| t != label::UNEXPLORED) {
         let name = name_of(p);
         for (counts, a, b) in [
-            (&mut drive, truly_drivable(t), drivable.contains(&name)),
+            (&mut drive, truly_drivable(t), roles.drivable.contains(&name)),
             (&mut junction, t == label::JUNCTION, name == "junction"),
         ] {
             counts[0] += usize::from(a && b);
@@ -162,7 +185,14 @@ pub fn score(
         pallet_detection: ratio(detected, truth.pallet_cells.len()),
         drivable_iou: ratio(drive[0], drive[1]),
         junction_iou: ratio(junction[0], junction[1]),
-        pallet_faces_on_drivable: pallet_faces_on_drivable(frame, &d.spans, face_labels, names, truth_raster),
+        pallet_faces_on_drivable: pallet_faces_on_drivable(
+            frame,
+            &d.spans,
+            face_labels,
+            names,
+            &roles.storage,
+            truth_raster,
+        ),
         rooms: truth.rooms.len(),
         rooms_as_office: offices,
         office_rate: ratio(offices, truth.rooms.len()),
@@ -200,6 +230,19 @@ pub fn hall_orientation_errors(frame: &MapFrame, truth: &GroundTruth, regions: &
         .collect()
 }
 
+/// The semantic map of `grid` under `program`, its inferred labels and the labels' names.
+fn infer<'p>(
+    grid: &crate::grid::OccupancyGrid,
+    program: &'p crate::rules::Program,
+    params: &crate::Params,
+) -> anyhow::Result<(crate::pipeline::SemanticMap, crate::products::Inferred, Vec<&'p str>)> {
+    let base = "https://example.org/eval/";
+    let sm = crate::semantic_map(grid, params, program, base)?;
+    let inf =
+        crate::products::read_inferred(&sm.store, &sm.decomposition, program, base).map_err(|e| anyhow::anyhow!(e))?;
+    Ok((sm, inf, program.labels.iter().map(|l| l.name.as_str()).collect()))
+}
+
 /// Runs the whole pipeline (decomposition, regions, categories, facts, rules) on a synthetic
 /// map with `program` and scores it, with the stations of its route graph: the score and
 /// [`hall_orientation_errors`].
@@ -208,20 +251,11 @@ pub fn evaluate(
     program: &crate::rules::Program,
     params: &crate::Params,
 ) -> anyhow::Result<(Score, Vec<Option<f64>>)> {
-    let base = "https://example.org/eval/";
-    let sm = crate::semantic_map(&map.grid, params, program, base)?;
+    let (sm, inf, names) = infer(&map.grid, program, params)?;
     let (s, d) = (&sm.structure, &sm.decomposition);
-    let inf = crate::products::read_inferred(&sm.store, d, program, base).map_err(|e| anyhow::anyhow!(e))?;
-    let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
     let route = crate::products::RouteGraph::from_store(&sm.store).map_err(|e| anyhow::anyhow!(e))?;
     let stations: Vec<[f64; 2]> = route.stations.iter().map(|s| s.position).collect();
-    let drivable: Vec<&str> = program
-        .labels
-        .iter()
-        .filter(|l| l.roles.contains(&crate::rules::ast::Role::Drivable))
-        .map(|l| l.name.as_str())
-        .collect();
-    let score = score(d, &map.truth, &map.labels, &inf.face_label, &names, &drivable, &stations);
+    let score = score(d, &map.truth, &map.labels, &inf.face_label, &names, &Roles::of(program), &stations);
     Ok((score, hall_orientation_errors(map.grid.frame(), &map.truth, &s.regions)))
 }
 
@@ -243,4 +277,108 @@ impl StationScore {
             self.detected_with_one as f64 / n as f64
         }
     }
+}
+
+/// Truth marked by hand on a map the project did not make (`tests/public_maps/*.json`):
+/// racks and drivable floor as convex polygons in map metres.
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct MarkedMap {
+    /// The map YAML, relative to the folder of public maps.
+    pub map: String,
+    pub racks: Vec<Marked>,
+    pub drivable: Vec<Marked>,
+}
+
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct Marked {
+    pub polygon: Vec<[f64; 2]>,
+}
+
+/// How a labelling compares with a [`MarkedMap`].
+#[derive(Debug, Clone, Serialize)]
+pub struct MarkedScore {
+    pub rack_area_m2: f64,
+    /// The share of the marked racks' area labelled with a storage label.
+    pub rack_storage: f64,
+    pub drivable_area_m2: f64,
+    /// The share of the marked drivable floor labelled drivable.
+    pub drivable_recall: f64,
+    /// Marked drivable floor labelled storage (m²).
+    pub storage_on_floor_m2: f64,
+    /// Storage faces narrower than the narrowest pallet ([`MarkedScore::THIN_M`]).
+    pub thin_storage_faces: usize,
+    /// Storage faces most of which is unexplored space outside the hall.
+    pub exterior_storage_faces: usize,
+}
+
+impl MarkedScore {
+    /// A strip narrower than this (m) holds no pallet (issue #19).
+    pub const THIN_M: f64 = 0.6;
+}
+
+/// A mask of the pixels inside any of `polygons` (map metres).
+fn mask(frame: &MapFrame, polygons: &[Marked]) -> Vec<bool> {
+    let mut m = vec![false; frame.width * frame.height];
+    for p in polygons {
+        let g: Vec<[f64; 2]> = p.polygon.iter().map(|&q| frame.to_grid(q)).collect();
+        for s in convex_spans(&polygon_edges(&g), frame.height, frame.width) {
+            m[s.row * frame.width + s.cols.0..s.row * frame.width + s.cols.1].fill(true);
+        }
+    }
+    m
+}
+
+/// Scores labelled faces (`face_labels[f]` indexes `names`) against marked truth.
+pub fn score_marked(
+    d: &Decomposition,
+    face_labels: &[Option<usize>],
+    names: &[&str],
+    roles: &Roles,
+    marked: &MarkedMap,
+) -> MarkedScore {
+    let frame = &d.frame;
+    let predicted = crate::products::labels_raster(d, face_labels);
+    let is = |v: u8, set: &[&str]| v > 0 && names.get(v as usize - 1).is_some_and(|n| set.contains(n));
+    let (racks, floor) = (mask(frame, &marked.racks), mask(frame, &marked.drivable));
+    let (mut rack, mut rack_storage, mut drive, mut drive_ok, mut on_floor) = (0usize, 0usize, 0usize, 0usize, 0usize);
+    for ((&v, &r), &f) in predicted.iter().zip(&racks).zip(&floor) {
+        let storage = is(v, &roles.storage);
+        rack += usize::from(r);
+        rack_storage += usize::from(r && storage);
+        drive += usize::from(f);
+        drive_ok += usize::from(f && is(v, &roles.drivable));
+        on_floor += usize::from(f && storage);
+    }
+    let storage_faces: Vec<&crate::decomposition::FaceStats> = d
+        .face_stats
+        .iter()
+        .zip(face_labels)
+        .filter(|(_, l)| l.is_some_and(|k| roles.storage.contains(&names[k])))
+        .map(|(s, _)| s)
+        .collect();
+    let pixel_m2 = frame.resolution * frame.resolution;
+    let ratio = |a: usize, b: usize| if b == 0 { 1.0 } else { a as f64 / b as f64 };
+    MarkedScore {
+        rack_area_m2: rack as f64 * pixel_m2,
+        rack_storage: ratio(rack_storage, rack),
+        drivable_area_m2: drive as f64 * pixel_m2,
+        drivable_recall: ratio(drive_ok, drive),
+        storage_on_floor_m2: on_floor as f64 * pixel_m2,
+        thin_storage_faces: storage_faces
+            .iter()
+            .filter(|s| crate::decomposition::rectangle_sides(s.area_m2, s.elongation).0 < MarkedScore::THIN_M)
+            .count(),
+        exterior_storage_faces: storage_faces.iter().filter(|s| s.exterior > 0.5).count(),
+    }
+}
+
+/// Runs the whole pipeline on `grid` with `program` and scores it against `marked`.
+pub fn evaluate_marked(
+    grid: &crate::grid::OccupancyGrid,
+    marked: &MarkedMap,
+    program: &crate::rules::Program,
+    params: &crate::Params,
+) -> anyhow::Result<MarkedScore> {
+    let (sm, inf, names) = infer(grid, program, params)?;
+    Ok(score_marked(&sm.decomposition, &inf.face_label, &names, &Roles::of(program), marked))
 }

@@ -163,13 +163,9 @@ pub fn decomposition_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
         e.add(&n, sm("area"), double(face.area));
         e.add(&n, sm("pixelCount"), integer(face.pixels));
         e.add(&n, sm("elongation"), double(face.elongation));
-        // a rectangle of that area and elongation is this wide: a wall cut into pieces by the
-        // lines crossing it stays thin however short its pieces...
-        let elongation = face.elongation.max(1.0);
-        e.add(&n, sm("width"), double((face.area / elongation).sqrt()));
-        // ...and this long: a strip across an aisle is as long as the aisle is wide, however
-        // small its area
-        e.add(&n, sm("length"), double((face.area * elongation).sqrt()));
+        let (width, length) = crate::decomposition::rectangle_sides(face.area, face.elongation);
+        e.add(&n, sm("width"), double(width));
+        e.add(&n, sm("length"), double(length));
         e.add(&n, sm("isOpen"), boolean(face.open));
         let place = match face.place {
             Place::TJunction => Some("T"),

@@ -162,7 +162,8 @@ fn exports_hold_up_on_synthetic_warehouses() {
         validate_lif(&lif);
         // every detected pallet cell: exactly one station, served from inside a corridor face
         let raster = products::labels_raster(&sm.decomposition, &inf.face_label);
-        let detected = semmap::evaluation::detected_cells(map.grid.frame(), &map.truth, &raster, &names);
+        let detected =
+            semmap::evaluation::detected_cells(map.grid.frame(), &map.truth, &raster, &names, &["pallet_cell"]);
         let corridor = program.labels.iter().position(|l| l.name == "corridor").unwrap();
         let (mut cells, mut served, mut doubled) = (0, 0, 0);
         for (cell, _) in map.truth.pallet_cells.iter().zip(&detected).filter(|(_, d)| **d) {

@@ -325,7 +325,8 @@ fn rack_models_give_one_station_per_cell() {
         let data = semmap::sparql::load(&out).unwrap();
         let g = RouteGraph::from_store(&data.store).unwrap();
         let raster = image::open(out.join("labels.png")).unwrap().to_luma8().into_raw();
-        let detected = semmap::evaluation::detected_cells(map.grid.frame(), &map.truth, &raster, &names);
+        let detected =
+            semmap::evaluation::detected_cells(map.grid.frame(), &map.truth, &raster, &names, &["pallet_cell"]);
         let (mut cells, mut served) = (0, 0);
         for (cell, _) in map.truth.pallet_cells.iter().zip(&detected).filter(|(_, d)| **d) {
             cells += 1;

@@ -49,9 +49,9 @@ fn run_writes_the_semantic_map() {
     assert_eq!((labels.width(), labels.height()), (pgm.width(), pgm.height()));
     let legend: serde_json::Value = serde_json::from_slice(&std::fs::read(a.join("labels.json")).unwrap()).unwrap();
     assert_eq!(legend["0"]["name"], "none");
-    let names: Vec<String> = (1..=4).map(|k| legend[k.to_string()]["name"].as_str().unwrap().to_string()).collect();
-    assert_eq!(names, ["corridor", "junction", "pallet_cell", "unidentified"]);
-    assert!(labels.pixels().all(|p| p.0[0] <= 4));
+    let names: Vec<String> = (1..=5).map(|k| legend[k.to_string()]["name"].as_str().unwrap().to_string()).collect();
+    assert_eq!(names, ["corridor", "junction", "pallet_cell", "rack", "unidentified"]);
+    assert!(labels.pixels().all(|p| p.0[0] <= 5));
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(a.join("summary.json")).unwrap()).unwrap();
     assert!(summary["labels"]["pallet_cell"]["faces"].as_u64().unwrap() > 20);
     assert!(summary["inferred"].as_u64().unwrap() > 100);

@@ -31,6 +31,14 @@ pub struct FaceStats {
     pub elongation: f64,
 }
 
+/// The width and length of a rectangle with a face's area and elongation: a wall cut into
+/// pieces by the lines crossing it stays thin however short its pieces, and a strip across an
+/// aisle is as long as the aisle is wide, however small its area.
+pub fn rectangle_sides(area: f64, elongation: f64) -> (f64, f64) {
+    let e = elongation.max(1.0);
+    ((area / e).sqrt(), (area * e).sqrt())
+}
+
 /// Statistics of an edge.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EdgeStats {

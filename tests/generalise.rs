@@ -1,0 +1,83 @@
+//! Warehouses the project did not draw (issue #19): a handful of draws of the synthetic family
+//! at each scanner height, a rack drawn as one solid block, and the public maps against the
+//! racks and floor marked by hand in tests/public_maps (skipped when ../shared/data/maps is
+//! absent). The thresholds are regression guards just under what the pipeline scores today
+//! over 40 draws (docs/benchmarks.md, "The warehouse family"), not the issue's targets.
+
+mod common;
+
+use semmap::evaluation::{distribution, evaluate, evaluate_marked, MarkedMap};
+use semmap::synth::{self, ScannerHeight, WarehouseParams};
+use semmap::Params;
+
+fn program() -> semmap::rules::Program {
+    semmap::rules::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"))).unwrap()
+}
+
+#[test]
+fn a_handful_of_family_draws_score_above_the_tenth_percentile() {
+    let program = program();
+    // (scanner, [detected, drivable IoU, junction IoU, cells with one station]) at the 10th
+    // percentile of seeds 1-40; at pallet-foot height cells and junctions are mostly missed
+    // (issue #19 point 4), so only drivable floor is guarded there
+    let floors = [(ScannerHeight::Goods, [0.50, 0.73, 0.22, 0.08]), (ScannerHeight::Foot, [0.0, 0.66, 0.0, 0.0])];
+    for (scanner, floor) in floors {
+        let mut columns: [Vec<f64>; 4] = Default::default();
+        for seed in 1..=5 {
+            let p = WarehouseParams { scanner, ..WarehouseParams::family(seed) };
+            let (s, _) = evaluate(&synth::warehouse(&p, seed), &program, &Params::default()).unwrap();
+            for (c, v) in
+                columns.iter_mut().zip([s.pallet_detection, s.drivable_iou, s.junction_iou, s.stations.one_per_cell()])
+            {
+                c.push(v);
+            }
+        }
+        for ((c, f), name) in columns.iter().zip(floor).zip(["detected", "drivable IoU", "junction IoU", "one station"])
+        {
+            let [_, _, median] = distribution(c);
+            assert!(median >= f - 0.02, "{scanner:?} {name}: median of seeds 1-5 {median:.3} < {f} ({c:?})");
+        }
+    }
+}
+
+#[test]
+fn racks_drawn_as_solid_blocks_are_storage() {
+    let program = program();
+    for (seed, rotation) in [(3, 0.0), (4, 20.0)] {
+        let p = WarehouseParams { solid_racks: true, rotation_deg: rotation, ..WarehouseParams::default() };
+        let map = synth::warehouse(&p, seed);
+        let (s, _) = evaluate(&map, &program, &Params::default()).unwrap();
+        assert!(s.pallet_detection >= 0.95, "seed {seed}: {s:?}");
+        assert!(s.drivable_iou >= 0.92, "seed {seed}: {s:?}");
+        assert_eq!(s.pallet_faces_on_drivable, 0, "seed {seed}: {s:?}");
+    }
+}
+
+#[test]
+fn public_maps_score_against_their_hand_marked_truth() {
+    let Some(dir) = common::shared_maps() else {
+        eprintln!("skipped: ../shared/data/maps is absent");
+        return;
+    };
+    let program = program();
+    // least share of the marked rack area carrying storage, and most marked floor (m²)
+    // labelled storage, today; lgsvl's racks are dashed uprights the pipeline does not see
+    let floors = [
+        ("aws_small_warehouse_005", 0.05, 6.0),
+        ("isaac_iw_hub", 0.95, 23.0),
+        ("lgsvl_warehouse_dt", 0.0, 1.0),
+        ("nav2_depot", 0.25, 25.0),
+        ("nav2_warehouse", 0.74, 8.0),
+    ];
+    let fixtures = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/public_maps");
+    for (name, rack_storage, on_floor) in floors {
+        let marked: MarkedMap =
+            serde_json::from_slice(&std::fs::read(fixtures.join(format!("{name}.json"))).unwrap()).unwrap();
+        let grid = semmap::load_map(&dir.join(&marked.map), None).unwrap();
+        let s = evaluate_marked(&grid, &marked, &program, &Params::default()).unwrap();
+        assert!(s.rack_storage >= rack_storage, "{name}: {s:?}");
+        assert!(s.storage_on_floor_m2 <= on_floor, "{name}: {s:?}");
+        assert!(s.drivable_recall >= 0.88, "{name}: {s:?}");
+        assert_eq!(s.exterior_storage_faces, 0, "{name}: storage outside the hall: {s:?}");
+    }
+}
