@@ -29,7 +29,7 @@ fn load(rules: &str) -> anyhow::Result<semmap::rules::Program> {
 
 fn family(draws: u64, first: u64) -> anyhow::Result<()> {
     let program = load("rules/warehouse.rules")?;
-    println!("scanner\tseed\tcell w×d\taisle\tflue\tdeg\twall racks\tuprights\tsolid\texplored\tcells\tdetected\tdrivable IoU\tjunction IoU\tone station\tstations outside cells");
+    println!("scanner\tseed\tcell w×d\taisle\tflue\tdeg\twall racks\tuprights\tsolid\texplored\tcells\tdetected\tdrivable IoU\tjunction IoU\tone station (cells with 0 / 1 / more)\tstations outside cells");
     for scanner in [ScannerHeight::Goods, ScannerHeight::Foot] {
         let mut columns: [Vec<f64>; 5] = Default::default();
         for seed in first..first + draws {
@@ -38,7 +38,7 @@ fn family(draws: u64, first: u64) -> anyhow::Result<()> {
             let uprights = if p.uprights_in_scan { format!("{:.2}", p.upright) } else { "unseen".into() };
             let outside = s.stations.outside_cells as f64 / s.stations.stations.max(1) as f64;
             println!(
-                "{scanner:?}\t{seed}\t{:.2}×{:.2}\t{:.2}\t{:.2}\t{:.1}\t{}\t{uprights}\t{}\t{:.2}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{} of {}",
+                "{scanner:?}\t{seed}\t{:.2}×{:.2}\t{:.2}\t{:.2}\t{:.1}\t{}\t{uprights}\t{}\t{:.2}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3} ({} / {} / {})\t{} of {}",
                 p.cell_width,
                 p.rack_depth,
                 p.aisle_width,
@@ -52,6 +52,9 @@ fn family(draws: u64, first: u64) -> anyhow::Result<()> {
                 s.drivable_iou,
                 s.junction_iou,
                 s.stations.one_per_cell(),
+                s.stations.detected_without,
+                s.stations.detected_with_one,
+                s.stations.detected_with_more,
                 s.stations.outside_cells,
                 s.stations.stations,
             );

@@ -1054,16 +1054,14 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let report = rules::run(&program, &store)?;
     timings.0.push(("rules".into(), report.seconds));
     let t = std::time::Instant::now();
-    let pitch_graph = semmap::pitch::graph(&program);
-    semmap::pitch::insert_cell_pitches(&store, &grid, &dec, &doc, &base, &pitch_graph)
-        .map_err(|e| anyhow::anyhow!(e))?;
+    semmap::pitch::insert_cell_pitches(&store, &grid, &dec, &doc, &base, &program).map_err(|e| anyhow::anyhow!(e))?;
     timings.0.push(("cell pitch".into(), t.elapsed().as_secs_f64()));
     let t = std::time::Instant::now();
     let inferred = semmap::products::read_inferred(&store, &dec, &program, &base).map_err(|e| anyhow::anyhow!(e))?;
     let out = OutputDir::create(&a.out).map_err(output_failure)?;
     let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];
     graphs.extend(program.rules.iter().map(|r| r.graph.clone()));
-    graphs.push(pitch_graph);
+    graphs.push(semmap::pitch::graph(&program));
     let fact_count = quads.len();
     let all = facts::ordered_quads(quads, &store, &graphs)?;
     drop(store);

@@ -285,7 +285,7 @@ pub fn semantic_map(
     let facts = crate::facts::map_facts(&doc, &places, base);
     let store = crate::facts::store_of(&facts)?;
     let report = crate::rules::run(program, &store)?;
-    crate::pitch::insert_cell_pitches(&store, grid, &decomposition, &doc, base, &crate::pitch::graph(program))
+    crate::pitch::insert_cell_pitches(&store, grid, &decomposition, &doc, base, program)
         .map_err(PipelineError::Pitch)?;
     Ok(SemanticMap { structure, decomposition, places, facts, store, report, timings })
 }

@@ -7,8 +7,9 @@
 //! cell boundary, stocked or not, and a stocked cell repeats the feet of the one beside it.
 //! The occupancy of the storage faces, read along lines parallel to the region's dominant
 //! orientation that reads the most storage (the racks' direction), correlates with itself at
-//! the cell pitch and at twice it. Lags shorter than [`MIN_PITCH_M`] are left out: the feet
-//! of one pallet, and the pallets of one cell, repeat at shorter lags.
+//! the cell pitch and at twice it. The rule file says which pitches to look for
+//! ([`PitchRange`]): lags shorter than a cell, at which the feet of one pallet and the
+//! pallets of one cell repeat, are left out.
 //!
 //! The result is a pair of facts, `region/K sm:cellPitch P` (metres) and `sm:cellPitchAxis
 //! A` (that orientation, map-frame degrees), in their own named graph, so that the route
@@ -21,12 +22,21 @@ use crate::products::{local_number, DecompositionDoc, PREFIXES};
 use oxigraph::model::{GraphName, NamedNode, Quad};
 use oxigraph::store::Store;
 
-/// The shortest cell pitch looked for (metres): a cell holds at least two pallets side by
-/// side, so that the pallets within a cell (0.8–1.2 m apart) are not taken for cells.
-pub const MIN_PITCH_M: f64 = 1.5;
+/// The cell pitches looked for (metres), from the rule file's parameters `cell_pitch_min` and
+/// `cell_pitch_max`: a description of the warehouse, not of the method. A rule file without
+/// them measures no pitch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PitchRange {
+    pub min_m: f64,
+    pub max_m: f64,
+}
 
-/// The longest cell pitch looked for (metres).
-pub const MAX_PITCH_M: f64 = 6.0;
+impl PitchRange {
+    pub fn of(program: &crate::rules::Program) -> Option<Self> {
+        let (min_m, max_m) = (*program.params.get("cell_pitch_min")?, *program.params.get("cell_pitch_max")?);
+        (min_m > 0.0 && max_m > min_m).then_some(PitchRange { min_m, max_m })
+    }
+}
 
 /// A pitch is reported only where the occupancy correlates this well with itself at it and
 /// at its double, on average (Pearson's r, pooled over the stretches read)...
@@ -168,17 +178,18 @@ pub struct CellPitch {
     pub axis_deg: f64,
 }
 
-/// The cell pitch of each region whose storage faces show one, in region order. `storage`
-/// holds the storage faces' numbers.
+/// The cell pitch in `range` of each region whose storage faces show one, in region order.
+/// `storage` holds the storage faces' numbers.
 pub fn cell_pitches(
     grid: &OccupancyGrid,
     d: &Decomposition,
     doc: &DecompositionDoc,
     storage: &[usize],
+    range: PitchRange,
 ) -> Vec<CellPitch> {
     let res = grid.frame().resolution;
-    let (lo, hi) = ((MIN_PITCH_M / res).floor() as usize, (MAX_PITCH_M / res).ceil() as usize);
-    let min_len = (MIN_STRETCH_PITCHES * MIN_PITCH_M / res).ceil() as usize;
+    let (lo, hi) = (((range.min_m / res).floor() as usize).max(2), (range.max_m / res).ceil() as usize);
+    let min_len = (MIN_STRETCH_PITCHES * range.min_m / res).ceil() as usize;
     let raster = d.face_raster();
     let regions: Vec<Vec<f64>> = if doc.regions.is_empty() {
         vec![doc.orientations_deg.clone()]
@@ -228,17 +239,19 @@ pub fn graph(program: &crate::rules::Program) -> String {
     format!("{}cell-pitch", program.namespace)
 }
 
-/// Measures the regions' cell pitches of a labelled map in `store` and adds them to it as
-/// `region/K sm:cellPitch P ; sm:cellPitchAxis A` in graph `graph`; returns the quads added,
-/// in region order.
+/// Measures the regions' cell pitches (in the range `program` gives, if any) of a labelled map
+/// in `store` and adds them to it as `region/K sm:cellPitch P ; sm:cellPitchAxis A` in the
+/// graph [`graph`] names; returns the quads added, in region order.
 pub fn insert_cell_pitches(
     store: &Store,
     grid: &OccupancyGrid,
     d: &Decomposition,
     doc: &DecompositionDoc,
     base: &str,
-    graph: &str,
+    program: &crate::rules::Program,
 ) -> Result<Vec<Quad>, String> {
+    let Some(range) = PitchRange::of(program) else { return Ok(Vec::new()) };
+    let graph = &graph(program);
     let rows = select_rows(
         store,
         &format!(
@@ -248,7 +261,7 @@ pub fn insert_cell_pitches(
     )?;
     let storage: Vec<usize> = rows.iter().map(|r| local_number(&r[0])).collect();
     let g = GraphName::NamedNode(NamedNode::new(graph).map_err(|e| e.to_string())?);
-    let quads: Vec<Quad> = cell_pitches(grid, d, doc, &storage)
+    let quads: Vec<Quad> = cell_pitches(grid, d, doc, &storage, range)
         .into_iter()
         .flat_map(|c| {
             let region = NamedNode::new_unchecked(format!("{base}region/{}", c.region));

@@ -52,6 +52,8 @@ pub struct Program {
     pub files: Vec<String>,
     /// `categories N`: how many place categories the rules expect k-means to find.
     pub categories: Option<usize>,
+    /// Every `param` of the file: the pipeline reads a few by name (`cell_pitch_min`, say).
+    pub params: BTreeMap<String, f64>,
 }
 
 fn prologue(ns: &str, extra: &[(String, String)]) -> String {
@@ -734,6 +736,7 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
             rules,
             files: f.files.clone(),
             categories: f.categories.as_ref().map(|c| c.0),
+            params: c.params.clone(),
         })
     } else {
         Err(c.diags)
