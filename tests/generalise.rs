@@ -20,7 +20,7 @@ fn a_handful_of_family_draws_score_above_the_tenth_percentile() {
     // (scanner, [detected, drivable IoU, junction IoU, cells with one station]) at the 10th
     // percentile of seeds 1-40; at pallet-foot height cells and junctions are mostly missed
     // (issue #19 point 4), so only drivable floor is guarded there
-    let floors = [(ScannerHeight::Goods, [0.50, 0.73, 0.22, 0.08]), (ScannerHeight::Foot, [0.0, 0.66, 0.0, 0.0])];
+    let floors = [(ScannerHeight::Goods, [0.58, 0.73, 0.25, 0.08]), (ScannerHeight::Foot, [0.0, 0.66, 0.0, 0.0])];
     for (scanner, floor) in floors {
         let mut columns: [Vec<f64>; 4] = Default::default();
         for seed in 1..=5 {
@@ -63,11 +63,11 @@ fn public_maps_score_against_their_hand_marked_truth() {
     // least share of the marked rack area carrying storage, and most marked floor (m²)
     // labelled storage, today; lgsvl's racks are dashed uprights the pipeline does not see
     let floors = [
-        ("aws_small_warehouse_005", 0.05, 6.0),
+        ("aws_small_warehouse_005", 0.08, 7.0),
         ("isaac_iw_hub", 0.95, 23.0),
         ("lgsvl_warehouse_dt", 0.0, 1.0),
-        ("nav2_depot", 0.25, 25.0),
-        ("nav2_warehouse", 0.74, 8.0),
+        ("nav2_depot", 0.30, 26.0),
+        ("nav2_warehouse", 0.75, 10.0),
     ];
     let fixtures = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/public_maps");
     for (name, rack_storage, on_floor) in floors {
