@@ -241,7 +241,8 @@ pub fn graph(program: &crate::rules::Program) -> String {
 
 /// Measures the regions' cell pitches (in the range `program` gives, if any) of a labelled map
 /// in `store` and adds them to it as `region/K sm:cellPitch P ; sm:cellPitchAxis A` in the
-/// graph [`graph`] names; returns the quads added, in region order.
+/// graph [`graph`] names, after the map's `sm:declaredCellWidth` where the rule file states
+/// `param cell_width`; returns the quads added, in that order.
 pub fn insert_cell_pitches(
     store: &Store,
     grid: &OccupancyGrid,
@@ -250,8 +251,18 @@ pub fn insert_cell_pitches(
     base: &str,
     program: &crate::rules::Program,
 ) -> Result<Vec<Quad>, String> {
-    let Some(range) = PitchRange::of(program) else { return Ok(Vec::new()) };
-    let graph = &graph(program);
+    let g = GraphName::NamedNode(NamedNode::new(graph(program)).map_err(|e| e.to_string())?);
+    // a cell width the rule file states (a site whose racks the map draws as solid blocks
+    // shows no cells to measure)
+    let declared = program
+        .params
+        .get("cell_width")
+        .filter(|&&w| w > 0.0)
+        .map(|&w| Quad::new(NamedNode::new_unchecked(base), sm("declaredCellWidth"), double(w), g.clone()));
+    if let Some(q) = &declared {
+        store.insert(q).map_err(|e| e.to_string())?;
+    }
+    let Some(range) = PitchRange::of(program) else { return Ok(declared.into_iter().collect()) };
     let rows = select_rows(
         store,
         &format!(
@@ -260,7 +271,6 @@ pub fn insert_cell_pitches(
         &["f"],
     )?;
     let storage: Vec<usize> = rows.iter().map(|r| local_number(&r[0])).collect();
-    let g = GraphName::NamedNode(NamedNode::new(graph).map_err(|e| e.to_string())?);
     let quads: Vec<Quad> = cell_pitches(grid, d, doc, &storage, range)
         .into_iter()
         .flat_map(|c| {
@@ -274,7 +284,7 @@ pub fn insert_cell_pitches(
     for q in &quads {
         store.insert(q).map_err(|e| e.to_string())?;
     }
-    Ok(quads)
+    Ok(declared.into_iter().chain(quads).collect())
 }
 
 #[cfg(test)]

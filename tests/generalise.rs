@@ -54,6 +54,24 @@ fn racks_drawn_as_solid_blocks_are_storage() {
 }
 
 #[test]
+fn a_declared_cell_width_gives_solid_racks_a_station_per_cell() {
+    let t = tempfile::tempdir().unwrap();
+    let site = t.path().join("site.rules");
+    let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules");
+    std::fs::write(&site, format!("include {rules:?}\nparam cell_width = 2.7\n")).unwrap();
+    let declared = semmap::rules::load(&site).unwrap();
+    let p = WarehouseParams { solid_racks: true, ..WarehouseParams::default() };
+    let map = synth::warehouse(&p, 3);
+    let (without, _) = evaluate(&map, &program(), &Params::default()).unwrap();
+    let (with, _) = evaluate(&map, &declared, &Params::default()).unwrap();
+    // one station a rack front without the width; one a cell with it
+    eprintln!("cells with one station: {:?} without the width, {:?} with it", without.stations, with.stations);
+    assert!(without.stations.one_per_cell() < 0.5, "{without:?}");
+    assert!(with.stations.one_per_cell() >= 0.9, "{with:?}");
+    assert_eq!(with.stations.outside_cells, 0, "{with:?}");
+}
+
+#[test]
 fn public_maps_score_against_their_hand_marked_truth() {
     let Some(dir) = common::shared_maps() else {
         eprintln!("skipped: ../shared/data/maps is absent");

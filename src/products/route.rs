@@ -226,6 +226,16 @@ fn pitches(store: &Store) -> Result<BTreeMap<usize, (f64, [f64; 2])>, String> {
         .collect())
 }
 
+/// The cell width the rule file states (`sm:declaredCellWidth` of the map), if any.
+fn declared_width(store: &Store) -> Result<Option<f64>, String> {
+    let rows = select_rows(
+        store,
+        &format!("{PREFIXES}SELECT ?w WHERE {{ GRAPH ?g {{ ?m sm:declaredCellWidth ?w }} }}"),
+        &["w"],
+    )?;
+    Ok(rows.iter().filter_map(|r| r[0].parse::<f64>().ok()).find(|&w| w > 0.0))
+}
+
 /// Where a station goes: ids for it and its interaction node, the middle of the boundary it
 /// is served across, and its position.
 struct StationAt {
@@ -654,7 +664,9 @@ fn across_sliver(edges: &[(usize, Segment)], [p, q]: Segment) -> Option<(usize, 
 /// longest run it is on, and a run holds a cell wherever it fronts at least
 /// [`MIN_FRONTED`] of one of the cells that [`phases`] places along it; without a whole run
 /// in the region, a run k pitches long holds k cells. A face fronting a sliver of floor no
-/// vehicle reaches is served across the sliver ([`across_sliver`]).
+/// vehicle reaches is served across the sliver ([`across_sliver`]). In a region without a
+/// pitch a front k cells long holds k stations, the cell width being the rule file's
+/// (`declared`) or else the one the fronts' lengths say ([`cell_width`]).
 /// Each station is served across the link at the middle of its stretch of front. Returns
 /// (serving face, storage face, where); `served` maps the faces of the main networks to
 /// their nodes.
@@ -663,6 +675,7 @@ fn face_stations(
     links: &[LinkRow],
     served: &BTreeMap<usize, usize>,
     pitches: &BTreeMap<usize, (f64, [f64; 2])>,
+    declared: Option<f64>,
 ) -> Vec<(usize, usize, StationAt)> {
     // the pitch and racks' direction of a face's region, where measured
     let measured = |cell: usize| faces[&cell].1.region.and_then(|r| pitches.get(&r));
@@ -786,7 +799,8 @@ fn face_stations(
     let mut placed: Vec<Placed> = Vec::new();
     for ((run, track), phase) in all_runs.iter().zip(&tracks).zip(phases) {
         let first = run.fronts[0].1;
-        let width = pitch(first).or(widths[&faces[&first].1.region]);
+        // the grid's pitch, else the rule file's width, else the fronts' lengths
+        let width = pitch(first).or(declared).or(widths[&faces[&first].1.region]);
         let (dir, origin, t0, t1) = run.span();
         let at = |t: f64| [origin[0] + t * dir[0], origin[1] + t * dir[1]];
         // (where along the run, where its cell's middle is, how much of the cell it fronts)
@@ -1009,7 +1023,7 @@ impl RouteGraph {
             g.nodes.iter().enumerate().map(|(k, n)| (local_number(&n.face), k)).collect();
         let openings = openings(store)?;
         let placed = if openings.is_empty() {
-            face_stations(&faces, &links, &node_of, &pitches(store)?)
+            face_stations(&faces, &links, &node_of, &pitches(store)?, declared_width(store)?)
         } else {
             opening_stations(&faces, openings, &node_of)
         };
