@@ -1,8 +1,10 @@
 //! Scores a semantic map against a synthetic map's ground truth: pallet-cell detection (a
-//! cell counts when most of its area is labelled pallet cell), intersection over union of
-//! drivable space (corridor ∪ junction) and of junctions (floor never explored left out), faces taken for pallet cells on the truth's drivable
-//! floor, the share of rooms labelled office, and how the route graph's stations sit in the
-//! true cells (issue #7: one station per detected cell, none where the hall has no cell).
+//! cell counts when most of its area has a storage label), intersection over union of
+//! drivable space (corridor ∪ junction) and of junctions (floor never explored left out),
+//! storage faces on the truth's drivable floor, the share of rooms labelled office, and how
+//! the route graph's stations sit in the true cells (issue #7: one station per detected
+//! cell, none where the hall has no cell). Maps the project did not make are scored against
+//! racks and floor marked by hand ([`MarkedMap`]).
 
 use crate::decomposition::Decomposition;
 use crate::geometry::{convex_spans, inside_convex, polygon_edges, Span};
@@ -61,22 +63,33 @@ pub fn station_score(truth: &GroundTruth, detected: &[bool], stations: &[[f64; 2
     s
 }
 
-/// The names of `program`'s labels with a functionality of `role`, in the table's order.
-pub fn labels_with(program: &crate::rules::Program, role: crate::rules::ast::Role) -> Vec<&str> {
-    program.labels.iter().filter(|l| l.roles.contains(&role)).map(|l| l.name.as_str()).collect()
+/// The pixel spans of a convex polygon in map metres.
+fn spans_of(frame: &MapFrame, poly: &[[f64; 2]]) -> Vec<Span> {
+    let g: Vec<[f64; 2]> = poly.iter().map(|&p| frame.to_grid(p)).collect();
+    convex_spans(&polygon_edges(&g), frame.height, frame.width)
+}
+
+/// Whether raster value `v` (0 = none, else `names[v − 1]`) is one of the labels `set`.
+fn labelled_as(v: u8, names: &[&str], set: &[&str]) -> bool {
+    v > 0 && names.get(v as usize - 1).is_some_and(|n| set.contains(n))
+}
+
+/// `a / b`, 1 when there is nothing to count.
+fn ratio(a: usize, b: usize) -> f64 {
+    if b == 0 {
+        1.0
+    } else {
+        a as f64 / b as f64
+    }
 }
 
 /// The share of a (convex, map-metre) polygon's pixels whose predicted label is one of `want`.
 fn share(frame: &MapFrame, poly: &[[f64; 2]], predicted: &[u8], names: &[&str], want: &[&str]) -> f64 {
-    let g: Vec<[f64; 2]> = poly.iter().map(|&p| frame.to_grid(p)).collect();
     let (mut n, mut hit) = (0usize, 0usize);
-    for s in convex_spans(&polygon_edges(&g), frame.height, frame.width) {
+    for s in spans_of(frame, poly) {
         for c in s.cols.0..s.cols.1 {
             n += 1;
-            let v = predicted[s.row * frame.width + c];
-            if v > 0 && names.get(v as usize - 1).is_some_and(|n| want.contains(n)) {
-                hit += 1;
-            }
+            hit += usize::from(labelled_as(predicted[s.row * frame.width + c], names, want));
         }
     }
     if n == 0 {
@@ -145,7 +158,8 @@ pub struct Roles<'a> {
 impl<'a> Roles<'a> {
     pub fn of(program: &'a crate::rules::Program) -> Self {
         use crate::rules::ast::Role;
-        Roles { drivable: labels_with(program, Role::Drivable), storage: labels_with(program, Role::Storage) }
+        let with = |role| program.labels.iter().filter(|l| l.roles.contains(&role)).map(|l| l.name.as_str()).collect();
+        Roles { drivable: with(Role::Drivable), storage: with(Role::Storage) }
     }
 }
 
@@ -162,23 +176,20 @@ pub fn score(
 ) -> Score {
     let frame = &d.frame;
     let predicted = crate::products::labels_raster(d, face_labels);
-    let name_of = |v: u8| if v == 0 { "" } else { names.get(v as usize - 1).copied().unwrap_or("") };
     let cells = detected_cells(frame, truth, &predicted, names, &roles.storage);
     let detected = cells.iter().filter(|&&d| d).count();
     let offices = truth.rooms.iter().filter(|p| share(frame, p, &predicted, names, &["office"]) > 0.5).count();
     // (intersection, union) of drivable floor and of junctions, where the robot has been
     let (mut drive, mut junction) = ([0usize; 2], [0usize; 2]);
     for (&t, &p) in truth_raster.iter().zip(&predicted).filter(|(&t, _)| t != label::UNEXPLORED) {
-        let name = name_of(p);
         for (counts, a, b) in [
-            (&mut drive, truly_drivable(t), roles.drivable.contains(&name)),
-            (&mut junction, t == label::JUNCTION, name == "junction"),
+            (&mut drive, truly_drivable(t), labelled_as(p, names, &roles.drivable)),
+            (&mut junction, t == label::JUNCTION, labelled_as(p, names, &["junction"])),
         ] {
             counts[0] += usize::from(a && b);
             counts[1] += usize::from(a || b);
         }
     }
-    let ratio = |a: usize, b: usize| if b == 0 { 1.0 } else { a as f64 / b as f64 };
     Score {
         pallet_cells: truth.pallet_cells.len(),
         pallet_cells_detected: detected,
@@ -270,12 +281,7 @@ pub fn distribution(values: &[f64]) -> [f64; 3] {
 impl StationScore {
     /// The share of detected cells with exactly one station (1 when none is detected).
     pub fn one_per_cell(&self) -> f64 {
-        let n = self.detected_without + self.detected_with_one + self.detected_with_more;
-        if n == 0 {
-            1.0
-        } else {
-            self.detected_with_one as f64 / n as f64
-        }
+        ratio(self.detected_with_one, self.detected_without + self.detected_with_one + self.detected_with_more)
     }
 }
 
@@ -320,8 +326,7 @@ impl MarkedScore {
 fn mask(frame: &MapFrame, polygons: &[Marked]) -> Vec<bool> {
     let mut m = vec![false; frame.width * frame.height];
     for p in polygons {
-        let g: Vec<[f64; 2]> = p.polygon.iter().map(|&q| frame.to_grid(q)).collect();
-        for s in convex_spans(&polygon_edges(&g), frame.height, frame.width) {
+        for s in spans_of(frame, &p.polygon) {
             m[s.row * frame.width + s.cols.0..s.row * frame.width + s.cols.1].fill(true);
         }
     }
@@ -338,15 +343,14 @@ pub fn score_marked(
 ) -> MarkedScore {
     let frame = &d.frame;
     let predicted = crate::products::labels_raster(d, face_labels);
-    let is = |v: u8, set: &[&str]| v > 0 && names.get(v as usize - 1).is_some_and(|n| set.contains(n));
     let (racks, floor) = (mask(frame, &marked.racks), mask(frame, &marked.drivable));
     let (mut rack, mut rack_storage, mut drive, mut drive_ok, mut on_floor) = (0usize, 0usize, 0usize, 0usize, 0usize);
     for ((&v, &r), &f) in predicted.iter().zip(&racks).zip(&floor) {
-        let storage = is(v, &roles.storage);
+        let storage = labelled_as(v, names, &roles.storage);
         rack += usize::from(r);
         rack_storage += usize::from(r && storage);
         drive += usize::from(f);
-        drive_ok += usize::from(f && is(v, &roles.drivable));
+        drive_ok += usize::from(f && labelled_as(v, names, &roles.drivable));
         on_floor += usize::from(f && storage);
     }
     let storage_faces: Vec<&crate::decomposition::FaceStats> = d
@@ -357,7 +361,6 @@ pub fn score_marked(
         .map(|(s, _)| s)
         .collect();
     let pixel_m2 = frame.resolution * frame.resolution;
-    let ratio = |a: usize, b: usize| if b == 0 { 1.0 } else { a as f64 / b as f64 };
     MarkedScore {
         rack_area_m2: rack as f64 * pixel_m2,
         rack_storage: ratio(rack_storage, rack),

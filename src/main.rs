@@ -453,6 +453,9 @@ fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
     for v in [a.width, a.length].into_iter().flatten() {
         check(v > 2.0 && v <= 400.0, "--width and --length must be between 2 and 400 metres")?;
     }
+    let check_pixels = |pixels: f64| {
+        check(pixels <= 4e8, "the map would exceed 400 million pixels: use a coarser --resolution or a smaller size")
+    };
     let lidar = Survey::Lidar(LidarParams::default());
     let rotation = a.rotation.unwrap_or(0.0);
     let map = match a.kind {
@@ -522,19 +525,6 @@ fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
         map.grid.frame().resolution
     );
     Ok(())
-}
-
-fn check_pixels(pixels: f64) -> Result<(), Failure> {
-    if pixels <= 4e8 {
-        Ok(())
-    } else {
-        Err(Failure {
-            code: 2,
-            error: anyhow::anyhow!(
-                "the map would exceed 400 million pixels: use a coarser --resolution or a smaller size"
-            ),
-        })
-    }
 }
 
 fn spinner(msg: &str) -> ProgressBar {

@@ -370,17 +370,17 @@ fn stock(s: &mut Scene, p: &WarehouseParams, rng: &mut impl Rng, at: &dyn Fn(f64
     let u = p.upright;
     let (pw, pd) = (p.pallet.width, p.pallet.depth);
     match p.scanner {
-        ScannerHeight::Goods if p.goods_per_pallet => {
-            let setback = rng.gen_range(0.0..0.03);
-            let (a, b) = (at(setback), at(pd.min(p.rack_depth) - 0.05));
-            for py in pallets(p, y0, y1) {
-                s.solids.push(rect(a.min(b), py, a.max(b), py + pw));
-            }
-        }
         ScannerHeight::Goods => {
             let setback = rng.gen_range(0.0..0.03);
-            let (a, b) = (at(setback), at(p.rack_depth - 0.05));
-            s.solids.push(rect(a.min(b), y0 + u / 2.0 + 0.05, a.max(b), y1 - u / 2.0 - 0.05));
+            if p.goods_per_pallet {
+                let (a, b) = (at(setback), at(pd.min(p.rack_depth) - 0.05));
+                for py in pallets(p, y0, y1) {
+                    s.solids.push(rect(a.min(b), py, a.max(b), py + pw));
+                }
+            } else {
+                let (a, b) = (at(setback), at(p.rack_depth - 0.05));
+                s.solids.push(rect(a.min(b), y0 + u / 2.0 + 0.05, a.max(b), y1 - u / 2.0 - 0.05));
+            }
         }
         ScannerHeight::Foot => {
             // blocks 0.1 m deep and 0.15 m wide, the front row 5 cm over the rack's front
