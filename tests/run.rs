@@ -1,5 +1,5 @@
-//! `semmap run` end to end: the outputs of DESIGN.md §3, determinism, and labels that hold up
-//! on synthetic warehouses (occupancy, shape and templates only).
+//! `semmap run` end to end: the outputs of DESIGN.md §3, and determinism (the labels on synthetic
+//! warehouses: tests/export.rs).
 
 mod common;
 
@@ -114,33 +114,6 @@ fn run_writes_the_semantic_map() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(!t.path().join("c").exists());
-}
-
-#[test]
-fn labels_hold_up_on_synthetic_warehouses() {
-    use semmap::synth::{self, ScannerHeight, WarehouseParams};
-    let rules = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"));
-    let program = semmap::rules::load(rules).unwrap();
-    // both sensor set-ups, rotated, two halls (issue #4's targets; docs/benchmarks.md has all);
-    // seed 1 at pallet-foot height once took a strip of aisle between two pallets' front feet
-    // for an empty cell
-    let cases = [
-        (71, WarehouseParams { rotation_deg: 21.0, ..WarehouseParams::default() }),
-        (1, WarehouseParams { scanner: ScannerHeight::Foot, ..WarehouseParams::default() }),
-        (72, WarehouseParams { scanner: ScannerHeight::Foot, rotation_deg: 9.0, ..WarehouseParams::default() }),
-        (
-            73,
-            WarehouseParams { scanner: ScannerHeight::Foot, second_hall_deg: Some(30.0), ..WarehouseParams::default() },
-        ),
-    ];
-    for (seed, p) in cases {
-        let map = synth::warehouse(&p, seed);
-        let (score, halls) = semmap::evaluation::evaluate(&map, &program, &semmap::Params::default()).unwrap();
-        assert!(score.pallet_detection >= 0.95, "seed {seed}: {score:?}");
-        assert!(score.drivable_iou >= 0.92, "seed {seed}: {score:?}");
-        assert_eq!(score.pallet_faces_on_drivable, 0, "seed {seed}: pallet cells on the aisles: {score:?}");
-        assert!(halls.iter().all(|e| e.is_some_and(|e| e <= 1.0)), "seed {seed}: {halls:?}");
-    }
 }
 
 #[test]

@@ -415,6 +415,8 @@ struct Placed {
     fronted: f64,
     /// The link it is served across.
     link: usize,
+    /// Its front's outward normal (from the cell towards the floor serving it).
+    normal: [f64; 2],
     /// Its run's direction and length, and the region's cell pitch, if measured.
     dir: [f64; 2],
     run_length: f64,
@@ -868,6 +870,7 @@ fn face_stations(
                 centre: [m[0] + offset[0], m[1] + offset[1]],
                 fronted,
                 link: number,
+                normal: f.normal,
                 dir,
                 run_length: t1 - t0,
                 pitch: pitch(first),
@@ -877,7 +880,8 @@ fn face_stations(
     // where the pitch says where cells are, two runs can front one cell: a run cut short
     // where it steps back behind a sliver of floor, and the run behind the sliver; or a face
     // at a rack's end, served only across the end. The run fronting more of it, then the
-    // longer run, keeps it.
+    // longer run, keeps it. Runs facing opposite ways front the two cells of a double rack,
+    // back to back across its flue, however near each other their stations come.
     let mut order: Vec<usize> = (0..placed.len()).collect();
     order.sort_by(|&i, &j| {
         let (a, b) = (&placed[i], &placed[j]);
@@ -892,7 +896,9 @@ fn face_stations(
                 let d = [a.centre[0] - b.centre[0], a.centre[1] - b.centre[1]];
                 let e = [a.position[0] - b.position[0], a.position[1] - b.position[1]];
                 let (u, v) = (d[0] * b.dir[0] + d[1] * b.dir[1], e[1] * b.dir[0] - e[0] * b.dir[1]);
-                b.pitch.is_some_and(|p| u.abs() < (p + MIN_CELL_DEPTH_M) / 2.0 && v.abs() < MIN_CELL_DEPTH_M)
+                let facing = a.normal[0] * b.normal[0] + a.normal[1] * b.normal[1];
+                facing > -SAME_SIDE_COS
+                    && b.pitch.is_some_and(|p| u.abs() < (p + MIN_CELL_DEPTH_M) / 2.0 && v.abs() < MIN_CELL_DEPTH_M)
             };
             if kept.iter().any(same_cell) {
                 keep[i] = false;
