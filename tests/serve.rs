@@ -236,6 +236,9 @@ fn no_request_stops_the_server() {
     let t = tempfile::tempdir().unwrap();
     let server = Server::start(&dataset(t.path(), 3000), &["--quiet", "--timeout", "1", "--max-connections", "64"]);
     let post = |q: &str| server.send("POST", "/query", &[("Content-Type", "application/sparql-query")], q.as_bytes());
+    // how long a health check takes: a server held up by a query answers it only when the
+    // query's second (`--timeout 1`) is up; one that is not, in milliseconds, or in a few
+    // hundred where the other tests load both cores
     let healthy = || {
         let started = std::time::Instant::now();
         let (s, _, _) = server.get("/health", "*/*");
@@ -255,7 +258,7 @@ fn no_request_stops_the_server() {
     for (q, want) in &cases {
         let (s, _, b) = post(q);
         assert_eq!(s, *want, "{}…: {b}", &q[..40.min(q.len())]);
-        assert!(healthy() < std::time::Duration::from_millis(100));
+        assert!(healthy() < std::time::Duration::from_millis(500));
     }
     // LOAD is refused, with or without a token
     let (s, _, _) = server.send(
@@ -282,7 +285,7 @@ fn no_request_stops_the_server() {
         std::thread::sleep(std::time::Duration::from_secs(1));
         let used = cpu_ticks(server.pid()) - before;
         assert!(used < 20, "{used} ticks in the second after the answer: the query still runs");
-        assert!(healthy() < std::time::Duration::from_millis(100));
+        assert!(healthy() < std::time::Duration::from_millis(500));
     }
     // a client trickling its headers is closed after the header timeout, and others are served
     // meanwhile
@@ -296,7 +299,7 @@ fn no_request_stops_the_server() {
             cut = Some(started.elapsed());
             break;
         }
-        assert!(healthy() < std::time::Duration::from_millis(100));
+        assert!(healthy() < std::time::Duration::from_millis(500));
         std::thread::sleep(std::time::Duration::from_millis(250));
     }
     let cut = cut.or_else(|| {
@@ -307,7 +310,7 @@ fn no_request_stops_the_server() {
     // idle connections beyond the cap do not lock new clients out: reaching it closes them
     let idle: Vec<_> = (0..300).filter_map(|_| std::net::TcpStream::connect(&server.addr).ok()).collect();
     std::thread::sleep(std::time::Duration::from_millis(200));
-    assert!(healthy() < std::time::Duration::from_millis(100));
+    assert!(healthy() < std::time::Duration::from_millis(500));
     let closed = idle
         .into_iter()
         .filter(|mut c| {
