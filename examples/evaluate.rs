@@ -8,7 +8,8 @@
 //! `cargo run --release --example evaluate [SEED ...]`: the classic layouts (default seeds 1 2)
 //! `cargo run --release --example evaluate family [DRAWS] [FIRST]`: DRAWS layouts of the
 //! warehouse family (default 40, seeds FIRST.., default 1) at each scanner height, one line a
-//! draw and the distribution (minimum, 10th percentile, median) of each score
+//! draw and the distribution (minimum, 10th percentile, median) of each score; a draw with
+//! solid racks is run as its site would run it, with its cell width stated in the rule file
 //! `cargo run --release --example evaluate public [MAPS] [RULES]`: the public maps in MAPS
 //! (default ../shared/data/maps) against the racks and floor marked by hand in
 //! tests/public_maps, with RULES (default rules/warehouse.rules)
@@ -34,7 +35,8 @@ fn family(draws: u64, first: u64) -> anyhow::Result<()> {
         let mut columns: [Vec<f64>; 5] = Default::default();
         for seed in first..first + draws {
             let p = WarehouseParams { scanner, ..WarehouseParams::family(seed) };
-            let (s, _) = labelled(&synth::warehouse(&p, seed), &program)?;
+            // a site whose map draws solid racks states their cell width
+            let (s, _) = labelled(&synth::warehouse(&p, seed), &semmap::evaluation::site_program(&program, &p))?;
             let uprights = if p.uprights_in_scan { format!("{:.2}", p.upright) } else { "unseen".into() };
             let outside = s.stations.outside_cells as f64 / s.stations.stations.max(1) as f64;
             println!(

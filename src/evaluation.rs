@@ -270,6 +270,17 @@ pub fn evaluate(
     Ok((score, hall_orientation_errors(map.grid.frame(), &map.truth, &s.regions)))
 }
 
+/// The rule file a site's operator would write for a synthetic warehouse drawn with `p`:
+/// `program`, stating the cell width (`param cell_width`) where the map draws the racks as
+/// solid blocks and shows no cells to measure; as it is elsewhere.
+pub fn site_program(program: &crate::rules::Program, p: &crate::synth::WarehouseParams) -> crate::rules::Program {
+    let mut site = program.clone();
+    if p.solid_racks {
+        site.params.insert("cell_width".into(), p.cell_width);
+    }
+    site
+}
+
 /// The minimum, 10th percentile and median of `values` (nearest rank), NaN for none.
 pub fn distribution(values: &[f64]) -> [f64; 3] {
     let mut v: Vec<f64> = values.to_vec();

@@ -51,9 +51,12 @@ const MIN_STRETCH_PITCHES: f64 = 3.0;
 
 /// The least length of storage (metres, summed over the stretches read) a pitch is measured
 /// on: a few walls or shelves the rules took for storage repeat their own texture, and at
-/// the maps' scale correlate more than a hall of racks does; a hall of a hundred cells read
-/// along lines 0.1 m apart is 3 km.
-const MIN_READ_M: f64 = 1000.0;
+/// the maps' scale correlate more than a hall of racks does. Thirty cells 1 m deep read
+/// along lines 0.1 m apart are 250 m of 1 m cells, 750 m of 3 m ones; the warehouse family
+/// draws halls of 24 to 600 cells, and at 1 km (a hundred cells) 8 of its 80 draws of
+/// seeds 1-40 read too little, and put a station on each face of a cell the decomposition
+/// cut in two, or one on a whole rack side.
+const MIN_READ_M: f64 = 250.0;
 
 /// Lines read across a region this many pixels apart: neighbouring lines through a rack
 /// see the same uprights, and half of them measure the pitch as well at half the cost.
@@ -63,10 +66,11 @@ const STRIPE_PX: f64 = 2.0;
 /// the lags `wanted` says (up to `hi` pixels): Pearson's r of each stretch against itself
 /// shifted, each stretch centred on its own mean and counted at the lags it spans one and a
 /// half times. `None` at lags not wanted, where no stretch is that long, or none varies.
-fn autocorrelation(stretches: &[Vec<f64>], hi: usize, wanted: impl Fn(usize) -> bool) -> Vec<Option<f64>> {
+fn autocorrelation<S: AsRef<[f64]>>(stretches: &[S], hi: usize, wanted: impl Fn(usize) -> bool) -> Vec<Option<f64>> {
     let mut num = vec![0.0; hi + 1];
     let mut den = vec![0.0; hi + 1];
     for s in stretches {
+        let s = s.as_ref();
         let n = s.len();
         let mean = s.iter().sum::<f64>() / n as f64;
         let var = s.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64;
@@ -83,32 +87,61 @@ fn autocorrelation(stretches: &[Vec<f64>], hi: usize, wanted: impl Fn(usize) -> 
 }
 
 /// The period (pixels, refined between pixels by a parabola through the peak and its two
-/// neighbours) among lags `lo..=hi` of an autocorrelation `ac`, and its score: of the local
-/// maxima of `ac` whose double is one too (within a pixel, at least
-/// [`MIN_DOUBLE_CORRELATION`]), the one with the highest mean of the two. A pattern
+/// neighbours) among lags `lo..=hi` of the pooled autocorrelation of `stretches`, and its
+/// score: of the local maxima whose double is one too (within a pixel, at least
+/// [`MIN_DOUBLE_CORRELATION`]), the one with the highest mean of the two, or the shortest
+/// of which it is a multiple that scores almost as well ([`FUNDAMENTAL_SHARE`]). A pattern
 /// repeating at p correlates at 2p as well; the double of a chance peak does not, and two
-/// pallets of one cell repeat within it but not at twice their distance.
-fn period(ac: &[Option<f64>], lo: usize, hi: usize) -> Option<(f64, f64)> {
+/// pallets of one cell repeat within it but not at twice their distance. A pattern repeating
+/// at p correlates at 2p, 3p and 4p too, and may more than at p itself: where its uprights
+/// are a pixel or two thin, at a multiple whose lag falls on whole pixels; and a long lag is
+/// read only on stretches long enough for it, the long runs of stocked cells, which repeat
+/// more regularly than short ones. So a multiple and the periods it is a multiple of are
+/// compared on the same stretches, those long enough for the multiple's double.
+fn period(stretches: &[Vec<f64>], lo: usize, hi: usize) -> Option<(f64, f64)> {
+    // a period's lag and its double, each with a pixel either side
+    let wanted = |l: usize| (lo - 1..=hi + 1).contains(&l) || (2 * lo - 1..=2 * hi + 1).contains(&l);
+    let ac = autocorrelation(stretches, 2 * hi + 1, wanted);
     let at = |i: usize| ac.get(i).copied().flatten();
     let local_max = |i: usize| Some(at(i)? >= at(i - 1)? && at(i)? >= at(i + 1)?);
-    let mut best: Option<(usize, f64)> = None;
+    let mut candidates: Vec<(usize, f64)> = Vec::new();
     for i in lo.max(1)..=hi {
         if local_max(i) != Some(true) {
             continue;
         }
         let double = (2 * i - 1..=2 * i + 1).filter(|&j| local_max(j) == Some(true)).filter_map(at).reduce(f64::max);
         let Some(double) = double.filter(|&d| d >= MIN_DOUBLE_CORRELATION) else { continue };
-        let score = (at(i).unwrap_or(0.0) + double) / 2.0;
-        if best.is_none_or(|(_, b)| score > b) {
-            best = Some((i, score));
-        }
+        candidates.push((i, (at(i).unwrap_or(0.0) + double) / 2.0));
     }
-    let (i, score) = best?;
+    let best = candidates.iter().copied().reduce(|b, c| if c.1 > b.1 { c } else { b })?;
+    // within a pixel of a whole multiple, for each pixel of it
+    let divides = |j: usize| {
+        let k = (best.0 as f64 / j as f64).round();
+        k >= 2.0 && (best.0 as f64 - k * j as f64).abs() <= k
+    };
+    let compared: Vec<usize> = candidates.iter().map(|c| c.0).filter(|&j| j == best.0 || divides(j)).collect();
+    let long: Vec<&[f64]> = stretches.iter().filter(|s| 2 * s.len() / 3 > 2 * best.0).map(Vec::as_slice).collect();
+    let near = |l: usize, i: usize| l + 1 >= i && l <= i + 1;
+    let fair = autocorrelation(&long, 2 * best.0 + 1, |l| compared.iter().any(|&j| near(l, j) || near(l, 2 * j)));
+    let peak = |i: usize| (i - 1..=i + 1).filter_map(|k| fair.get(k).copied().flatten()).reduce(f64::max);
+    let fair_score = |j: usize| Some((peak(j)? + peak(2 * j)?) / 2.0);
+    let (i, score) = candidates.iter().copied().find(|&(j, pooled)| {
+        j == best.0
+            || divides(j) && {
+                // on the same stretches where any is long enough, else as pooled
+                let (a, b) = fair_score(j).zip(fair_score(best.0)).unwrap_or((pooled, best.1));
+                a >= FUNDAMENTAL_SHARE * b
+            }
+    })?;
     let (before, peak, after) = (at(i - 1)?, at(i)?, at(i + 1)?);
     let curvature = before - 2.0 * peak + after;
     let shift = if curvature < 0.0 { (0.5 * (before - after) / curvature).clamp(-0.5, 0.5) } else { 0.0 };
     Some((i as f64 + shift, score))
 }
+
+/// A period scoring at least this share of the best one's, which is a multiple of it, is the
+/// one the pattern repeats at.
+const FUNDAMENTAL_SHARE: f64 = 0.9;
 
 /// How occupied the grid is at grid-frame point `p`: 1 on an occupied pixel, 0 elsewhere,
 /// interpolated bilinearly between pixel centres. Nearest-pixel samples along a line at an
@@ -224,9 +257,7 @@ pub fn cell_pitches(
         if (read.iter().map(Vec::len).sum::<usize>() as f64) * res < MIN_READ_M {
             continue;
         }
-        // a period's lag and its double, each with a pixel either side
-        let wanted = |l: usize| (lo - 1..=hi + 1).contains(&l) || (2 * lo - 1..=2 * hi + 1).contains(&l);
-        let best = period(&autocorrelation(&read, 2 * hi + 1, wanted), lo, hi);
+        let best = period(&read, lo, hi);
         if let Some((lag, _)) = best.filter(|&(_, r)| r >= MIN_CORRELATION) {
             out.push(CellPitch { region: k, pitch: lag * res, axis_deg: deg });
         }
@@ -296,11 +327,16 @@ mod tests {
         // uprights every 54 px with feet at 6 and 17 px past each, in stretches of 5 cells;
         // the feet repeat at 11 px, below the lags looked for
         let stretch: Vec<f64> = (0..270).map(|i| if [0, 6, 17, 29].contains(&(i % 54)) { 1.0 } else { 0.0 }).collect();
-        let ac = autocorrelation(&[stretch.clone(), stretch[3..].to_vec()], 241, |_| true);
-        let (lag, r) = period(&ac, 30, 120).unwrap();
+        let (lag, r) = period(&[stretch.clone(), stretch[3..].to_vec()], 30, 120).unwrap();
         assert!((lag - 54.0).abs() < 0.5, "{lag}");
         assert!(r > 0.5);
+        // uprights 1 px thin every 36.2 px: at twice that they fall on whole pixels and
+        // correlate more than at the pitch itself, which is still the one found
+        let thin: Vec<f64> =
+            (0..1086).map(|i| if (i as f64 / 36.2).fract() < 1.0 / 36.2 { 1.0 } else { 0.0 }).collect();
+        let (lag, _) = period(&[thin], 30, 120).unwrap();
+        assert!((lag - 36.2).abs() < 0.6, "{lag}");
         // no variation: nothing to measure
-        assert!(period(&autocorrelation(&[vec![1.0; 200]], 241, |_| true), 30, 120).is_none());
+        assert!(period(&[vec![1.0; 200]], 30, 120).is_none());
     }
 }

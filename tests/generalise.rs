@@ -14,30 +14,38 @@ fn program() -> semmap::rules::Program {
     semmap::rules::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"))).unwrap()
 }
 
-#[test]
-fn a_handful_of_family_draws_score_above_the_tenth_percentile() {
+/// The medians of seeds 1-5 of the family at `scanner` are at least `floor` (detected,
+/// drivable IoU, junction IoU, cells with one station), less 0.02: the 10th percentiles of
+/// seeds 1-40 (docs/benchmarks.md).
+fn family_draws_score_above(scanner: ScannerHeight, floor: [f64; 4]) {
     let program = program();
-    // (scanner, [detected, drivable IoU, junction IoU, cells with one station]) at the 10th
-    // percentile of seeds 1-40; at pallet-foot height cells and junctions are mostly missed
-    // (issue #19 point 4), so only drivable floor is guarded there
-    let floors = [(ScannerHeight::Goods, [0.58, 0.73, 0.25, 0.08]), (ScannerHeight::Foot, [0.0, 0.66, 0.0, 0.0])];
-    for (scanner, floor) in floors {
-        let mut columns: [Vec<f64>; 4] = Default::default();
-        for seed in 1..=5 {
-            let p = WarehouseParams { scanner, ..WarehouseParams::family(seed) };
-            let (s, _) = evaluate(&synth::warehouse(&p, seed), &program, &Params::default()).unwrap();
-            for (c, v) in
-                columns.iter_mut().zip([s.pallet_detection, s.drivable_iou, s.junction_iou, s.stations.one_per_cell()])
-            {
-                c.push(v);
-            }
-        }
-        for ((c, f), name) in columns.iter().zip(floor).zip(["detected", "drivable IoU", "junction IoU", "one station"])
+    let mut columns: [Vec<f64>; 4] = Default::default();
+    for seed in 1..=5 {
+        let p = WarehouseParams { scanner, ..WarehouseParams::family(seed) };
+        let site = semmap::evaluation::site_program(&program, &p);
+        let (s, _) = evaluate(&synth::warehouse(&p, seed), &site, &Params::default()).unwrap();
+        for (c, v) in
+            columns.iter_mut().zip([s.pallet_detection, s.drivable_iou, s.junction_iou, s.stations.one_per_cell()])
         {
-            let [_, _, median] = distribution(c);
-            assert!(median >= f - 0.02, "{scanner:?} {name}: median of seeds 1-5 {median:.3} < {f} ({c:?})");
+            c.push(v);
         }
     }
+    for ((c, f), name) in columns.iter().zip(floor).zip(["detected", "drivable IoU", "junction IoU", "one station"]) {
+        let [_, _, median] = distribution(c);
+        assert!(median >= f - 0.02, "{scanner:?} {name}: median of seeds 1-5 {median:.3} < {f} ({c:?})");
+    }
+}
+
+#[test]
+fn a_handful_of_family_draws_at_goods_height_score_above_the_tenth_percentile() {
+    family_draws_score_above(ScannerHeight::Goods, [0.58, 0.73, 0.25, 0.31]);
+}
+
+/// At pallet-foot height cells and junctions are mostly missed (issue #19 point 4), so only
+/// drivable floor is guarded.
+#[test]
+fn a_handful_of_family_draws_at_foot_height_score_above_the_tenth_percentile() {
+    family_draws_score_above(ScannerHeight::Foot, [0.0, 0.66, 0.0, 0.34]);
 }
 
 #[test]
