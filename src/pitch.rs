@@ -141,7 +141,7 @@ fn period(stretches: &[Vec<f64>], lo: usize, hi: usize) -> Option<(f64, f64)> {
 
 /// A period scoring at least this share of the best one's, which is a multiple of it, is the
 /// one the pattern repeats at.
-const FUNDAMENTAL_SHARE: f64 = 0.9;
+const FUNDAMENTAL_SHARE: f64 = 0.75;
 
 /// How occupied the grid is at grid-frame point `p`: 1 on an occupied pixel, 0 elsewhere,
 /// interpolated bilinearly between pixel centres. Nearest-pixel samples along a line at an
