@@ -87,10 +87,11 @@ fn autocorrelation<S: AsRef<[f64]>>(stretches: &[S], hi: usize, wanted: impl Fn(
 }
 
 /// The period (pixels, refined between pixels by a parabola through the peak and its two
-/// neighbours) among lags `lo..=hi` of the pooled autocorrelation of `stretches`, and its
+/// neighbours) among lags `lo..=hi` of the pooled autocorrelation of `stretches`, and a
 /// score: of the local maxima whose double is one too (within a pixel, at least
 /// [`MIN_DOUBLE_CORRELATION`]), the one with the highest mean of the two, or the shortest
-/// of which it is a multiple that scores almost as well ([`FUNDAMENTAL_SHARE`]). A pattern
+/// of which it is a multiple that scores almost as well ([`FUNDAMENTAL_SHARE`]); the score
+/// is that highest mean, either way. A pattern
 /// repeating at p correlates at 2p as well; the double of a chance peak does not, and two
 /// pallets of one cell repeat within it but not at twice their distance. A pattern repeating
 /// at p correlates at 2p, 3p and 4p too, and may more than at p itself: where its uprights
@@ -99,13 +100,14 @@ fn autocorrelation<S: AsRef<[f64]>>(stretches: &[S], hi: usize, wanted: impl Fn(
 /// more regularly than short ones. So a multiple and the periods it is a multiple of are
 /// compared on the same stretches, those long enough for the multiple's double.
 fn period(stretches: &[Vec<f64>], lo: usize, hi: usize) -> Option<(f64, f64)> {
+    let lo = lo.max(1);
     // a period's lag and its double, each with a pixel either side
     let wanted = |l: usize| (lo - 1..=hi + 1).contains(&l) || (2 * lo - 1..=2 * hi + 1).contains(&l);
     let ac = autocorrelation(stretches, 2 * hi + 1, wanted);
     let at = |i: usize| ac.get(i).copied().flatten();
     let local_max = |i: usize| Some(at(i)? >= at(i - 1)? && at(i)? >= at(i + 1)?);
     let mut candidates: Vec<(usize, f64)> = Vec::new();
-    for i in lo.max(1)..=hi {
+    for i in lo..=hi {
         if local_max(i) != Some(true) {
             continue;
         }
@@ -125,18 +127,21 @@ fn period(stretches: &[Vec<f64>], lo: usize, hi: usize) -> Option<(f64, f64)> {
     let fair = autocorrelation(&long, 2 * best.0 + 1, |l| compared.iter().any(|&j| near(l, j) || near(l, 2 * j)));
     let peak = |i: usize| (i - 1..=i + 1).filter_map(|k| fair.get(k).copied().flatten()).reduce(f64::max);
     let fair_score = |j: usize| Some((peak(j)? + peak(2 * j)?) / 2.0);
-    let (i, score) = candidates.iter().copied().find(|&(j, pooled)| {
+    // the best lag's score says how periodic the storage is, whichever of its periods is the
+    // pitch
+    let (i, _) = candidates.iter().copied().find(|&(j, pooled)| {
         j == best.0
             || divides(j) && {
-                // on the same stretches where any is long enough, else as pooled
-                let (a, b) = fair_score(j).zip(fair_score(best.0)).unwrap_or((pooled, best.1));
+                // on the same stretches where any is long enough and correlates, else as pooled
+                let fair = fair_score(j).zip(fair_score(best.0)).filter(|&(_, b)| b > 0.0);
+                let (a, b) = fair.unwrap_or((pooled, best.1));
                 a >= FUNDAMENTAL_SHARE * b
             }
     })?;
     let (before, peak, after) = (at(i - 1)?, at(i)?, at(i + 1)?);
     let curvature = before - 2.0 * peak + after;
     let shift = if curvature < 0.0 { (0.5 * (before - after) / curvature).clamp(-0.5, 0.5) } else { 0.0 };
-    Some((i as f64 + shift, score))
+    Some((i as f64 + shift, best.1))
 }
 
 /// A period scoring at least this share of the best one's, which is a multiple of it, is the

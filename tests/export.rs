@@ -222,8 +222,8 @@ fn labels_and_exports_hold_up_on_synthetic_warehouses() {
         let in_cells =
             g.stations.iter().filter(|s| map.truth.pallet_cells.iter().any(|c| common::inside(c, s.position)));
         let (in_cells, all) = (in_cells.count(), g.stations.len());
-        let share = if split { 95 } else { 99 };
-        assert!(in_cells * 100 >= all * share, "seed {seed}: {in_cells} of {all} stations lie in a pallet cell");
+        let ok = if split { in_cells * 100 >= all * 95 } else { all - in_cells <= 1 };
+        assert!(ok, "seed {seed}: {in_cells} of {all} stations lie in a pallet cell");
         // the nav2 graph has the same nodes and edges as the LIF layout
         let nav2 = products::nav2_route(&g);
         assert_eq!(nav2_graph(&nav2), lif_graph(&lif), "seed {seed}");

@@ -41,8 +41,8 @@ fn a_handful_of_family_draws_at_goods_height_score_above_the_tenth_percentile() 
     family_draws_score_above(ScannerHeight::Goods, [0.58, 0.73, 0.25, 0.31]);
 }
 
-/// At pallet-foot height cells and junctions are mostly missed (issue #19 point 4), so only
-/// drivable floor is guarded.
+/// At pallet-foot height cells and junctions are mostly missed (issue #19 point 4), so their
+/// scores are not guarded; drivable floor and the stations of the cells found are.
 #[test]
 fn a_handful_of_family_draws_at_foot_height_score_above_the_tenth_percentile() {
     family_draws_score_above(ScannerHeight::Foot, [0.0, 0.66, 0.0, 0.34]);
