@@ -262,12 +262,25 @@ pub fn evaluate(
     program: &crate::rules::Program,
     params: &crate::Params,
 ) -> anyhow::Result<(Score, Vec<Option<f64>>)> {
-    let (sm, inf, names) = infer(&map.grid, program, params)?;
-    let (s, d) = (&sm.structure, &sm.decomposition);
+    let (sm, inf, _) = infer(&map.grid, program, params)?;
     let route = crate::products::RouteGraph::from_store(&sm.store).map_err(|e| anyhow::anyhow!(e))?;
+    Ok(score_semantic_map(map, program, &sm, &inf, &route))
+}
+
+/// Scores `sm`, the semantic map of synthetic `map` under `program`, with its inferred labels
+/// `inf` and the stations of `route`: the score and [`hall_orientation_errors`].
+pub fn score_semantic_map(
+    map: &crate::synth::SynthMap,
+    program: &crate::rules::Program,
+    sm: &crate::pipeline::SemanticMap,
+    inf: &crate::products::Inferred,
+    route: &crate::products::RouteGraph,
+) -> (Score, Vec<Option<f64>>) {
+    let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
     let stations: Vec<[f64; 2]> = route.stations.iter().map(|s| s.position).collect();
-    let score = score(d, &map.truth, &map.labels, &inf.face_label, &names, &Roles::of(program), &stations);
-    Ok((score, hall_orientation_errors(map.grid.frame(), &map.truth, &s.regions)))
+    let roles = Roles::of(program);
+    let score = score(&sm.decomposition, &map.truth, &map.labels, &inf.face_label, &names, &roles, &stations);
+    (score, hall_orientation_errors(map.grid.frame(), &map.truth, &sm.structure.regions))
 }
 
 /// The rule file a site's operator would write for a synthetic warehouse drawn with `p`:

@@ -133,8 +133,8 @@ fn period(stretches: &[Vec<f64>], lo: usize, hi: usize) -> Option<(f64, f64)> {
         j == best.0
             || divides(j) && {
                 // on the same stretches where any is long enough and correlates, else as pooled
-                let fair = fair_score(j).zip(fair_score(best.0)).filter(|&(_, b)| b > 0.0);
-                let (a, b) = fair.unwrap_or((pooled, best.1));
+                let same = fair_score(j).zip(fair_score(best.0)).filter(|&(_, b)| b > 0.0);
+                let (a, b) = same.unwrap_or((pooled, best.1));
                 a >= FUNDAMENTAL_SHARE * b
             }
     })?;

@@ -144,21 +144,10 @@ fn labels_and_exports_hold_up_on_synthetic_warehouses() {
         let g = RouteGraph::from_store(&sm.store).unwrap();
         let inf = products::read_inferred(&sm.store, &sm.decomposition, &program, &base).unwrap();
         // the labels
-        let positions: Vec<[f64; 2]> = g.stations.iter().map(|s| s.position).collect();
-        let roles = semmap::evaluation::Roles::of(&program);
-        let score = semmap::evaluation::score(
-            &sm.decomposition,
-            &map.truth,
-            &map.labels,
-            &inf.face_label,
-            &names,
-            &roles,
-            &positions,
-        );
+        let (score, halls) = semmap::evaluation::score_semantic_map(&map, &program, &sm, &inf, &g);
         assert!(score.pallet_detection >= 0.95, "seed {seed}: {score:?}");
         assert!(score.drivable_iou >= 0.92, "seed {seed}: {score:?}");
         assert_eq!(score.pallet_faces_on_drivable, 0, "seed {seed}: pallet cells on the aisles: {score:?}");
-        let halls = semmap::evaluation::hall_orientation_errors(map.grid.frame(), &map.truth, &sm.structure.regions);
         assert!(halls.iter().all(|e| e.is_some_and(|e| e <= 1.0)), "seed {seed}: {halls:?}");
         if split {
             // the pitch of the cells along the racks, measured on the grid, once a hall
