@@ -29,14 +29,17 @@ fn load(rules: &str) -> anyhow::Result<semmap::rules::Program> {
 }
 
 fn family(draws: u64, first: u64) -> anyhow::Result<()> {
-    let program = load("rules/warehouse.rules")?;
+    // a site whose robot scans at pallet-foot height runs the rule file for such maps
+    let goods = load("rules/warehouse.rules")?;
+    let floor = load("rules/warehouse-floor.rules")?;
     println!("scanner\tseed\tcell w×d\taisle\tflue\tdeg\twall racks\tuprights\tsolid\texplored\tcells\tdetected\tdrivable IoU\tjunction IoU\tone station (cells with 0 / 1 / more)\tstations outside cells");
     for scanner in [ScannerHeight::Goods, ScannerHeight::Foot] {
+        let program = if scanner == ScannerHeight::Foot { &floor } else { &goods };
         let mut columns: [Vec<f64>; 5] = Default::default();
         for seed in first..first + draws {
             let p = WarehouseParams { scanner, ..WarehouseParams::family(seed) };
             // a site whose map draws solid racks states their cell width
-            let (s, _) = labelled(&synth::warehouse(&p, seed), &semmap::evaluation::site_program(&program, &p))?;
+            let (s, _) = labelled(&synth::warehouse(&p, seed), &semmap::evaluation::site_program(program, &p))?;
             let uprights = if p.uprights_in_scan { format!("{:.2}", p.upright) } else { "unseen".into() };
             let outside = s.stations.outside_cells as f64 / s.stations.stations.max(1) as f64;
             println!(

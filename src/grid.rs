@@ -9,8 +9,10 @@
 //! (the frame of the YAML's `origin`) and back; nothing else does that conversion.
 
 mod load;
+mod loads;
 
 pub use load::{load_image, load_map, LoadOptions, MapMode, MapYaml};
+pub use loads::{close_loads, LoadClosing, LoadParams};
 
 use thiserror::Error;
 

@@ -563,6 +563,12 @@ fn load_and_decompose(
     params: Params,
     rack_lines: &[[[f64; 2]; 2]],
 ) -> Result<(semmap::OccupancyGrid, Params, semmap::Structure, semmap::Decomposition, semmap::Timings), Failure> {
+    let grid = load_input(a)?;
+    let (structure, dec, timings) = decompose(&grid, &grid, &params, rack_lines, semmap::Timings::default());
+    Ok((grid, params, structure, dec, timings))
+}
+
+fn load_input(a: &MapArgs) -> Result<semmap::OccupancyGrid, Failure> {
     let bare = a.resolution.map(|r| LoadOptions { resolution: r, ..LoadOptions::default() });
     let is_yaml = matches!(a.map.extension().and_then(|e| e.to_str()), Some("yaml" | "yml"));
     if !is_yaml && bare.is_none() {
@@ -571,14 +577,26 @@ fn load_and_decompose(
             error: anyhow::anyhow!("{}: a bare image needs --resolution (metres per pixel)", a.map.display()),
         });
     }
-    let grid = load_map(&a.map, bare.as_ref()).bad_input()?;
+    load_map(&a.map, bare.as_ref()).bad_input()
+}
+
+/// Decomposes a grid (analysed from the map as `seen`) with a spinner naming each stage; the
+/// stages' times follow `before`'s.
+fn decompose(
+    grid: &semmap::OccupancyGrid,
+    seen: &semmap::OccupancyGrid,
+    params: &Params,
+    rack_lines: &[[[f64; 2]; 2]],
+    mut before: semmap::Timings,
+) -> (semmap::Structure, semmap::Decomposition, semmap::Timings) {
     let pb = spinner("loading");
     let (structure, dec, timings) =
-        semmap::decompose_map_with(&grid, &params, rack_lines, &mut |stage| pb.set_message(stage.to_string()));
+        semmap::decompose_map_with(grid, seen, params, rack_lines, &mut |stage| pb.set_message(stage.to_string()));
     pb.finish_and_clear();
-    let stages: Vec<String> = timings.0.iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
+    before.0.extend(timings.0);
+    let stages: Vec<String> = before.0.iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
     eprintln!("timings: {}", stages.join(", "));
-    Ok((grid, params, structure, dec, timings))
+    (structure, dec, before)
 }
 
 fn categorise(
@@ -1033,8 +1051,13 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         None => Vec::new(),
     };
     let rack_lines: Vec<[[f64; 2]; 2]> = models.iter().map(|m| m.ends()).collect();
-    let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input, params, &rack_lines)?;
-    let places = categorise(&grid, &dec, &params, program.categories, &mut timings)?;
+    let map = load_input(&a.input)?;
+    let t = std::time::Instant::now();
+    let (analysed, loads) = semmap::pipeline::analysed_grid(&map, &params, &program);
+    let grid = &*analysed;
+    let before = semmap::Timings(vec![("loads".into(), t.elapsed().as_secs_f64())]);
+    let (structure, dec, mut timings) = decompose(grid, &map, &params, &rack_lines, before);
+    let places = categorise(grid, &dec, &params, program.categories, &mut timings)?;
     let t = std::time::Instant::now();
     let doc = DecompositionDoc::of(&dec, &structure, &params);
     let mut quads = facts::map_facts(&doc, &places, &base);
@@ -1044,7 +1067,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let report = rules::run(&program, &store)?;
     timings.0.push(("rules".into(), report.seconds));
     let t = std::time::Instant::now();
-    semmap::pitch::insert_cell_pitches(&store, &grid, &dec, &doc, &base, &program).map_err(|e| anyhow::anyhow!(e))?;
+    semmap::pitch::insert_cell_pitches(&store, &map, &dec, &doc, &base, &program).map_err(|e| anyhow::anyhow!(e))?;
     timings.0.push(("cell pitch".into(), t.elapsed().as_secs_f64()));
     let t = std::time::Instant::now();
     let inferred = semmap::products::read_inferred(&store, &dec, &program, &base).map_err(|e| anyhow::anyhow!(e))?;
@@ -1059,21 +1082,21 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     prefixes.push(("rules".into(), program.namespace.clone()));
     out.write("semantic-map.trig", facts::serialize_with(&all, oxigraph::io::RdfFormat::TriG, &prefixes)?)?;
     let raster = semmap::products::labels_raster(&dec, &inferred.face_label);
-    let img = image::GrayImage::from_raw(grid.width() as u32, grid.height() as u32, raster).expect("raster size");
+    let img = image::GrayImage::from_raw(map.width() as u32, map.height() as u32, raster).expect("raster size");
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
     out.write("labels.png", png)?;
     let legend = semmap::products::labels_json(&program);
     out.write("labels.json", serde_json::to_string_pretty(&legend)? + "\n")?;
     let picture = match a.view {
-        View::Labels => semmap::products::render_semantic(&grid, &dec, &program, &inferred, 1600.0),
-        View::Categories => semmap::products::render_categories(&grid, &places, 1600.0),
+        View::Labels => semmap::products::render_semantic(&map, &dec, &program, &inferred, 1600.0),
+        View::Categories => semmap::products::render_categories(&map, &places, 1600.0),
     };
     out.write("semantic-map.png", picture.clone())?;
     out.write("semantic-map.svg", semmap::products::semantic_svg(&dec, &program, &inferred))?;
     out.write("decomposition.json", doc.to_json())?;
     timings.0.push(("products".into(), t.elapsed().as_secs_f64()));
-    let cell = grid.frame().cell_area();
+    let cell = map.frame().cell_area();
     let counts: serde_json::Map<String, serde_json::Value> = program
         .labels
         .iter()
@@ -1092,6 +1115,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         "labels": counts,
         "categories": category_summary(&places),
         "regions": region_summary(&doc, &program, &inferred.face_label),
+        "loads": loads,
         "facts": fact_count,
         "inferred": report.inferred,
         "rule_runs": report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "origin": r.origin, "graph": r.graph, "triples": r.triples, "iterations": r.iterations })).collect::<Vec<_>>(),
@@ -1116,7 +1140,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
             (f.clone(), text)
         })
         .collect();
-    let map_png = semmap::products::Canvas::with_map(&grid, 1600.0).png();
+    let map_png = semmap::products::Canvas::with_map(&map, 1600.0).png();
     let rule_runs: Vec<(String, f64)> = report.rules.iter().map(|r| (r.title.clone(), r.seconds)).collect();
     let page = semmap::products::report_html(&semmap::products::ReportInput {
         map_png: &map_png,

@@ -14,6 +14,8 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
 pub struct Params {
+    /// Pallets seen by their feet, closed into loads where the rule file allows.
+    pub loads: crate::grid::LoadParams,
     pub gradient: GradientParams,
     pub orientations: OrientationParams,
     pub lines: LineParams,

@@ -1,7 +1,7 @@
 //! Chains the stages; it owns no algorithm. Each stage's time is recorded.
 
 use crate::decomposition::{clip_bounds, decompose_regions, Decomposition};
-use crate::grid::OccupancyGrid;
+use crate::grid::{close_loads, LoadClosing, OccupancyGrid};
 use crate::params::Params;
 use crate::places::{annotate, categorise, CategoryError, FaceCategories, PlaceCategories};
 use crate::structure::line_angle;
@@ -10,6 +10,7 @@ use crate::structure::{
     EdgePoint, Line, Orientations, Partition,
 };
 use serde::Serialize;
+use std::borrow::Cow;
 use std::time::Instant;
 
 /// Wall-clock seconds per stage, in the order the stages ran.
@@ -122,7 +123,7 @@ pub fn decompose_map(
     p: &Params,
     observer: &mut dyn FnMut(&str),
 ) -> (Structure, Decomposition, Timings) {
-    decompose_map_with(grid, p, &[], observer)
+    decompose_map_with(grid, grid, p, &[], observer)
 }
 
 /// A line through a segment in map metres, as a line of the region it lies in: its direction
@@ -143,27 +144,31 @@ fn segment_line(grid: &OccupancyGrid, seg: &[[f64; 2]; 2], o: &Orientations, tol
     Some(Line { theta, rho: normal[0] * mid[0] + normal[1] * mid[1], importance: length, width: 1.0, orientation })
 }
 
-/// [`decompose_map`] with more lines: `rack_lines` (segments in map metres, such as the lines
-/// of rack models of Paper A) join the lines of the region their middle lies in, unless that
-/// region already has a line of the same orientation within `min_separation_px` of it (the
-/// radiogram found that boundary) or none of its orientations is within 5° of it.
+/// [`decompose_map`] of an analysed grid ([`analysed_grid`]) whose orientations and regions
+/// are those of the map as `seen` (closing loads into blocks gives them rounded outlines,
+/// which would vote for orientations of their own), with more lines: `rack_lines` (segments
+/// in map metres, such as the lines of rack models of Paper A) join the lines of the region
+/// their middle lies in, unless that region already has a line of the same orientation
+/// within `min_separation_px` of it (the radiogram found that boundary) or none of its
+/// orientations is within 5° of it.
 pub fn decompose_map_with(
     grid: &OccupancyGrid,
+    seen: &OccupancyGrid,
     p: &Params,
     rack_lines: &[[[f64; 2]; 2]],
     observer: &mut dyn FnMut(&str),
 ) -> (Structure, Decomposition, Timings) {
     let mut t = Timings::default();
     let (ofield, orientations) = t.time("orientations", observer, || {
-        let f = orientation_field(grid, &p.gradient);
+        let f = orientation_field(seen, &p.gradient);
         let o = dominant_orientations(&f, &p.orientations);
         (f, o)
     });
-    let bounds = clip_bounds(grid, p.decomposition.clip_to_known, p.decomposition.clip_margin_px);
+    let bounds = clip_bounds(seen, p.decomposition.clip_to_known, p.decomposition.clip_margin_px);
     let (partition, regions) = t.time("regions", observer, || {
         let res = grid.frame().resolution;
         let cut = if p.regions.enabled {
-            partition(&texture(grid, &p.regions), grid.height(), bounds, &p.regions, res)
+            partition(&texture(seen, &p.regions), grid.height(), bounds, &p.regions, res)
         } else {
             Partition::Leaf(bounds)
         };
@@ -255,6 +260,8 @@ pub struct SemanticMap {
     pub store: oxigraph::store::Store,
     pub report: crate::rules::RunReport,
     pub timings: Timings,
+    /// What closing the loads seen by their feet measured, where the rule file asks for it.
+    pub loads: Option<LoadClosing>,
 }
 
 /// What can fail on the way from a grid to its semantic map.
@@ -271,21 +278,44 @@ pub enum PipelineError {
     Pitch(String),
 }
 
-/// Decomposes `grid`, categorises its places, emits the facts under `base`, runs `program`
-/// on them to its fixpoint and measures the cell pitch of what it labelled storage.
+/// The grid that the stages after loading read: `grid` with the dots of loads seen by their
+/// feet closed into blocks ([`close_loads`]) where the rule file says how far apart a load's
+/// feet may be (`param load_gap_max`, metres), and what the closing measured. Pictures keep
+/// drawing the map as loaded.
+pub fn analysed_grid<'g>(
+    grid: &'g OccupancyGrid,
+    params: &Params,
+    program: &crate::rules::Program,
+) -> (Cow<'g, OccupancyGrid>, Option<LoadClosing>) {
+    let Some(&max_gap) = program.params.get("load_gap_max") else {
+        return (Cow::Borrowed(grid), None);
+    };
+    match close_loads(grid, max_gap, &params.loads) {
+        (Some(closed), report) => (Cow::Owned(closed), Some(report)),
+        (None, report) => (Cow::Borrowed(grid), Some(report)),
+    }
+}
+
+/// Decomposes `grid` (its loads closed as [`analysed_grid`] says), categorises its places,
+/// emits the facts under `base`, runs `program` on them to its fixpoint and measures the
+/// cell pitch of what it labelled storage.
 pub fn semantic_map(
     grid: &OccupancyGrid,
     params: &Params,
     program: &crate::rules::Program,
     base: &str,
 ) -> Result<SemanticMap, PipelineError> {
-    let (structure, decomposition, mut timings) = decompose_map(grid, params, &mut |_| {});
-    let places = categorise_map(grid, &decomposition, params, program.categories, &mut |_| {}, &mut timings)?;
+    let t = Instant::now();
+    let (analysed, loads) = analysed_grid(grid, params, program);
+    let closing = t.elapsed().as_secs_f64();
+    let (structure, decomposition, mut timings) = decompose_map_with(&analysed, grid, params, &[], &mut |_| {});
+    timings.0.insert(0, ("loads".into(), closing));
+    let places = categorise_map(&analysed, &decomposition, params, program.categories, &mut |_| {}, &mut timings)?;
     let doc = crate::products::DecompositionDoc::of(&decomposition, &structure, params);
     let facts = crate::facts::map_facts(&doc, &places, base);
     let store = crate::facts::store_of(&facts)?;
     let report = crate::rules::run(program, &store)?;
     crate::pitch::insert_cell_pitches(&store, grid, &decomposition, &doc, base, program)
         .map_err(PipelineError::Pitch)?;
-    Ok(SemanticMap { structure, decomposition, places, facts, store, report, timings })
+    Ok(SemanticMap { structure, decomposition, places, facts, store, report, timings, loads })
 }

@@ -11,14 +11,19 @@ use semmap::synth::{self, ScannerHeight, WarehouseParams};
 use semmap::Params;
 
 fn program() -> semmap::rules::Program {
-    semmap::rules::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"))).unwrap()
+    rules("warehouse.rules")
+}
+
+fn rules(file: &str) -> semmap::rules::Program {
+    semmap::rules::load(&std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules")).join(file)).unwrap()
 }
 
 /// The medians of seeds 1-5 of the family at `scanner` are at least `floor` (detected,
 /// drivable IoU, junction IoU, cells with one station), less 0.02: the 10th percentiles of
 /// seeds 1-40 (docs/benchmarks.md).
 fn family_draws_score_above(scanner: ScannerHeight, floor: [f64; 4]) {
-    let program = program();
+    // a site whose robot scans at pallet-foot height runs the rule file for such maps
+    let program = rules(if scanner == ScannerHeight::Foot { "warehouse-floor.rules" } else { "warehouse.rules" });
     let mut columns: [Vec<f64>; 4] = Default::default();
     for seed in 1..=5 {
         let p = WarehouseParams { scanner, ..WarehouseParams::family(seed) };
@@ -41,11 +46,11 @@ fn a_handful_of_family_draws_at_goods_height_score_above_the_tenth_percentile() 
     family_draws_score_above(ScannerHeight::Goods, [0.58, 0.73, 0.25, 0.31]);
 }
 
-/// At pallet-foot height cells and junctions are mostly missed (issue #19 point 4), so their
-/// scores are not guarded; drivable floor and the stations of the cells found are.
+/// At pallet-foot height (rules/warehouse-floor.rules) a tenth of the draws still find
+/// almost no cell or junction (issue #19 point 4): those floors are low.
 #[test]
 fn a_handful_of_family_draws_at_foot_height_score_above_the_tenth_percentile() {
-    family_draws_score_above(ScannerHeight::Foot, [0.0, 0.66, 0.0, 0.34]);
+    family_draws_score_above(ScannerHeight::Foot, [0.03, 0.75, 0.0, 0.24]);
 }
 
 #[test]

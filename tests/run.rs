@@ -167,3 +167,45 @@ fn the_report_page_renders_in_headless_chromium() {
         assert!(count(rgb) >= 100, "{name}'s swatch colour {rgb:?}: {} pixels", count(rgb));
     }
 }
+
+/// A warehouse scanned at pallet-foot height (issue #19 point 4), run with the rule file for
+/// such maps: the feet are closed into loads with a disc measured on the map, and the racks
+/// come out as storage; with warehouse.rules nothing is closed.
+#[test]
+fn a_scan_at_pallet_foot_height_runs_with_the_floor_rule_file() {
+    let t = tempfile::tempdir().unwrap();
+    let exe = env!("CARGO_BIN_EXE_semmap");
+    let map = t.path().join("w");
+    let run = |args: &[&str]| {
+        let o = Command::new(exe).args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&["synth", "warehouse", "--seed", "4", "--scanner", "foot", "--out", map.to_str().unwrap()]);
+    let summary = |rules: &str| {
+        let out = t.path().join(rules);
+        let rules = format!("{}/rules/{rules}", env!("CARGO_MANIFEST_DIR"));
+        run(&["run", map.join("map.yaml").to_str().unwrap(), "--rules", &rules, "--out", out.to_str().unwrap()]);
+        serde_json::from_slice::<serde_json::Value>(&std::fs::read(out.join("summary.json")).unwrap()).unwrap()
+    };
+    let floor = summary("warehouse-floor.rules");
+    let loads = &floor["loads"];
+    let radius = loads["radius_m"].as_f64().unwrap();
+    assert!((0.1..=0.6).contains(&radius) && loads["filled"].as_u64().unwrap() > 0, "{loads}");
+    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(map.join("truth.json")).unwrap()).unwrap();
+    let cells: f64 = truth["pallet_cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            let p: Vec<[f64; 2]> = serde_json::from_value(c.clone()).unwrap();
+            (0..p.len())
+                .map(|i| p[i][0] * p[(i + 1) % p.len()][1] - p[(i + 1) % p.len()][0] * p[i][1])
+                .sum::<f64>()
+                .abs()
+                / 2.0
+        })
+        .sum();
+    let storage: f64 = ["pallet_cell", "rack"].iter().map(|l| floor["labels"][l]["area_m2"].as_f64().unwrap()).sum();
+    assert!(storage >= 0.8 * cells, "storage {storage:.1} m² for {cells:.1} m² of cells");
+    assert!(summary("warehouse.rules")["loads"].is_null());
+}
