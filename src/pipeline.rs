@@ -158,6 +158,7 @@ pub fn decompose_map_with(
     rack_lines: &[[[f64; 2]; 2]],
     observer: &mut dyn FnMut(&str),
 ) -> (Structure, Decomposition, Timings) {
+    debug_assert_eq!(grid.frame(), seen.frame(), "an analysed grid keeps the map's frame");
     let mut t = Timings::default();
     let (ofield, orientations) = t.time("orientations", observer, || {
         let f = orientation_field(seen, &p.gradient);

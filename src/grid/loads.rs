@@ -3,10 +3,10 @@
 //! row of them and no face statistic calls their floor blocked. A morphological closing of
 //! the small obstacles by a disc gives back the block that a scan at goods height shows.
 //!
-//! The disc is measured on the map: it bridges the gap that most dots have to their nearest
-//! neighbour (the spacing of a pallet's feet), and nothing wider. Walls and other long
-//! obstacles are not dilated, so the closing never thickens a wall or joins a rack to it;
-//! aisles, many times wider than the feet's spacing, stay open.
+//! The disc is measured on the map: it bridges the gap that most dots have to their
+//! neighbours (the spacing of a pallet's feet, the wider one of a lattice), and the rule file
+//! bounds it. Walls and other long obstacles are not dilated, so the closing never thickens
+//! a wall or joins a rack to it; aisles, many times wider than the feet's spacing, stay open.
 
 use super::{is_occupied, OccupancyGrid, OCCUPIED, UNKNOWN};
 use serde::{Deserialize, Serialize};
@@ -43,7 +43,9 @@ impl Default for LoadParams {
 pub struct LoadClosing {
     /// Obstacles small enough to be dots.
     pub dots: usize,
-    /// The measured gap (metres, between the centres of the nearest pixels of two dots).
+    /// The measured gap (metres, between the centres of the nearest pixels of a dot and its
+    /// neighbours, walls among them); a little over the rule file's bound when most dots
+    /// have no neighbour within it.
     pub gap_m: f64,
     /// Radius of the disc (metres); 0 when nothing was closed.
     pub radius_m: f64,
@@ -53,7 +55,8 @@ pub struct LoadClosing {
 
 /// The grid with its dots closed into loads, unless the dots' measured gap is wider than
 /// `max_gap_m` (then they are not the feet of loads: the grid is returned unchanged, and the
-/// closing says why). `max_gap_m` comes from the rule file (`param load_gap_max`).
+/// closing says why). `max_gap_m` comes from the rule file (`param load_gap_max`); a bound
+/// that is not a positive number of metres closes nothing.
 pub fn close_loads(grid: &OccupancyGrid, max_gap_m: f64, p: &LoadParams) -> (Option<OccupancyGrid>, LoadClosing) {
     let (w, h) = (grid.width(), grid.height());
     let res = grid.frame().resolution;
@@ -62,49 +65,52 @@ pub fn close_loads(grid: &OccupancyGrid, max_gap_m: f64, p: &LoadParams) -> (Opt
     let is_dot: Vec<bool> = boxes.iter().map(|b| (b[2] - b[0] + 1).max(b[3] - b[1] + 1) <= max_dot).collect();
     let dots: Vec<usize> = (0..boxes.len()).filter(|&k| is_dot[k]).collect();
     let mut report = LoadClosing { dots: dots.len(), gap_m: 0.0, radius_m: 0.0, filled: 0 };
-    let reach = (max_gap_m / res).ceil() as usize + 1;
+    if dots.is_empty() || !(max_gap_m > 0.0 && max_gap_m.is_finite()) {
+        return (None, report);
+    }
+    // a dot with no neighbour within reach counts as a gap wider than any allowed
+    let reach = ((max_gap_m / res).ceil() as usize + 1).min(w.max(h));
     let step = dots.len().div_ceil(p.sample.max(1)).max(1);
     let mut gaps: Vec<f64> = dots
         .iter()
         .step_by(step)
-        .filter_map(|&k| nearest_gap(&label, w, h, k as u32 + 1, boxes[k], reach, p.neighbour_rank))
+        .map(|&k| widest_near_gap(&label, w, h, k as u32 + 1, boxes[k], reach, p.neighbour_rank))
         .collect();
-    if gaps.is_empty() {
-        return (None, report);
-    }
     gaps.sort_by(f64::total_cmp);
     let at = ((gaps.len() - 1) as f64 * p.gap_quantile.clamp(0.0, 1.0)).round() as usize;
-    // a dot with no neighbour within reach counts as a gap wider than any allowed
     let gap = gaps[at] * res;
     report.gap_m = gap;
     let radius = p.radius_per_gap * gap;
-    // gaps are whole pixels apart: a hair over the bound in floating point is on it
-    if gap > max_gap_m + 1e-9 || radius < res {
+    // 12 px × 0.05 m is a hair over 0.6 in floating point: on the bound is within it
+    if gap > max_gap_m + 1e-9 || radius < res || !radius.is_finite() {
         return (None, report);
     }
     report.radius_m = radius;
     let r_px = radius / res;
-    // the closing only reaches r past the dots: work in their bounding box with that margin
-    let margin = r_px.ceil() as usize + 2;
-    let [c0, r0, c1, r1] = dots.iter().fold([usize::MAX, usize::MAX, 0, 0], |a, &k| {
-        let b = boxes[k];
+    // the closing reaches r past the dots: work in their bounding box with a margin of more,
+    // past the map's border too, where nothing is dilated (so a dot at the border does not
+    // close the floor between itself and the border)
+    let margin = r_px.ceil() as i64 + 2;
+    let [c0, r0, c1, r1] = dots.iter().fold([i64::MAX, i64::MAX, 0, 0], |a, &k| {
+        let b = boxes[k].map(|v| v as i64);
         [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])]
     });
-    let (c0, r0) = (c0.saturating_sub(margin), r0.saturating_sub(margin));
-    let (c1, r1) = ((c1 + margin).min(w - 1), (r1 + margin).min(h - 1));
-    let (bw, bh) = (c1 - c0 + 1, r1 - r0 + 1);
-    let dot_px: Vec<bool> = (0..bw * bh)
-        .map(|i| {
-            let l = label[(r0 + i / bw) * w + c0 + i % bw];
-            l > 0 && is_dot[l as usize - 1]
-        })
-        .collect();
+    let (c0, r0, c1, r1) = (c0 - margin, r0 - margin, c1 + margin, r1 + margin);
+    let (bw, bh) = ((c1 - c0 + 1) as usize, (r1 - r0 + 1) as usize);
+    // the image pixel under box pixel i, if it lies on the map
+    let pixel = |i: usize| {
+        let (r, c) = (r0 + (i / bw) as i64, c0 + (i % bw) as i64);
+        (r >= 0 && c >= 0 && (r as usize) < h && (c as usize) < w).then(|| r as usize * w + c as usize)
+    };
+    let dot_px: Vec<bool> =
+        (0..bw * bh).map(|i| pixel(i).is_some_and(|at| label[at] > 0 && is_dot[label[at] as usize - 1])).collect();
+    drop(label);
     let r2 = r_px * r_px;
-    let dilated: Vec<bool> = squared_distances(&dot_px, bw, bh).into_iter().map(|d| d <= r2).collect();
-    let outside: Vec<bool> = dilated.iter().map(|&d| !d).collect();
+    let outside: Vec<bool> = squared_distances(&dot_px, bw, bh).into_iter().map(|d| d > r2).collect();
+    drop(dot_px);
     let mut cells = grid.cells().to_vec();
     for (i, d) in squared_distances(&outside, bw, bh).into_iter().enumerate() {
-        let at = (r0 + i / bw) * w + c0 + i % bw;
+        let Some(at) = pixel(i) else { continue };
         // only floor the scanner saw between the dots: behind a load seen at goods height the
         // map is unknown, and closing it would fill whole racks across their uprights
         if d > r2 && cells[at] != UNKNOWN && !is_occupied(cells[at]) {
@@ -152,32 +158,30 @@ fn components(grid: &OccupancyGrid) -> (Vec<u32>, Vec<[usize; 4]>) {
 /// The gap (pixels, between nearest pixel centres) that component `id` closes with its
 /// neighbours: the widest of its gaps to the `rank` nearest other components that are
 /// within `reach` pixels, or `reach` when none is.
-fn nearest_gap(label: &[u32], w: usize, h: usize, id: u32, b: [usize; 4], reach: usize, rank: usize) -> Option<f64> {
+fn widest_near_gap(label: &[u32], w: usize, h: usize, id: u32, b: [usize; 4], reach: usize, rank: usize) -> f64 {
     let (c0, r0) = (b[0].saturating_sub(reach), b[1].saturating_sub(reach));
     let (c1, r1) = ((b[2] + reach).min(w - 1), (b[3] + reach).min(h - 1));
-    let own: Vec<(usize, usize)> = (b[1]..=b[3])
-        .flat_map(|r| (b[0]..=b[2]).map(move |c| (r, c)))
-        .filter(|&(r, c)| label[r * w + c] == id)
-        .collect();
+    let bw = c1 - c0 + 1;
+    let window: Vec<u32> = (r0..=r1).flat_map(|r| label[r * w + c0..=r * w + c1].iter().copied()).collect();
+    // distances from the component to every pixel of the window, in one pass
+    let from: Vec<bool> = window.iter().map(|&l| l == id).collect();
+    let d2 = squared_distances(&from, bw, window.len() / bw);
     // each other component's nearest squared distance, in the order first met
-    let mut others: Vec<(u32, usize)> = Vec::new();
-    for r in r0..=r1 {
-        for c in c0..=c1 {
-            let l = label[r * w + c];
-            if l == 0 || l == id {
-                continue;
-            }
-            let d = own.iter().map(|&(orr, oc)| r.abs_diff(orr).pow(2) + c.abs_diff(oc).pow(2)).min().unwrap_or(0);
-            match others.iter_mut().find(|o| o.0 == l) {
-                Some(o) => o.1 = o.1.min(d),
-                None => others.push((l, d)),
-            }
+    let mut others: Vec<(u32, f64)> = Vec::new();
+    for (&l, &d) in window.iter().zip(&d2) {
+        if l == 0 || l == id {
+            continue;
+        }
+        match others.iter_mut().find(|o| o.0 == l) {
+            Some(o) => o.1 = o.1.min(d),
+            None => others.push((l, d)),
         }
     }
-    let mut d: Vec<usize> = others.into_iter().map(|o| o.1).filter(|&d| d < reach * reach).collect();
-    d.sort_unstable();
-    (!own.is_empty())
-        .then(|| d.get(..rank.max(1).min(d.len())).and_then(|n| n.last()).map_or(reach as f64, |&d| (d as f64).sqrt()))
+    let limit = (reach * reach) as f64;
+    let mut near: Vec<f64> = others.into_iter().map(|o| o.1).filter(|&d| d < limit).collect();
+    near.sort_by(f64::total_cmp);
+    near.truncate(rank.max(1));
+    near.last().map_or(reach as f64, |d| d.sqrt())
 }
 
 /// Squared Euclidean distance (pixels²) from each pixel to the nearest `true` one (infinite
@@ -278,7 +282,8 @@ mod tests {
                 }
             }
         }
-        occ.extend((0..100).map(|c| (40, c)));
+        // the wall 4 px below the pallets' last row of feet
+        occ.extend((0..100).map(|c| (30, c)));
         let g = grid(100, 45, &occ);
         let (closed, report) = close_loads(&g, 0.6, &LoadParams::default());
         let closed = closed.expect("the feet are closed");
@@ -287,9 +292,29 @@ mod tests {
         // inside a pallet, between its feet: blocked; the aisle between the pallets and the
         // floor between a pallet and the wall: open
         assert!(is_occupied(closed.get(14, 14)) && is_occupied(closed.get(22, 74)) && is_occupied(closed.get(14, 82)));
-        assert!(!is_occupied(closed.get(18, 50)) && !is_occupied(closed.get(34, 20)));
-        // the wall is not thickened
-        assert!(!is_occupied(closed.get(39, 50)) && !is_occupied(closed.get(41, 50)));
+        assert!(!is_occupied(closed.get(18, 50)) && !is_occupied(closed.get(28, 18)));
+        // the wall beside a pallet is not thickened
+        assert!(!is_occupied(closed.get(29, 18)) && !is_occupied(closed.get(31, 18)));
+    }
+
+    #[test]
+    fn a_pallet_at_the_border_does_not_close_the_floor_beside_it() {
+        // a 3 x 3 lattice of feet 8 px apart whose first column stands one pixel in
+        let occ: Vec<(usize, usize)> = (0..3).flat_map(|i| (0..3).map(move |j| (10 + 8 * i, 1 + 8 * j))).collect();
+        let (closed, _) = close_loads(&grid(40, 40, &occ), 0.6, &LoadParams::default());
+        let closed = closed.expect("the feet are closed");
+        assert!(is_occupied(closed.get(14, 5)));
+        assert!((0..40).all(|r| !is_occupied(closed.get(r, 0))));
+    }
+
+    #[test]
+    fn nothing_to_close() {
+        let free = grid(20, 10, &[]);
+        assert_eq!(close_loads(&free, 0.6, &LoadParams::default()).0, None);
+        let feet: Vec<(usize, usize)> = (0..3).flat_map(|i| (0..3).map(move |j| (2 + 8 * i, 2 + 8 * j))).collect();
+        for bound in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+            assert_eq!(close_loads(&grid(30, 30, &feet), bound, &LoadParams::default()).0, None, "{bound}");
+        }
     }
 
     #[test]
