@@ -1052,10 +1052,9 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     };
     let rack_lines: Vec<[[f64; 2]; 2]> = models.iter().map(|m| m.ends()).collect();
     let map = load_input(&a.input)?;
-    let t = std::time::Instant::now();
-    let (analysed, loads) = semmap::pipeline::analysed_grid(&map, &params, &program);
+    let mut before = semmap::Timings::default();
+    let (analysed, loads) = semmap::pipeline::analysed_grid(&map, &params, &program, &mut before);
     let grid = &*analysed;
-    let before = semmap::Timings(vec![("loads".into(), t.elapsed().as_secs_f64())]);
     let (structure, dec, mut timings) = decompose(grid, &map, &params, &rack_lines, before);
     let places = categorise(grid, &dec, &params, program.categories, &mut timings)?;
     let t = std::time::Instant::now();

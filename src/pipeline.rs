@@ -281,20 +281,23 @@ pub enum PipelineError {
 
 /// The grid that the stages after loading read: `grid` with the dots of loads seen by their
 /// feet closed into blocks ([`close_loads`]) where the rule file says how far apart a load's
-/// feet may be (`param load_gap_max`, metres), and what the closing measured. Pictures keep
-/// drawing the map as loaded.
+/// feet may be (`param load_gap_max`, metres), and what the closing measured; its time goes
+/// to `t` as the stage `loads`. Pictures keep drawing the map as loaded.
 pub fn analysed_grid<'g>(
     grid: &'g OccupancyGrid,
     params: &Params,
     program: &crate::rules::Program,
+    t: &mut Timings,
 ) -> (Cow<'g, OccupancyGrid>, Option<LoadClosing>) {
-    let Some(&max_gap) = program.params.get("load_gap_max") else {
-        return (Cow::Borrowed(grid), None);
-    };
-    match close_loads(grid, max_gap, &params.loads) {
-        (Some(closed), report) => (Cow::Owned(closed), Some(report)),
-        (None, report) => (Cow::Borrowed(grid), Some(report)),
-    }
+    t.time("loads", &mut |_| {}, || {
+        let Some(&max_gap) = program.params.get("load_gap_max") else {
+            return (Cow::Borrowed(grid), None);
+        };
+        match close_loads(grid, max_gap, &params.loads) {
+            (Some(closed), report) => (Cow::Owned(closed), Some(report)),
+            (None, report) => (Cow::Borrowed(grid), Some(report)),
+        }
+    })
 }
 
 /// Decomposes `grid` (its loads closed as [`analysed_grid`] says), categorises its places,
@@ -306,11 +309,10 @@ pub fn semantic_map(
     program: &crate::rules::Program,
     base: &str,
 ) -> Result<SemanticMap, PipelineError> {
-    let t = Instant::now();
-    let (analysed, loads) = analysed_grid(grid, params, program);
-    let closing = t.elapsed().as_secs_f64();
-    let (structure, decomposition, mut timings) = decompose_map_with(&analysed, grid, params, &[], &mut |_| {});
-    timings.0.insert(0, ("loads".into(), closing));
+    let mut timings = Timings::default();
+    let (analysed, loads) = analysed_grid(grid, params, program, &mut timings);
+    let (structure, decomposition, stages) = decompose_map_with(&analysed, grid, params, &[], &mut |_| {});
+    timings.0.extend(stages.0);
     let places = categorise_map(&analysed, &decomposition, params, program.categories, &mut |_| {}, &mut timings)?;
     let doc = crate::products::DecompositionDoc::of(&decomposition, &structure, params);
     let facts = crate::facts::map_facts(&doc, &places, base);

@@ -5,16 +5,18 @@ mod common;
 
 use std::process::Command;
 
+/// Runs semmap with `args`, which must succeed; its standard output.
+fn ok(args: &[&str]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_semmap")).args(args).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
 #[test]
 fn run_writes_the_semantic_map() {
     let t = tempfile::tempdir().unwrap();
     let exe = env!("CARGO_BIN_EXE_semmap");
     let map = t.path().join("w");
-    let ok = |args: &[&str]| {
-        let o = Command::new(exe).args(args).output().unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        String::from_utf8_lossy(&o.stdout).into_owned()
-    };
     ok(&[
         "synth",
         "warehouse",
@@ -174,17 +176,12 @@ fn the_report_page_renders_in_headless_chromium() {
 #[test]
 fn a_scan_at_pallet_foot_height_runs_with_the_floor_rule_file() {
     let t = tempfile::tempdir().unwrap();
-    let exe = env!("CARGO_BIN_EXE_semmap");
     let map = t.path().join("w");
-    let run = |args: &[&str]| {
-        let o = Command::new(exe).args(args).output().unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    };
-    run(&["synth", "warehouse", "--seed", "4", "--scanner", "foot", "--out", map.to_str().unwrap()]);
+    ok(&["synth", "warehouse", "--seed", "4", "--scanner", "foot", "--out", map.to_str().unwrap()]);
     let summary = |rules: &str| {
         let out = t.path().join(rules);
         let rules = format!("{}/rules/{rules}", env!("CARGO_MANIFEST_DIR"));
-        run(&["run", map.join("map.yaml").to_str().unwrap(), "--rules", &rules, "--out", out.to_str().unwrap()]);
+        ok(&["run", map.join("map.yaml").to_str().unwrap(), "--rules", &rules, "--out", out.to_str().unwrap()]);
         serde_json::from_slice::<serde_json::Value>(&std::fs::read(out.join("summary.json")).unwrap()).unwrap()
     };
     let floor = summary("warehouse-floor.rules");
@@ -197,12 +194,7 @@ fn a_scan_at_pallet_foot_height_runs_with_the_floor_rule_file() {
         .unwrap()
         .iter()
         .map(|c| {
-            let p: Vec<[f64; 2]> = serde_json::from_value(c.clone()).unwrap();
-            (0..p.len())
-                .map(|i| p[i][0] * p[(i + 1) % p.len()][1] - p[(i + 1) % p.len()][0] * p[i][1])
-                .sum::<f64>()
-                .abs()
-                / 2.0
+            semmap::decomposition::polygon_area(&serde_json::from_value::<Vec<[f64; 2]>>(c.clone()).unwrap()).abs()
         })
         .sum();
     let storage: f64 = ["pallet_cell", "rack"].iter().map(|l| floor["labels"][l]["area_m2"].as_f64().unwrap()).sum();
