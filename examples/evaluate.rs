@@ -13,6 +13,11 @@
 //! `cargo run --release --example evaluate public [MAPS] [RULES]`: the public maps in MAPS
 //! (default ../shared/data/maps) against the racks and floor marked by hand in
 //! tests/public_maps, with RULES (default rules/warehouse.rules)
+//! `cargo run --release --example evaluate rooms [DIR] [RULES]`: the room segmentation of
+//! every map in DIR (default ../shared/data/rooms) with a ground truth beside it
+//! (`NAME_gt_segmentation.png`, 0.05 m/px), as scanned and furnished
+//! (`NAME_furnitures.png`), with RULES (default rules/office.rules): recall, precision
+//! (macro and micro), mean best IoU and the time of the semantic map, and the means
 
 use semmap::evaluation::{distribution, Score};
 use semmap::synth::{self, OfficeParams, ScannerHeight, SynthMap, WarehouseParams};
@@ -115,8 +120,65 @@ fn public(maps: &str, rules: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn rooms(dir: &str, rules: &str) -> anyhow::Result<()> {
+    let program = load(rules)?;
+    let mut names: Vec<String> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok()?.file_name().to_str()?.strip_suffix("_gt_segmentation.png").map(str::to_string))
+        .collect();
+    names.sort();
+    let opts = semmap::LoadOptions { resolution: 0.05, ..Default::default() };
+    println!("map\tvariant\ttrue rooms\tfound rooms\trecall\trecall (micro)\tprecision\tprecision (micro)\tmean best IoU\tseconds");
+    for variant in ["", "_furnitures"] {
+        let mut all = Vec::new();
+        for name in &names {
+            let path = std::path::Path::new(dir).join(format!("{name}{variant}.png"));
+            if !path.exists() {
+                continue;
+            }
+            let grid = semmap::grid::load_map(&path, Some(&opts))?;
+            let t = std::time::Instant::now();
+            let map = semmap::pipeline::semantic_map(&grid, &Params::default(), &program, "https://example.org/map/")?;
+            let seconds = t.elapsed().as_secs_f64();
+            let found = map.rooms.ok_or_else(|| anyhow::anyhow!("{rules} makes no rooms"))?;
+            let gt = image::open(std::path::Path::new(dir).join(format!("{name}_gt_segmentation.png")))?.to_luma8();
+            let truth =
+                semmap::evaluation::truth_rooms(gt.as_raw(), gt.width() as usize, (1.0 / (0.05f64 * 0.05)) as usize);
+            let s = semmap::evaluation::room_score(&truth, &found.raster);
+            println!(
+                "{name}\t{}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{seconds:.2}",
+                if variant.is_empty() { "plain" } else { "furnished" },
+                s.true_rooms,
+                s.found_rooms,
+                s.recall,
+                s.recall_micro,
+                s.precision,
+                s.precision_micro,
+                s.iou
+            );
+            all.push((s, seconds));
+        }
+        let n = all.len().max(1) as f64;
+        let m = |f: fn(&semmap::evaluation::RoomScore) -> f64| all.iter().map(|(s, _)| f(s)).sum::<f64>() / n;
+        println!(
+            "mean\t{}\t\t\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}",
+            if variant.is_empty() { "plain" } else { "furnished" },
+            m(|s| s.recall),
+            m(|s| s.recall_micro),
+            m(|s| s.precision),
+            m(|s| s.precision_micro),
+            m(|s| s.iou),
+            all.iter().map(|x| x.1).sum::<f64>() / n
+        );
+    }
+    Ok(())
+}
+
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("rooms") {
+        let dir = args.get(1).map_or("../shared/data/rooms", String::as_str);
+        return rooms(dir, args.get(2).map_or("rules/office.rules", String::as_str));
+    }
     if args.first().map(String::as_str) == Some("public") {
         let maps = args.get(1).map_or("../shared/data/maps", String::as_str);
         return public(maps, args.get(2).map_or("rules/warehouse.rules", String::as_str));

@@ -409,3 +409,87 @@ pub fn evaluate_marked(
     let (sm, inf, names) = infer(grid, program, params)?;
     Ok(score_marked(&sm.decomposition, &inf.face_label, &names, &Roles::of(program), marked))
 }
+
+/// How a room segmentation compares with a ground-truth one, by the measures of Bormann et
+/// al. (ICRA 2016): per true room the share of it in the found room overlapping it most
+/// (recall), per found room the share of it in the true room overlapping it most
+/// (precision), each as a mean over rooms (macro) and weighted by area (micro), and the mean
+/// over true rooms of the best intersection over union. Only pixels of true rooms count: the
+/// borders drawn between them and the space outside belong to no room.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RoomScore {
+    pub true_rooms: usize,
+    pub found_rooms: usize,
+    pub recall: f64,
+    pub recall_micro: f64,
+    pub precision: f64,
+    pub precision_micro: f64,
+    pub iou: f64,
+}
+
+/// The rooms of a ground-truth segmentation image (grey values, row-major): 4-connected
+/// regions of white (≥ 250), numbered 1, 2, … in raster order; regions of fewer than
+/// `speck_pixels` pixels are specks and get 0 like the borders.
+pub fn truth_rooms(grey: &[u8], width: usize, speck_pixels: usize) -> Vec<u32> {
+    let white: Vec<bool> = grey.iter().map(|&v| v >= 250).collect();
+    let (label, sizes) = crate::places::components(&white, width, grey.len() / width.max(1));
+    let mut number = vec![0u32; sizes.len() + 1];
+    let mut next = 0;
+    for (k, &n) in sizes.iter().enumerate() {
+        if n >= speck_pixels {
+            next += 1;
+            number[k + 1] = next;
+        }
+    }
+    label.iter().map(|&l| number[l as usize]).collect()
+}
+
+/// Scores `found` (room number + 1 per pixel, 0 none) against `truth` (the same, as
+/// [`truth_rooms`] gives); both of one map's size.
+pub fn room_score(truth: &[u32], found: &[u32]) -> RoomScore {
+    use std::collections::BTreeMap;
+    let mut overlap: BTreeMap<(u32, u32), usize> = BTreeMap::new();
+    let (mut truth_size, mut found_size): (BTreeMap<u32, usize>, BTreeMap<u32, usize>) = Default::default();
+    for (&t, &f) in truth.iter().zip(found) {
+        if t == 0 {
+            continue;
+        }
+        *truth_size.entry(t).or_default() += 1;
+        if f != 0 {
+            *found_size.entry(f).or_default() += 1;
+            *overlap.entry((t, f)).or_default() += 1;
+        }
+    }
+    let mean = |v: &[(f64, f64)]| -> (f64, f64) {
+        let n = v.len().max(1) as f64;
+        let w: f64 = v.iter().map(|x| x.1).sum();
+        (v.iter().map(|x| x.0).sum::<f64>() / n, v.iter().map(|x| x.0 * x.1).sum::<f64>() / w.max(1.0))
+    };
+    let mut recall = Vec::new();
+    let mut iou = 0.0;
+    for (&t, &n) in &truth_size {
+        let row = overlap.range((t, 0)..=(t, u32::MAX));
+        let best = row.clone().map(|(_, &o)| o).max().unwrap_or(0);
+        let best_iou = row.map(|(&(_, f), &o)| o as f64 / (n + found_size[&f] - o) as f64).fold(0.0, f64::max);
+        recall.push((best as f64 / n as f64, n as f64));
+        iou += best_iou;
+    }
+    let mut best_of_found: BTreeMap<u32, usize> = BTreeMap::new();
+    for (&(_, f), &o) in &overlap {
+        let b = best_of_found.entry(f).or_default();
+        *b = (*b).max(o);
+    }
+    let precision: Vec<(f64, f64)> =
+        found_size.iter().map(|(f, &n)| (best_of_found[f] as f64 / n as f64, n as f64)).collect();
+    let (r, rw) = mean(&recall);
+    let (p, pw) = mean(&precision);
+    RoomScore {
+        true_rooms: truth_size.len(),
+        found_rooms: found_size.len(),
+        recall: r,
+        recall_micro: rw,
+        precision: p,
+        precision_micro: pw,
+        iou: iou / truth_size.len().max(1) as f64,
+    }
+}

@@ -81,25 +81,25 @@ fn string(v: &str) -> Term {
 }
 
 /// Collects quads in the default graph, in emission order.
-struct Emitter {
+pub(crate) struct Emitter {
     base: String,
     quads: Vec<Quad>,
     crs: String,
 }
 
 impl Emitter {
-    fn new(base: &str) -> Self {
+    pub(crate) fn new(base: &str) -> Self {
         Self { base: base.to_string(), quads: Vec::new(), crs: format!("{base}crs") }
     }
-    fn iri(&self, path: &str) -> NamedNode {
+    pub(crate) fn iri(&self, path: &str) -> NamedNode {
         NamedNode::new_unchecked(format!("{}{path}", self.base))
     }
-    fn add(&mut self, s: &NamedNode, p: NamedNode, o: impl Into<Term>) {
+    pub(crate) fn add(&mut self, s: &NamedNode, p: NamedNode, o: impl Into<Term>) {
         self.quads.push(Quad::new(s.clone(), p, o.into(), GraphName::DefaultGraph));
     }
     /// `s geo:hasGeometry <base>geometry/<kind>-<n>` (for `s` = `<base><kind>/<n>`), typed,
     /// with its WKT.
-    fn geometry(&mut self, s: &NamedNode, wkt: String) {
+    pub(crate) fn geometry(&mut self, s: &NamedNode, wkt: String) {
         let local = s.as_str()[self.base.len()..].replace('/', "-");
         let g = NamedNode::new_unchecked(format!("{}geometry/{local}", self.base));
         self.add(s, geo("hasGeometry"), g.clone());
@@ -107,9 +107,13 @@ impl Emitter {
         let lit = Literal::new_typed_literal(format!("<{}> {wkt}", self.crs), geo("wktLiteral"));
         self.add(&g, geo("asWKT"), lit);
     }
+    /// The quads emitted, moved into the named graph `g`.
+    pub(crate) fn into_graph(self, g: &NamedNode) -> Vec<Quad> {
+        self.quads.into_iter().map(|q| Quad::new(q.subject, q.predicate, q.object, g.clone())).collect()
+    }
 }
 
-fn coords(points: &[[f64; 2]]) -> String {
+pub(crate) fn coords(points: &[[f64; 2]]) -> String {
     points.iter().map(|p| format!("{} {}", round6(p[0]), round6(p[1]))).collect::<Vec<_>>().join(", ")
 }
 

@@ -24,6 +24,7 @@ pub mod pipeline;
 pub mod pitch;
 pub mod places;
 pub mod products;
+pub mod rooms;
 pub mod rules;
 pub mod server;
 pub mod sparql;

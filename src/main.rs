@@ -1070,10 +1070,17 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     timings.0.push(("cell pitch".into(), t.elapsed().as_secs_f64()));
     let t = std::time::Instant::now();
     let inferred = semmap::products::read_inferred(&store, &dec, &program, &base).map_err(|e| anyhow::anyhow!(e))?;
+    let rooms_start = std::time::Instant::now();
+    let angles = structure.all_angles();
+    let rooms =
+        semmap::rooms::insert_rooms(&store, &map, &angles, &dec, &inferred.face_label, &program, &params.rooms, &base)?;
+    let rooms_seconds = rooms_start.elapsed().as_secs_f64();
+    timings.0.push(("rooms".into(), rooms_seconds));
     let out = OutputDir::create(&a.out).map_err(output_failure)?;
     let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];
     graphs.extend(program.rules.iter().map(|r| r.graph.clone()));
     graphs.push(semmap::pitch::graph(&program));
+    graphs.push(semmap::rooms::graph(&program));
     let fact_count = quads.len();
     let all = facts::ordered_quads(quads, &store, &graphs)?;
     drop(store);
@@ -1094,7 +1101,19 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     out.write("semantic-map.png", picture.clone())?;
     out.write("semantic-map.svg", semmap::products::semantic_svg(&dec, &program, &inferred))?;
     out.write("decomposition.json", doc.to_json())?;
-    timings.0.push(("products".into(), t.elapsed().as_secs_f64()));
+    if let Some(r) = &rooms {
+        let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
+            r.width as u32,
+            r.height as u32,
+            semmap::rooms::raster_u16(r),
+        )
+        .expect("raster size");
+        let mut png = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+        out.write("rooms.png", png)?;
+        out.write("rooms.json", serde_json::to_string_pretty(&semmap::rooms::json(r, &program, &dec, &base))? + "\n")?;
+    }
+    timings.0.push(("products".into(), t.elapsed().as_secs_f64() - rooms_seconds));
     let cell = map.frame().cell_area();
     let counts: serde_json::Map<String, serde_json::Value> = program
         .labels
@@ -1117,6 +1136,11 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         "loads": loads,
         "facts": fact_count,
         "inferred": report.inferred,
+        "rooms": rooms.as_ref().map(|r| serde_json::json!({
+            "rooms": r.rooms.len(),
+            "hallways": r.rooms.iter().filter(|x| x.kind == rules::ast::RoomKind::Hallway).count(),
+            "doors": r.doors.len(),
+        })),
         "rule_runs": report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "origin": r.origin, "graph": r.graph, "triples": r.triples, "iterations": r.iterations })).collect::<Vec<_>>(),
         "parameters": params,
     });

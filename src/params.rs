@@ -22,6 +22,8 @@ pub struct Params {
     pub regions: RegionParams,
     pub decomposition: DecompositionParams,
     pub places: PlaceParams,
+    /// Rooms and doors, where the rule file makes rooms.
+    pub rooms: crate::places::RoomParams,
     /// `semmap landmarks` (Paper A).
     pub landmarks: crate::landmarks::LandmarkParams,
     /// `semmap bearings` (Paper A §3).

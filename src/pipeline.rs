@@ -39,6 +39,19 @@ pub struct Structure {
     pub regions: Vec<RegionStructure>,
 }
 
+impl Structure {
+    /// The orientations of the map and of every region, each once (radians, grid frame).
+    pub fn all_angles(&self) -> Vec<f64> {
+        let mut all = self.orientations.angles.clone();
+        for a in self.regions.iter().flat_map(|r| &r.orientations.angles) {
+            if !all.iter().any(|b| crate::grid::fold_half_turn(a - b).abs() < 1e-9) {
+                all.push(*a);
+            }
+        }
+        all
+    }
+}
+
 /// One region: its rectangle (grid frame) and dominant orientations.
 #[derive(Debug, Clone)]
 pub struct RegionStructure {
@@ -263,6 +276,8 @@ pub struct SemanticMap {
     pub timings: Timings,
     /// What closing the loads seen by their feet measured, where the rule file asks for it.
     pub loads: Option<LoadClosing>,
+    /// The rooms, where the rule file makes rooms; their facts are in the store.
+    pub rooms: Option<crate::rooms::Rooms>,
 }
 
 /// What can fail on the way from a grid to its semantic map.
@@ -277,6 +292,8 @@ pub enum PipelineError {
     Rules(#[from] crate::rules::EngineError),
     #[error("measuring the cell pitch: {0}")]
     Pitch(String),
+    #[error("reading the labels for rooms: {0}")]
+    Rooms(String),
 }
 
 /// The grid that the stages after loading read: `grid` with the dots of loads seen by their
@@ -320,5 +337,26 @@ pub fn semantic_map(
     let report = crate::rules::run(program, &store)?;
     crate::pitch::insert_cell_pitches(&store, grid, &decomposition, &doc, base, program)
         .map_err(PipelineError::Pitch)?;
-    Ok(SemanticMap { structure, decomposition, places, facts, store, report, timings, loads })
+    let rooms = match program.rooms {
+        Some(_) => {
+            let t = Instant::now();
+            let labels =
+                crate::products::read_inferred(&store, &decomposition, program, base).map_err(PipelineError::Rooms)?;
+            let angles = structure.all_angles();
+            let rooms = crate::rooms::insert_rooms(
+                &store,
+                grid,
+                &angles,
+                &decomposition,
+                &labels.face_label,
+                program,
+                &params.rooms,
+                base,
+            )?;
+            timings.0.push(("rooms".into(), t.elapsed().as_secs_f64()));
+            rooms
+        }
+        None => None,
+    };
+    Ok(SemanticMap { structure, decomposition, places, facts, store, report, timings, loads, rooms })
 }

@@ -4,6 +4,8 @@
 
 mod categories;
 mod raycast;
+mod rooms;
 
 pub use categories::{annotate, categorise, CategoryError, FaceCategories, PlaceCategories, PlaceParams};
 pub use raycast::{features, sample_origins, Features, Origin, RaycastParams, FEATURE_NAMES};
+pub use rooms::{components, segment as segment_rooms, Door, RoomParams, RoomShape, RoomSpec, Segmentation};

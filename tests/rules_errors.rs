@@ -242,3 +242,18 @@ fn function_roles_are_checked() {
     assert!(err.contains("g.rules:2:10") && err.contains("function `road` is declared twice"), "{err}");
     assert!(err.contains("g.rules:3:10") && err.contains("no label has the functionality `rail`"), "{err}");
 }
+
+#[test]
+fn rooms_need_the_sites_door_and_wall_measures() {
+    let t = tempfile::tempdir().unwrap();
+    let table = "label hall connects hall hallway;\nlabel unidentified connects none;\n";
+    let err = check(t.path(), "r.rules", table);
+    assert!(err.contains("r.rules:1:") && err.contains("needs `param door_width_max`"), "{err}");
+    for p in ["door_width_min", "door_jamb_min", "wall_thickness_max", "room_min_area"] {
+        assert!(err.contains(p), "{p}: {err}");
+    }
+    let params = "param door_width_min = 2.0\nparam door_width_max = 1.0\nparam door_jamb_min = 0.3\nparam wall_thickness_max = -1\nparam room_min_area = 1\n";
+    let err = check(t.path(), "w.rules", &format!("{params}{table}"));
+    assert!(err.contains("w.rules:1:") && err.contains("wider than `door_width_max`"), "{err}");
+    assert!(err.contains("w.rules:4:") && err.contains("`wall_thickness_max` must be a positive number"), "{err}");
+}

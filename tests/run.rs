@@ -201,3 +201,81 @@ fn a_scan_at_pallet_foot_height_runs_with_the_floor_rule_file() {
     assert!(storage >= 0.8 * cells, "storage {storage:.1} m² for {cells:.1} m² of cells");
     assert!(summary("warehouse.rules")["loads"].is_null());
 }
+
+/// The rooms of `semmap run` as their raster: the room number of each pixel.
+fn rooms_raster(run: &std::path::Path) -> (u32, Vec<u32>) {
+    let img = image::open(run.join("rooms.png")).unwrap();
+    assert_eq!(img.color(), image::ColorType::L16, "rooms.png is a 16-bit raster");
+    let img = img.to_luma16();
+    (img.width(), img.pixels().map(|p| u32::from(p.0[0])).collect())
+}
+
+#[test]
+fn a_synthetic_office_falls_into_its_rooms_joined_by_doors() {
+    let t = tempfile::tempdir().unwrap();
+    let (map, out) = (t.path().join("o"), t.path().join("run"));
+    ok(&["synth", "office", "--seed", "4", "--out", map.to_str().unwrap()]);
+    let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/office.rules");
+    ok(&["run", map.join("map.yaml").to_str().unwrap(), "--rules", rules, "--out", out.to_str().unwrap()]);
+    let grid = semmap::load_map(&map.join("map.yaml"), None).unwrap();
+    let (width, raster) = rooms_raster(&out);
+    assert_eq!((width as usize, raster.len()), (grid.width(), grid.width() * grid.height()));
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("rooms.json")).unwrap()).unwrap();
+    let found = json["rooms"].as_array().unwrap();
+    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(map.join("truth.json")).unwrap()).unwrap();
+    let offices: Vec<Vec<[f64; 2]>> = serde_json::from_value(truth["rooms"].clone()).unwrap();
+    // each office is a room of its own, about its size, labelled office
+    let mut seen = std::collections::BTreeSet::new();
+    let mut offices_labelled = 0;
+    for room in &offices {
+        let n = room.len() as f64;
+        let c = [room.iter().map(|p| p[0]).sum::<f64>() / n, room.iter().map(|p| p[1]).sum::<f64>() / n];
+        let (r, col) = grid.frame().cell_at(grid.frame().to_grid(c)).unwrap();
+        let k = raster[r * grid.width() + col];
+        assert!(k > 0 && seen.insert(k), "the office around {c:?} is a room of its own");
+        let f = &found[k as usize - 1];
+        let area = semmap::decomposition::polygon_area(room).abs();
+        let got = f["area_m2"].as_f64().unwrap();
+        assert!((0.8 * area..1.3 * area).contains(&got), "office of {area:.1} m² found as {got:.1} m²");
+        offices_labelled += usize::from(f["label"] == "office");
+    }
+    // the rules label a room's faces, and a room takes their label: where corridor faces
+    // spread into an office through its door, the office is taken for a hallway
+    assert!(
+        offices_labelled * 4 >= offices.len() * 3,
+        "{offices_labelled} of {} offices labelled office",
+        offices.len()
+    );
+    // the corridors are hallways, and every office has a door to one
+    let hallways: Vec<usize> = (0..found.len()).filter(|&k| found[k]["hallway"] == true).collect();
+    assert!(!hallways.is_empty());
+    for k in &seen {
+        let doors = found[*k as usize - 1]["doors"].as_array().unwrap();
+        let to_hall = doors.iter().any(|d| {
+            let rooms = &json["doors"][d.as_u64().unwrap() as usize]["rooms"];
+            rooms.as_array().unwrap().iter().any(|r| hallways.contains(&(r.as_u64().unwrap() as usize)))
+        });
+        assert!(to_hall, "room {k} has a door to a hallway");
+    }
+    let trig = std::fs::read_to_string(out.join("semantic-map.trig")).unwrap();
+    assert!(trig.contains("sm:Door") && trig.contains("sm:Hallway") && trig.contains("sm:adjacentRoom"));
+}
+
+#[test]
+fn a_real_office_map_falls_into_its_true_rooms() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/rooms");
+    if !dir.join("office_d.png").exists() {
+        eprintln!("skipped: {} is absent", dir.display());
+        return;
+    }
+    let t = tempfile::tempdir().unwrap();
+    let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/office.rules");
+    let map = dir.join("office_d.png");
+    ok(&["run", map.to_str().unwrap(), "--resolution", "0.05", "--rules", rules, "--out", t.path().to_str().unwrap()]);
+    let (_, found) = rooms_raster(t.path());
+    let gt = image::open(dir.join("office_d_gt_segmentation.png")).unwrap().to_luma8();
+    let truth = semmap::evaluation::truth_rooms(gt.as_raw(), gt.width() as usize, 400);
+    let s = semmap::evaluation::room_score(&truth, &found);
+    // measured 0.999 / 1.000 / 0.999 (docs/benchmarks.md)
+    assert!(s.recall >= 0.97 && s.precision >= 0.97 && s.iou >= 0.95, "{s:?}");
+}

@@ -7,7 +7,7 @@
 use super::arrangement::{polygon_area, Subdivision};
 use crate::geometry::convex_spans;
 pub use crate::geometry::Span;
-use crate::grid::{occupancy_value, OccupancyGrid, UNKNOWN};
+use crate::grid::{exterior_mask, occupancy_value, OccupancyGrid, UNKNOWN};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -76,38 +76,6 @@ pub fn face_raster(spans: &[Vec<Span>], height: usize, width: usize) -> Vec<u32>
         }
     }
     r
-}
-
-/// The unexplored space outside the building: unknown pixels 4-connected through unknown
-/// pixels to the map's border. Unknown space the scanner saw around — the inside of a rack
-/// behind the pallets it saw — is not exterior; the strip beyond a hall's wall is, though
-/// the wall makes it look like goods (occupied where seen, unknown behind).
-pub fn exterior_mask(grid: &OccupancyGrid) -> Vec<bool> {
-    let (w, h) = (grid.width(), grid.height());
-    let cells = grid.cells();
-    let mut mask = vec![false; w * h];
-    let mut stack: Vec<usize> = (0..w).flat_map(|c| [c, (h - 1) * w + c]).collect();
-    stack.extend((0..h).flat_map(|r| [r * w, r * w + w - 1]));
-    while let Some(i) = stack.pop() {
-        if mask[i] || cells[i] != UNKNOWN {
-            continue;
-        }
-        mask[i] = true;
-        let (r, c) = (i / w, i % w);
-        if r > 0 {
-            stack.push(i - w);
-        }
-        if r + 1 < h {
-            stack.push(i + w);
-        }
-        if c > 0 {
-            stack.push(i - 1);
-        }
-        if c + 1 < w {
-            stack.push(i + 1);
-        }
-    }
-    mask
 }
 
 /// O(f), unknown and exterior fractions, area, centroid and elongation of every face.

@@ -18,7 +18,27 @@ pub struct LabelDecl {
     pub functions: Vec<Name>,
     /// `None`: `connects none`; otherwise the connectable labels.
     pub connects: Vec<Name>,
+    /// `room` or `hallway`: what the label's faces make.
+    pub room: Option<(RoomKind, Span)>,
     pub span: Span,
+}
+
+/// What the faces of a label make when rooms are segmented: rooms, or rooms that are
+/// hallways (circulation between rooms).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum RoomKind {
+    Room,
+    Hallway,
+}
+
+impl RoomKind {
+    /// The class in the ontology (`sm:` prefix).
+    pub fn term(self) -> &'static str {
+        match self {
+            RoomKind::Room => "Room",
+            RoomKind::Hallway => "Hallway",
+        }
+    }
 }
 
 /// What semmap's products do with faces of a functionality, whatever its name: the route

@@ -5,6 +5,7 @@
 use super::ast::*;
 use super::diagnostic::{Diagnostic, Span};
 use crate::facts::{GEO, SM};
+use crate::places::RoomSpec;
 use std::collections::{BTreeMap, BTreeSet};
 
 const RDF: &str = "http://www.w3.org/1999/02/22-rdf-syntax-ns#";
@@ -38,6 +39,8 @@ pub struct LabelInfo {
     pub colour: [u8; 3],
     /// The roles of its functionalities.
     pub roles: BTreeSet<Role>,
+    /// What its faces make when rooms are segmented (`room`, `hallway`).
+    pub room: Option<RoomKind>,
 }
 
 /// A rule set ready to run: the label table as facts and the rules in strata order.
@@ -54,6 +57,8 @@ pub struct Program {
     pub categories: Option<usize>,
     /// Every `param` of the file: the pipeline reads a few by name (`cell_pitch_min`, say).
     pub params: BTreeMap<String, f64>,
+    /// How the site's rooms and doors measure, where a label makes rooms.
+    pub rooms: Option<RoomSpec>,
 }
 
 fn prologue(ns: &str, extra: &[(String, String)]) -> String {
@@ -377,6 +382,41 @@ fn attr_path(a: Attr) -> String {
     }
 }
 
+/// The parameters rooms need, once a label makes rooms: each a positive number of metres (m²
+/// for the area), the narrowest door no wider than the widest.
+fn room_spec(f: &RuleFile, params: &BTreeMap<String, f64>, diags: &mut Vec<Diagnostic>) -> Option<RoomSpec> {
+    let (_, at) = f.labels.iter().find_map(|l| l.room.clone())?;
+    let mut get = |name: &str, what: &str| -> f64 {
+        match params.get(name) {
+            Some(&v) if v > 0.0 => v,
+            Some(_) => {
+                let span = f.params.iter().find(|(n, _)| n.text == name).map_or(at.clone(), |(n, _)| n.span.clone());
+                diags.push(Diagnostic::new(&span, format!("`{name}` must be a positive number: {what}")));
+                f64::NAN
+            }
+            None => {
+                diags.push(Diagnostic::new(
+                    &at,
+                    format!("a label makes rooms, so the file needs `param {name}`: {what}"),
+                ));
+                f64::NAN
+            }
+        }
+    };
+    let spec = RoomSpec {
+        door_width_min: get("door_width_min", "gaps in a wall at least this wide (m) are doors"),
+        door_width_max: get("door_width_max", "gaps in a wall wider than this (m) are openings within a room"),
+        door_jamb_min: get("door_jamb_min", "the wall beside a door runs along it at least this far (m)"),
+        wall_thickness_max: get("wall_thickness_max", "walls are at most this thick (m)"),
+        room_min_area: get("room_min_area", "free space smaller than this (m²) is a speck, not a room"),
+    };
+    if spec.door_width_min > spec.door_width_max {
+        let span = f.params.iter().find(|(n, _)| n.text == "door_width_min").map_or(at, |(n, _)| n.span.clone());
+        diags.push(Diagnostic::new(&span, "`door_width_min` is wider than `door_width_max`"));
+    }
+    Some(spec)
+}
+
 /// Compiles a parsed rule set; every error found is returned.
 pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Diagnostic>> {
     let ns = f.namespace.as_ref().map_or(default_namespace.to_string(), |n| n.0.clone());
@@ -409,7 +449,7 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
         };
         let code = l.code.as_ref().map_or_else(|| l.name.text.chars().take(2).collect(), |n| n.text.clone());
         let (name, iri, roles) = (l.name.text.clone(), format!("{ns}{}", l.name.text), BTreeSet::new());
-        labels.push(LabelInfo { name, iri, code, colour, roles });
+        labels.push(LabelInfo { name, iri, code, colour, roles, room: l.room.as_ref().map(|r| r.0) });
     }
     if f.labels.is_empty() {
         let span = f.classify.first().map(|c| c.span.clone());
@@ -462,6 +502,9 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
         }
         for other in &l.connects {
             table.push_str(&format!("  <{}> sm:connectableWith <{ns}{}> .\n", info.iri, other.text));
+        }
+        if let Some(kind) = info.room {
+            table.push_str(&format!("  <{}> sm:makesRoom sm:{} .\n", info.iri, kind.term()));
         }
     }
     for func in &functions {
@@ -726,6 +769,7 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
             }
         }
     }
+    let rooms = room_spec(f, &c.params, &mut c.diags);
     let _ = c.f;
     if c.diags.is_empty() {
         Ok(Program {
@@ -737,6 +781,7 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
             files: f.files.clone(),
             categories: f.categories.as_ref().map(|c| c.0),
             params: c.params.clone(),
+            rooms,
         })
     } else {
         Err(c.diags)

@@ -27,6 +27,7 @@ fn human(rule: &Rule) -> String {
         Rule::colour_field => "`colour`",
         Rule::functions_field => "`functions`",
         Rule::connects_field => "`connects`",
+        Rule::room_field => "`room` or `hallway`",
         Rule::none_kw => "`none`",
         Rule::ident_list => "a list of names",
         Rule::classify_block => "a `classify` block",
@@ -405,7 +406,8 @@ fn label(cx: &Ctx, item: Pair<Rule>) -> LabelDecl {
     let span = cx.span(&item);
     let mut it = item.into_inner();
     let name = cx.name(&it.next().expect("name"));
-    let mut d = LabelDecl { name, code: None, colour: None, functions: Vec::new(), connects: Vec::new(), span };
+    let mut d =
+        LabelDecl { name, code: None, colour: None, functions: Vec::new(), connects: Vec::new(), room: None, span };
     for f in it {
         match f.as_rule() {
             Rule::code_field => d.code = Some(cx.name(&f.into_inner().next().expect("code"))),
@@ -421,6 +423,10 @@ fn label(cx: &Ctx, item: Pair<Rule>) -> LabelDecl {
                 if v.as_rule() == Rule::ident_list {
                     d.connects = v.into_inner().map(|n| cx.name(&n)).collect();
                 }
+            }
+            Rule::room_field => {
+                let kind = if f.as_str() == "hallway" { RoomKind::Hallway } else { RoomKind::Room };
+                d.room = Some((kind, cx.span(&f)));
             }
             _ => {}
         }

@@ -1,0 +1,572 @@
+//! Rooms of a map: its free space cut at doorways, each piece a room.
+//!
+//! A doorway is a gap in a wall: along a scan line in one of the map's dominant orientations,
+//! a run of free pixels no longer than a door, between two runs of wall, at least one of them
+//! a wall along the line for a door jamb's length. A run counts as wall along the line while
+//! free space lies across it within a wall's thickness; the unexplored space outside a
+//! building, or the far side of a corridor, does not (free space is not that near across it),
+//! so neither closes a corridor. Every such gap is closed; the free space left falls into
+//! 4-connected pieces, as ground-truth segmentations draw them, and each piece large enough
+//! is a room. The gaps at least a door wide are its doors. Rooms then take in the furniture
+//! and clutter standing in them, up to a short distance from their free floor.
+
+use crate::grid::{exterior_mask, is_occupied, OccupancyGrid, UNKNOWN};
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// What describes a site's rooms and doors; a rule file states these
+/// (docs/rule-language.md), since they differ from one building to another.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RoomSpec {
+    /// Gaps in a wall at least this wide (m) are doors; narrower ones are closed as wall.
+    pub door_width_min: f64,
+    /// Gaps in a wall wider than this (m) are openings between parts of one room.
+    pub door_width_max: f64,
+    /// A door's jamb: the wall on at least one side of a gap runs along it this far (m).
+    pub door_jamb_min: f64,
+    /// Walls are at most this thick (m).
+    pub wall_thickness_max: f64,
+    /// Pieces of free space smaller than this (m²) are specks, not rooms.
+    pub room_min_area: f64,
+}
+
+/// Parameters of the room stage that are not a property of the site.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RoomParams {
+    /// Rooms take in the pixels that are not free floor (furniture, clutter) up to this far
+    /// (m) from their floor, except the unexplored space outside the building.
+    pub grow_m: f64,
+    /// Outlines are simplified to within this many pixels.
+    pub outline_tolerance_px: f64,
+}
+
+impl Default for RoomParams {
+    fn default() -> Self {
+        Self { grow_m: 0.5, outline_tolerance_px: 1.0 }
+    }
+}
+
+/// One room's geometry: grid-frame coordinates (pixels, y up).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RoomShape {
+    pub pixels: usize,
+    pub area_m2: f64,
+    pub centroid: [f64; 2],
+    /// The outer outline, counter-clockwise, not closed.
+    pub outline: Vec<[f64; 2]>,
+}
+
+/// A doorway between two rooms.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Door {
+    /// The rooms it joins, by index, the smaller first.
+    pub rooms: [usize; 2],
+    /// The median width of its gaps (m).
+    pub width_m: f64,
+    /// The ends of its middle gap, grid frame.
+    pub ends: [[f64; 2]; 2],
+}
+
+/// The rooms of a map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segmentation {
+    pub width: usize,
+    pub height: usize,
+    /// Per pixel, row-major from the top: 0 no room, k + 1 room k.
+    pub raster: Vec<u32>,
+    pub rooms: Vec<RoomShape>,
+    pub doors: Vec<Door>,
+}
+
+fn free(v: u8) -> bool {
+    v != UNKNOWN && !is_occupied(v)
+}
+
+/// A gap closed along a scan line: its pixels and length.
+struct Gap {
+    pixels: Vec<usize>,
+    length_m: f64,
+}
+
+/// Scans the grid along every line of direction `theta` (grid frame, radians) one pixel
+/// apart, closing the gaps in walls into `barrier` and returning those wide enough for doors.
+fn scan(grid: &OccupancyGrid, is_free: &[bool], theta: f64, spec: &RoomSpec, barrier: &mut [bool]) -> Vec<Gap> {
+    let (w, h) = (grid.width() as i64, grid.height() as i64);
+    let res = grid.frame().resolution;
+    // image coordinates (x right, y down): the direction and the normal of the scan lines
+    let u = [theta.cos(), -theta.sin()];
+    let v = [theta.sin(), theta.cos()];
+    let corners = [[0.0, 0.0], [w as f64, 0.0], [0.0, h as f64], [w as f64, h as f64]];
+    let span = |a: [f64; 2]| {
+        let p: Vec<f64> = corners.iter().map(|c| c[0] * a[0] + c[1] * a[1]).collect();
+        (
+            p.iter().copied().fold(f64::INFINITY, f64::min).floor(),
+            p.iter().copied().fold(f64::NEG_INFINITY, f64::max).ceil(),
+        )
+    };
+    let ((s0, s1), (t0, t1)) = (span(v), span(u));
+    let pixel = |x: f64, y: f64| -> Option<usize> {
+        let (c, r) = (x.floor() as i64, y.floor() as i64);
+        (c >= 0 && r >= 0 && c < w && r < h).then(|| (r * w + c) as usize)
+    };
+    let thick = (spec.wall_thickness_max / res + 1e-9).floor().max(1.0) as i64;
+    let jamb = spec.door_jamb_min / res;
+    // whether free floor lies across the line within a wall's thickness of point (x, y)
+    let near_free = |x: f64, y: f64| {
+        (1..=thick).any(|k| {
+            let k = k as f64;
+            [1.0, -1.0].iter().any(|&sg| pixel(x + sg * k * v[0], y + sg * k * v[1]).is_some_and(|i| is_free[i]))
+        })
+    };
+    let mut gaps = Vec::new();
+    let mut line: Vec<(f64, usize, [f64; 2])> = Vec::new();
+    let mut s = s0;
+    while s <= s1 {
+        line.clear();
+        let mut t = t0;
+        while t <= t1 {
+            let (x, y) = (s * v[0] + t * u[0] + 0.5, s * v[1] + t * u[1] + 0.5);
+            if let Some(i) = pixel(x, y) {
+                if line.last().is_none_or(|l| l.1 != i) {
+                    line.push((t, i, [x, y]));
+                }
+            }
+            t += 1.0;
+        }
+        // runs of free and of other samples: (first, past the last)
+        let mut runs: Vec<(usize, usize)> = Vec::new();
+        let mut k = 0;
+        while k < line.len() {
+            let f = is_free[line[k].1];
+            let start = k;
+            while k < line.len() && is_free[line[k].1] == f {
+                k += 1;
+            }
+            runs.push((start, k));
+        }
+        // free runs are every other run; a gap has wall runs on both sides
+        for r in 1..runs.len().saturating_sub(1) {
+            let (a, b) = runs[r];
+            if !is_free[line[a].1] {
+                continue;
+            }
+            let length = line[b - 1].0 - line[a].0 + 1.0;
+            if length * res > spec.door_width_max {
+                continue;
+            }
+            // how far each side runs as wall along the line, from the gap outwards (enough
+            // once it reaches a jamb)
+            let wall = |idx: &mut dyn Iterator<Item = usize>| -> f64 {
+                let mut first = None;
+                let mut last = 0.0;
+                for j in idx {
+                    let (tj, _, p) = line[j];
+                    if !near_free(p[0], p[1]) {
+                        break;
+                    }
+                    let f0 = *first.get_or_insert(tj);
+                    last = (tj - f0).abs() + 1.0;
+                    if last >= jamb {
+                        break;
+                    }
+                }
+                last
+            };
+            let before = wall(&mut (runs[r - 1].0..runs[r - 1].1).rev());
+            let after = wall(&mut (runs[r + 1].0..runs[r + 1].1));
+            if before.max(after) < jamb || before.min(after) < 1.0 {
+                continue;
+            }
+            let pixels: Vec<usize> = line[a..b].iter().map(|l| l.1).collect();
+            for &i in &pixels {
+                barrier[i] = true;
+            }
+            if length * res >= spec.door_width_min {
+                gaps.push(Gap { pixels, length_m: length * res });
+            }
+        }
+        s += 1.0;
+    }
+    gaps
+}
+
+/// Labels the 4-connected components of `mask` (row-major, `w` × `h`) 1, 2, … in raster
+/// order of their first pixel, 0 outside the mask; with each component's size.
+pub fn components(mask: &[bool], w: usize, h: usize) -> (Vec<u32>, Vec<usize>) {
+    let mut label = vec![0u32; mask.len()];
+    let mut sizes = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..mask.len() {
+        if !mask[start] || label[start] != 0 {
+            continue;
+        }
+        let id = sizes.len() as u32 + 1;
+        label[start] = id;
+        stack.push(start);
+        let mut n = 0;
+        while let Some(i) = stack.pop() {
+            n += 1;
+            let (r, c) = (i / w, i % w);
+            let mut visit = |j: usize| {
+                if mask[j] && label[j] == 0 {
+                    label[j] = id;
+                    stack.push(j);
+                }
+            };
+            if r > 0 {
+                visit(i - w);
+            }
+            if r + 1 < h {
+                visit(i + w);
+            }
+            if c > 0 {
+                visit(i - 1);
+            }
+            if c + 1 < w {
+                visit(i + 1);
+            }
+        }
+        sizes.push(n);
+    }
+    (label, sizes)
+}
+
+/// The outer outline of the 4-connected region `id` of `raster` whose first pixel in raster
+/// order is `start`, by following the cracks between pixels with the region on the right;
+/// image coordinates of pixel corners.
+fn outline(raster: &[u32], w: usize, h: usize, id: u32, start: usize) -> Vec<[i64; 2]> {
+    let inside = |x: i64, y: i64| {
+        x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h && raster[y as usize * w + x as usize] == id
+    };
+    const DIRS: [[i64; 2]; 4] = [[1, 0], [0, 1], [-1, 0], [0, -1]]; // east, south, west, north
+    let (x0, y0) = ((start % w) as i64, (start / w) as i64);
+    let (mut x, mut y, mut d) = (x0, y0, 0usize);
+    let mut ring = vec![[x0, y0]];
+    loop {
+        x += DIRS[d][0];
+        y += DIRS[d][1];
+        // the pixels ahead on the left and on the right of the vertex reached
+        let (ahead_left, ahead_right) = match d {
+            0 => ((x, y - 1), (x, y)),
+            1 => ((x, y), (x - 1, y)),
+            2 => ((x - 1, y), (x - 1, y - 1)),
+            _ => ((x - 1, y - 1), (x, y - 1)),
+        };
+        let next = if !inside(ahead_right.0, ahead_right.1) {
+            (d + 1) % 4
+        } else if inside(ahead_left.0, ahead_left.1) {
+            (d + 3) % 4
+        } else {
+            d
+        };
+        if x == x0 && y == y0 && next == 0 {
+            break;
+        }
+        if next != d {
+            ring.push([x, y]);
+        }
+        d = next;
+    }
+    ring
+}
+
+/// Douglas–Peucker simplification of a closed ring to within `tol`.
+fn simplify(ring: &[[f64; 2]], tol: f64) -> Vec<[f64; 2]> {
+    fn dp(p: &[[f64; 2]], tol: f64, keep: &mut [bool], lo: usize, hi: usize) {
+        let (a, b) = (p[lo], p[hi]);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len = dx.hypot(dy);
+        let mut best = (0.0, lo);
+        for (i, q) in p.iter().enumerate().take(hi).skip(lo + 1) {
+            let d = if len == 0.0 {
+                (q[0] - a[0]).hypot(q[1] - a[1])
+            } else {
+                ((q[0] - a[0]) * dy - (q[1] - a[1]) * dx).abs() / len
+            };
+            if d > best.0 {
+                best = (d, i);
+            }
+        }
+        if best.0 > tol {
+            keep[best.1] = true;
+            dp(p, tol, keep, lo, best.1);
+            dp(p, tol, keep, best.1, hi);
+        }
+    }
+    if ring.len() < 4 {
+        return ring.to_vec();
+    }
+    // split the ring at its first vertex and the vertex farthest from it
+    let far = (1..ring.len())
+        .max_by(|&i, &j| {
+            let d = |k: usize| (ring[k][0] - ring[0][0]).hypot(ring[k][1] - ring[0][1]);
+            d(i).total_cmp(&d(j)).then(j.cmp(&i))
+        })
+        .unwrap_or(1);
+    let mut closed = ring.to_vec();
+    closed.push(ring[0]);
+    let mut keep = vec![false; closed.len()];
+    keep[0] = true;
+    keep[far] = true;
+    dp(&closed, tol, &mut keep, 0, far);
+    dp(&closed, tol, &mut keep, far, closed.len() - 1);
+    closed.pop();
+    closed.into_iter().zip(keep).filter_map(|(p, k)| k.then_some(p)).collect()
+}
+
+/// The rooms of `grid`, whose dominant orientations are `angles` (grid frame, radians).
+pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomParams) -> Segmentation {
+    let (w, h) = (grid.width(), grid.height());
+    let res = grid.frame().resolution;
+    let is_free: Vec<bool> = grid.cells().iter().map(|&v| free(v)).collect();
+    let mut barrier = vec![false; w * h];
+    let mut gaps = Vec::new();
+    // every dominant orientation, and square to it: doors are in walls of either direction
+    let mut dirs: Vec<f64> = Vec::new();
+    for &a in angles {
+        for t in [a, a + std::f64::consts::FRAC_PI_2] {
+            let t = crate::grid::fold_half_turn(t);
+            if !dirs.iter().any(|&d| crate::grid::fold_half_turn(d - t).abs() < 1f64.to_radians()) {
+                dirs.push(t);
+            }
+        }
+    }
+    if dirs.is_empty() {
+        dirs = vec![0.0, -std::f64::consts::FRAC_PI_2];
+    }
+    for &t in &dirs {
+        gaps.extend(scan(grid, &is_free, t, spec, &mut barrier));
+    }
+    let open: Vec<bool> = is_free.iter().zip(&barrier).map(|(&f, &b)| f && !b).collect();
+    let (pieces, sizes) = components(&open, w, h);
+    let min_pixels = spec.room_min_area / (res * res);
+    // rooms renumbered from 0 in raster order, specks dropped
+    let mut room_of = vec![u32::MAX; sizes.len() + 1];
+    let mut count = 0u32;
+    for (k, &n) in sizes.iter().enumerate() {
+        if n as f64 >= min_pixels {
+            room_of[k + 1] = count;
+            count += 1;
+        }
+    }
+    let floor: Vec<u32> = pieces
+        .iter()
+        .map(|&l| if l == 0 || room_of[l as usize] == u32::MAX { 0 } else { room_of[l as usize] + 1 })
+        .collect();
+    // doors: the door-wide gaps, grouped where they touch, between the two rooms they touch most
+    let mut door_px = vec![false; w * h];
+    for g in &gaps {
+        for &i in &g.pixels {
+            door_px[i] = true;
+        }
+    }
+    let mut group = vec![0u32; w * h];
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for start in 0..w * h {
+        if !door_px[start] || group[start] != 0 {
+            continue;
+        }
+        groups.push(Vec::new());
+        let id = groups.len() as u32;
+        group[start] = id;
+        let mut stack = vec![start];
+        while let Some(i) = stack.pop() {
+            groups[id as usize - 1].push(i);
+            let (r, c) = ((i / w) as i64, (i % w) as i64);
+            for dr in -1..=1 {
+                for dc in -1..=1 {
+                    let (rr, cc) = (r + dr, c + dc);
+                    if rr < 0 || cc < 0 || rr >= h as i64 || cc >= w as i64 {
+                        continue;
+                    }
+                    let j = rr as usize * w + cc as usize;
+                    if door_px[j] && group[j] == 0 {
+                        group[j] = id;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+    }
+    let mut group_gaps: Vec<Vec<&Gap>> = vec![Vec::new(); groups.len()];
+    for g in &gaps {
+        group_gaps[group[g.pixels[0]] as usize - 1].push(g);
+    }
+    let to_grid = |i: usize| [(i % w) as f64 + 0.5, (h - 1 - i / w) as f64 + 0.5];
+    let mut doors = Vec::new();
+    for (members, gs) in groups.iter().zip(&mut group_gaps) {
+        let mut touch: Vec<(u32, usize)> = Vec::new();
+        for &i in members {
+            let (r, c) = (i / w, i % w);
+            let near = [
+                (r > 0).then(|| i - w),
+                (r + 1 < h).then(|| i + w),
+                (c > 0).then(|| i - 1),
+                (c + 1 < w).then(|| i + 1),
+            ];
+            for j in near.into_iter().flatten() {
+                let l = floor[j];
+                if l != 0 {
+                    match touch.iter_mut().find(|t| t.0 == l) {
+                        Some(t) => t.1 += 1,
+                        None => touch.push((l, 1)),
+                    }
+                }
+            }
+        }
+        if touch.len() < 2 {
+            continue;
+        }
+        touch.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+        let (a, b) = ((touch[0].0 - 1) as usize, (touch[1].0 - 1) as usize);
+        gs.sort_by(|x, y| x.length_m.total_cmp(&y.length_m).then(x.pixels[0].cmp(&y.pixels[0])));
+        let mid = gs[gs.len() / 2];
+        let ends = [to_grid(mid.pixels[0]), to_grid(*mid.pixels.last().expect("a gap has pixels"))];
+        doors.push(Door { rooms: [a.min(b), a.max(b)], width_m: mid.length_m, ends });
+    }
+    // rooms take in what stands on their floor
+    let exterior = exterior_mask(grid);
+    let mut raster = floor;
+    let reach = (p.grow_m / res).round().max(0.0) as u32;
+    let mut dist = vec![u32::MAX; w * h];
+    let mut queue: VecDeque<usize> = (0..w * h).filter(|&i| raster[i] != 0).collect();
+    for &i in &queue {
+        dist[i] = 0;
+    }
+    while let Some(i) = queue.pop_front() {
+        if dist[i] >= reach {
+            continue;
+        }
+        let (r, c) = (i / w, i % w);
+        let near =
+            [(r > 0).then(|| i - w), (r + 1 < h).then(|| i + w), (c > 0).then(|| i - 1), (c + 1 < w).then(|| i + 1)];
+        for j in near.into_iter().flatten() {
+            if raster[j] == 0 && dist[j] == u32::MAX && (barrier[j] || !is_free[j] && !exterior[j]) {
+                dist[j] = dist[i] + 1;
+                raster[j] = raster[i];
+                queue.push_back(j);
+            }
+        }
+    }
+    let mut first = vec![usize::MAX; count as usize];
+    let mut sum = vec![[0.0f64; 3]; count as usize];
+    for (i, &l) in raster.iter().enumerate() {
+        if l != 0 {
+            let k = l as usize - 1;
+            first[k] = first[k].min(i);
+            let g = to_grid(i);
+            sum[k][0] += g[0];
+            sum[k][1] += g[1];
+            sum[k][2] += 1.0;
+        }
+    }
+    let rooms = (0..count as usize)
+        .map(|k| {
+            let ring = outline(&raster, w, h, k as u32 + 1, first[k]);
+            // image corners to the grid frame (y up) reverses the turning: counter-clockwise
+            let ring: Vec<[f64; 2]> = ring.iter().rev().map(|q| [q[0] as f64, (h as i64 - q[1]) as f64]).collect();
+            RoomShape {
+                pixels: sum[k][2] as usize,
+                area_m2: sum[k][2] * res * res,
+                centroid: [sum[k][0] / sum[k][2], sum[k][1] / sum[k][2]],
+                outline: simplify(&ring, p.outline_tolerance_px),
+            }
+        })
+        .collect();
+    Segmentation { width: w, height: h, raster, rooms, doors }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{MapFrame, FREE, OCCUPIED};
+
+    const SPEC: RoomSpec = RoomSpec {
+        door_width_min: 0.5,
+        door_width_max: 1.2,
+        door_jamb_min: 0.3,
+        wall_thickness_max: 0.4,
+        room_min_area: 1.0,
+    };
+
+    /// A grid from rows of `#` (wall), `.` (floor) and `?` (unknown), 0.1 m per pixel.
+    fn grid(rows: &[&str]) -> OccupancyGrid {
+        let cells = rows
+            .iter()
+            .flat_map(|r| {
+                r.chars().map(|c| match c {
+                    '#' => OCCUPIED,
+                    '.' => FREE,
+                    _ => UNKNOWN,
+                })
+            })
+            .collect();
+        let frame = MapFrame { resolution: 0.1, origin: [0.0, 0.0, 0.0], width: rows[0].len(), height: rows.len() };
+        OccupancyGrid::new(frame, cells)
+    }
+
+    /// Two rooms of 3 m × 2 m side by side, a wall between them with a door `door` pixels wide,
+    /// and unknown space around the building.
+    fn two_rooms(door: usize) -> OccupancyGrid {
+        let mut rows: Vec<String> = vec!["?".repeat(65)];
+        rows.push(format!("?{}?", "#".repeat(63)));
+        for r in 0..20 {
+            let wall = if (8..8 + door).contains(&r) { '.' } else { '#' };
+            rows.push(format!("?#{}{}{}#?", ".".repeat(30), wall, ".".repeat(30)));
+        }
+        rows.push(format!("?{}?", "#".repeat(63)));
+        rows.push("?".repeat(65));
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        grid(&refs)
+    }
+
+    #[test]
+    fn a_door_in_a_wall_parts_two_rooms_and_joins_them() {
+        let s = segment(&two_rooms(9), &[0.0, -std::f64::consts::FRAC_PI_2], &SPEC, &RoomParams::default());
+        assert_eq!(s.rooms.len(), 2, "{:?}", s.rooms);
+        assert_eq!(s.doors.len(), 1);
+        assert_eq!(s.doors[0].rooms, [0, 1]);
+        assert!((s.doors[0].width_m - 0.9).abs() < 1e-9, "{}", s.doors[0].width_m);
+        // each room is its 3 m × 2 m of floor with half of the wall and door around it at most
+        for r in &s.rooms {
+            assert!(r.area_m2 >= 6.0 && r.area_m2 < 7.5, "{}", r.area_m2);
+        }
+        // the outline of a rectangle simplifies to its four corners
+        assert_eq!(s.rooms[0].outline.len(), 4, "{:?}", s.rooms[0].outline);
+    }
+
+    #[test]
+    fn an_opening_wider_than_a_door_is_one_room_and_a_crack_is_no_door() {
+        let wide = segment(&two_rooms(15), &[0.0], &SPEC, &RoomParams::default());
+        assert_eq!((wide.rooms.len(), wide.doors.len()), (1, 0));
+        let crack = segment(&two_rooms(3), &[0.0], &SPEC, &RoomParams::default());
+        assert_eq!((crack.rooms.len(), crack.doors.len()), (2, 0));
+    }
+
+    #[test]
+    fn a_narrow_corridor_along_the_building_is_not_cut_across() {
+        // a corridor 1 m wide between the outside (unknown) and a wall with rooms behind it:
+        // seen across, the outside is a long run that is no wall, so nothing closes
+        let mut rows: Vec<String> = vec!["?".repeat(60)];
+        rows.push(format!("?{}?", "#".repeat(58)));
+        for _ in 0..10 {
+            rows.push(format!("?#{}#?", ".".repeat(56)));
+        }
+        rows.push(format!("?#{}#?", "#".repeat(56)));
+        for _ in 0..20 {
+            rows.push(format!("?#{}#{}#?", ".".repeat(27), ".".repeat(28)));
+        }
+        rows.push(format!("?{}?", "#".repeat(58)));
+        rows.push("?".repeat(60));
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        let s = segment(&grid(&refs), &[0.0], &SPEC, &RoomParams::default());
+        assert_eq!(
+            s.rooms.len(),
+            3,
+            "corridor and two rooms: {:?}",
+            s.rooms.iter().map(|r| r.area_m2).collect::<Vec<_>>()
+        );
+        assert!(s.rooms.iter().any(|r| (r.area_m2 - 5.6).abs() < 0.6));
+    }
+}
