@@ -26,7 +26,8 @@ pub struct RoomSpec {
     pub door_jamb_min: f64,
     /// Walls are at most this thick (m).
     pub wall_thickness_max: f64,
-    /// Pieces of free space smaller than this (m²) are specks, not rooms.
+    /// Pieces of free space smaller than this (m²) are specks, not rooms: they join the room
+    /// they touch through a closed gap, if any.
     pub room_min_area: f64,
 }
 
@@ -354,6 +355,37 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
         .iter()
         .map(|&l| if l == 0 || room_of[l as usize] == u32::MAX { 0 } else { room_of[l as usize] + 1 })
         .collect();
+    // rooms take in what stands on their floor (furniture, clutter) and the closed gaps as
+    // far as `grow_m` from it, and the specks they reach so: a 0-1 breadth-first search whose
+    // cost is the pixels crossed that are not open floor
+    let exterior = exterior_mask(grid);
+    let mut raster = floor;
+    let reach = (p.grow_m / res).round().max(0.0) as u32;
+    let mut dist = vec![u32::MAX; w * h];
+    let mut queue: VecDeque<usize> = (0..w * h).filter(|&i| raster[i] != 0).collect();
+    for &i in &queue {
+        dist[i] = 0;
+    }
+    while let Some(i) = queue.pop_front() {
+        let (r, c) = (i / w, i % w);
+        let near =
+            [(r > 0).then(|| i - w), (r + 1 < h).then(|| i + w), (c > 0).then(|| i - 1), (c + 1 < w).then(|| i + 1)];
+        for j in near.into_iter().flatten() {
+            // a speck's floor is free to cross; a closed gap costs a pixel like furniture, so
+            // the rooms on its two sides share it rather than the first flooding it
+            let cost = u32::from(!is_free[j] || barrier[j]);
+            if raster[j] != 0 || !is_free[j] && exterior[j] || dist[i] + cost > reach {
+                continue;
+            }
+            dist[j] = dist[i] + cost;
+            raster[j] = raster[i];
+            if cost == 0 {
+                queue.push_front(j);
+            } else {
+                queue.push_back(j);
+            }
+        }
+    }
     // doors: the door-wide gaps, grouped where they touch, between the two rooms they touch most
     let mut door_px = vec![false; w * h];
     for g in &gaps {
@@ -406,8 +438,8 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
                 (c + 1 < w).then(|| i + 1),
             ];
             for j in near.into_iter().flatten() {
-                let l = floor[j];
-                if l != 0 {
+                let l = raster[j];
+                if l != 0 && is_free[j] && !barrier[j] {
                     match touch.iter_mut().find(|t| t.0 == l) {
                         Some(t) => t.1 += 1,
                         None => touch.push((l, 1)),
@@ -424,30 +456,6 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
         let mid = gs[gs.len() / 2];
         let ends = [to_grid(mid.pixels[0]), to_grid(*mid.pixels.last().expect("a gap has pixels"))];
         doors.push(Door { rooms: [a.min(b), a.max(b)], width_m: mid.length_m, ends });
-    }
-    // rooms take in what stands on their floor
-    let exterior = exterior_mask(grid);
-    let mut raster = floor;
-    let reach = (p.grow_m / res).round().max(0.0) as u32;
-    let mut dist = vec![u32::MAX; w * h];
-    let mut queue: VecDeque<usize> = (0..w * h).filter(|&i| raster[i] != 0).collect();
-    for &i in &queue {
-        dist[i] = 0;
-    }
-    while let Some(i) = queue.pop_front() {
-        if dist[i] >= reach {
-            continue;
-        }
-        let (r, c) = (i / w, i % w);
-        let near =
-            [(r > 0).then(|| i - w), (r + 1 < h).then(|| i + w), (c > 0).then(|| i - 1), (c + 1 < w).then(|| i + 1)];
-        for j in near.into_iter().flatten() {
-            if raster[j] == 0 && dist[j] == u32::MAX && (barrier[j] || !is_free[j] && !exterior[j]) {
-                dist[j] = dist[i] + 1;
-                raster[j] = raster[i];
-                queue.push_back(j);
-            }
-        }
     }
     let mut first = vec![usize::MAX; count as usize];
     let mut sum = vec![[0.0f64; 3]; count as usize];
@@ -542,6 +550,27 @@ mod tests {
         assert_eq!((wide.rooms.len(), wide.doors.len()), (1, 0));
         let crack = segment(&two_rooms(3), &[0.0], &SPEC, &RoomParams::default());
         assert_eq!((crack.rooms.len(), crack.doors.len()), (2, 0));
+    }
+
+    #[test]
+    fn a_corridor_between_partitions_that_line_up_is_not_cut_across() {
+        // a corridor 1.0 m wide, rooms on both sides whose partitions meet it on one line:
+        // beside the gap across the corridor lie the corridor's walls, seen across (no free
+        // floor across them), so the partitions are no jambs of it
+        let mut rows: Vec<String> = vec!["?".repeat(65)];
+        rows.push(format!("?{}?", "#".repeat(63)));
+        for r in 0..40 {
+            let partition = if r == 20 { "#".repeat(30) } else { format!("{}#", ".".repeat(29)) };
+            let right = if r == 20 { "#".repeat(21) } else { format!("#{}", ".".repeat(20)) };
+            let row = format!("?#{}{}{}#?", partition, ".".repeat(10), right);
+            rows.push(row);
+        }
+        rows.push(format!("?{}?", "#".repeat(63)));
+        rows.push("?".repeat(65));
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        let s = segment(&grid(&refs), &[0.0], &SPEC, &RoomParams::default());
+        let areas: Vec<f64> = s.rooms.iter().map(|r| r.area_m2).collect();
+        assert_eq!(s.rooms.len(), 5, "a corridor and four rooms: {areas:?}");
     }
 
     #[test]
