@@ -125,7 +125,7 @@ enum ExportFormat {
     Lif,
     /// nav2 Route Server graph (GeoJSON).
     Nav2Route,
-    /// Faces and walls as GeoJSON features.
+    /// Faces, walls, rooms and doors as GeoJSON features.
     Geojson,
 }
 
@@ -1101,7 +1101,11 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     out.write("semantic-map.png", picture.clone())?;
     out.write("semantic-map.svg", semmap::products::semantic_svg(&dec, &program, &inferred))?;
     out.write("decomposition.json", doc.to_json())?;
-    if let Some(r) = &rooms {
+    let rooms_page = rooms.as_ref().map(|r| {
+        (semmap::products::render_rooms(&map, r, &program, 1600.0), semmap::rooms::json(r, &program, &dec, &base))
+    });
+    if let (Some(r), Some((picture, json))) = (&rooms, &rooms_page) {
+        out.write("rooms-map.png", picture.clone())?;
         let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
             r.width as u32,
             r.height as u32,
@@ -1111,7 +1115,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         let mut png = Vec::new();
         img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
         out.write("rooms.png", png)?;
-        out.write("rooms.json", serde_json::to_string_pretty(&semmap::rooms::json(r, &program, &dec, &base))? + "\n")?;
+        out.write("rooms.json", serde_json::to_string_pretty(json)? + "\n")?;
     }
     timings.0.push(("products".into(), t.elapsed().as_secs_f64() - rooms_seconds));
     let cell = map.frame().cell_area();
@@ -1174,6 +1178,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         rule_runs: &rule_runs,
         parameters: &params.to_toml(),
         rule_files: &rule_files,
+        rooms: rooms_page.as_ref().map(|(png, json)| (png.as_slice(), json)),
     });
     out.write("report.html", page)?;
     let dir = out.commit().map_err(output_failure)?;

@@ -21,5 +21,5 @@ pub use report::{escape_html, legend_html, report_html, ReportInput};
 pub(crate) use route::{local_number, PREFIXES};
 pub use route::{wkt_points, RouteEdge, RouteGraph, RouteNode, Station};
 pub use semantic::{
-    labels_json, labels_raster, read_inferred, render_categories, render_semantic, semantic_svg, Inferred,
+    labels_json, labels_raster, read_inferred, render_categories, render_rooms, render_semantic, semantic_svg, Inferred,
 };

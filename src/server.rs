@@ -80,6 +80,8 @@ pub struct AppState {
     page: String,
     /// `semantic-map.svg` of a `semmap run` folder, when there is one.
     picture: Option<Vec<u8>>,
+    /// Its `rooms-map.png`, where the rule file made rooms.
+    rooms: Option<Vec<u8>>,
     /// The worker processes that evaluate queries, when [`ServerConfig::isolate`] is on.
     pool: Option<isolate::Pool>,
 }
@@ -126,10 +128,11 @@ impl AppState {
     /// (its picture, labels and counts make the page).
     pub fn new(dataset: Dataset, run_dir: Option<&std::path::Path>, config: ServerConfig) -> Self {
         let picture = run_dir.and_then(|d| std::fs::read(d.join("semantic-map.svg")).ok());
+        let rooms = run_dir.and_then(|d| std::fs::read(d.join("rooms-map.png")).ok());
         let legend = run_dir.map(legend_html).unwrap_or_default();
-        let page = page_html(&dataset, picture.is_some(), &legend, config.update_token.is_some());
+        let page = page_html(&dataset, picture.is_some(), rooms.is_some(), &legend, config.update_token.is_some());
         let pool = config.isolate.then(|| isolate::Pool::new(config.workers, worker_handler(&dataset)));
-        Self { dataset, config, page, picture, pool }
+        Self { dataset, config, page, picture, rooms, pool }
     }
 }
 
@@ -170,6 +173,7 @@ pub fn router(state: Arc<AppState>) -> Router {
     let r = Router::new()
         .route("/", axum::routing::get(page))
         .route("/semantic-map.svg", axum::routing::get(picture))
+        .route("/rooms-map.png", axum::routing::get(rooms_picture))
         .route("/health", axum::routing::get(health))
         .route("/query", axum::routing::get(query_get).post(query_post))
         .route("/update", axum::routing::post(update_post))
@@ -628,6 +632,13 @@ async fn picture(State(state): State<Arc<AppState>>) -> Handled {
     }
 }
 
+async fn rooms_picture(State(state): State<Arc<AppState>>) -> Handled {
+    match &state.rooms {
+        Some(png) => Ok(([(header::CONTENT_TYPE, "image/png")], png.clone()).into_response()),
+        None => Err(HttpError(StatusCode::NOT_FOUND, "this dataset has no rooms (its rule file makes none)".into())),
+    }
+}
+
 /// The legend of a `semmap run` folder, from its labels.json and summary.json.
 fn legend_html(dir: &std::path::Path) -> String {
     let read =
@@ -644,8 +655,11 @@ SELECT ?label (COUNT(?face) AS ?faces) (ROUND(SUM(?area)) AS ?area_m2)
 WHERE { ?face sm:hasLabel ?l ; sm:area ?area . ?l <http://www.w3.org/2000/01/rdf-schema#label> ?label }
 GROUP BY ?label ORDER BY DESC(?area_m2)";
 
-fn page_html(dataset: &Dataset, picture: bool, legend: &str, updates: bool) -> String {
-    let img = if picture { "<img src=\"semantic-map.svg\" alt=\"the semantic map\">" } else { "" };
+fn page_html(dataset: &Dataset, picture: bool, rooms: bool, legend: &str, updates: bool) -> String {
+    let mut img = if picture { "<img src=\"semantic-map.svg\" alt=\"the semantic map\">" } else { "" }.to_string();
+    if rooms {
+        img.push_str("<br><img src=\"rooms-map.png\" alt=\"the rooms and their doors\">");
+    }
     format!(
         r##"<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>semmap — {source}</title>

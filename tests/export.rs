@@ -374,3 +374,36 @@ fn a_garage_rule_file_gets_its_stations_from_the_roles_of_its_functionalities() 
     let trig = std::fs::read_to_string(t.path().join("garage/semantic-map.trig")).unwrap();
     assert!(trig.contains("parking_access") && trig.contains("StorageAccessRole"), "no role facts");
 }
+
+#[test]
+fn an_offices_geojson_holds_its_rooms_and_doors() {
+    let t = tempfile::tempdir().unwrap();
+    let (map, dir, file) = (t.path().join("o"), t.path().join("run"), t.path().join("map.geojson"));
+    assert!(run(&[
+        "synth",
+        "office",
+        "--seed",
+        "2",
+        "--width",
+        "24",
+        "--length",
+        "16",
+        "--out",
+        map.to_str().unwrap()
+    ])
+    .status
+    .success());
+    let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/office.rules");
+    assert!(run(&["run", map.join("map.yaml").to_str().unwrap(), "--rules", rules, "--out", dir.to_str().unwrap()])
+        .status
+        .success());
+    assert!(run(&["export", "geojson", dir.to_str().unwrap(), "--out", file.to_str().unwrap()]).status.success());
+    let text = std::fs::read_to_string(&file).unwrap();
+    check_rfc7946(&text);
+    let geo: Value = serde_json::from_str(&text).unwrap();
+    let rooms: Value = serde_json::from_slice(&std::fs::read(dir.join("rooms.json")).unwrap()).unwrap();
+    let kind = |k: &str| geo["features"].as_array().unwrap().iter().filter(|f| f["properties"]["kind"] == k).count();
+    assert_eq!(kind("room"), rooms["rooms"].as_array().unwrap().len());
+    assert_eq!(kind("door"), rooms["doors"].as_array().unwrap().len());
+    assert!(kind("door") > 0);
+}

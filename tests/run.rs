@@ -259,6 +259,26 @@ fn a_synthetic_office_falls_into_its_rooms_joined_by_doors() {
     }
     let trig = std::fs::read_to_string(out.join("semantic-map.trig")).unwrap();
     assert!(trig.contains("sm:Door") && trig.contains("sm:Hallway") && trig.contains("sm:adjacentRoom"));
+    // the WMS question: which room is a pose in (an office's middle, in map metres)
+    let room = &offices[0];
+    let n = room.len() as f64;
+    let c = [room.iter().map(|p| p[0]).sum::<f64>() / n, room.iter().map(|p| p[1]).sum::<f64>() / n];
+    let query = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/queries/room-of-pose.rq"))
+        .unwrap()
+        .replace("(20.0 15.0)", &format!("({} {})", c[0], c[1]));
+    let file = t.path().join("pose.rq");
+    std::fs::write(&file, query).unwrap();
+    let answer = ok(&["query", out.to_str().unwrap(), "--file", file.to_str().unwrap(), "--format", "csv"]);
+    let (r, col) = grid.frame().cell_at(grid.frame().to_grid(c)).unwrap();
+    let k = raster[r * grid.width() + col] as usize - 1;
+    assert!(answer.contains(&format!("room/{k},")), "room/{k} holds {c:?}: {answer}");
+    // the rooms on the report and on the server's page
+    assert!(std::fs::read_to_string(out.join("report.html")).unwrap().contains("<h2>Rooms</h2>"));
+    let server = common::Server::start(&out, &[]);
+    let (status, _, page) = server.get("/", "text/html");
+    assert!(status == 200 && page.contains("<img src=\"rooms-map.png\""), "{page}");
+    let (status, head, _) = server.get("/rooms-map.png", "image/png");
+    assert!(status == 200 && head.contains("content-type: image/png"), "{head}");
 }
 
 #[test]

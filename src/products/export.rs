@@ -145,8 +145,9 @@ pub fn nav2_route(g: &RouteGraph) -> Value {
     json!({ "type": "FeatureCollection", "name": "graph", "features": features })
 }
 
-/// Faces as polygons (label, its colour, category, region, occupancy, area) and walls — the
-/// edges the rules found cogent — as lines, read from the store by SPARQL.
+/// Faces as polygons (label, its colour, category, region, occupancy, area), walls — the
+/// edges the rules found cogent — as lines, rooms as polygons (label, hallway, area) and
+/// doors as lines (width, the rooms they join), read from the store by SPARQL.
 pub fn geojson(store: &Store) -> Result<Value, String> {
     let mut faces = select_rows(
         store,
@@ -172,6 +173,28 @@ pub fn geojson(store: &Store) -> Result<Value, String> {
         &["e", "wkt"],
     )?;
     walls.sort_by_key(|r| local_number(&r[0]));
+    let mut rooms = select_rows(
+        store,
+        &format!(
+            "{PREFIXES}SELECT ?r ?wkt ?name ?hall ?area WHERE {{
+  GRAPH ?g {{ ?r a sm:Room ; sm:roomArea ?area ; geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
+    OPTIONAL {{ ?r sm:roomLabel ?l }} BIND(EXISTS {{ ?r a sm:Hallway }} AS ?hall) }}
+  OPTIONAL {{ GRAPH ?t {{ ?l rdfs:label ?name }} }}
+}}"
+        ),
+        &["r", "wkt", "name", "hall", "area"],
+    )?;
+    rooms.sort_by_key(|r| local_number(&r[0]));
+    let mut doors = select_rows(
+        store,
+        &format!(
+            "{PREFIXES}SELECT ?d ?wkt ?width (GROUP_CONCAT(STR(?room); SEPARATOR=\" \") AS ?rooms) WHERE {{
+  GRAPH ?g {{ ?d a sm:Door ; sm:doorWidth ?width ; sm:connectsRoom ?room ; geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt }}
+}} GROUP BY ?d ?wkt ?width"
+        ),
+        &["d", "wkt", "width", "rooms"],
+    )?;
+    doors.sort_by_key(|r| local_number(&r[0]));
     let number = |s: &str| s.parse::<f64>().ok().map(round6);
     let index = |s: &str| s.parse::<usize>().ok();
     let text = |s: &str| (!s.is_empty()).then(|| s.to_string());
@@ -202,6 +225,26 @@ pub fn geojson(store: &Store) -> Result<Value, String> {
             "type": "Feature",
             "id": format!("edge-{}", local_number(&r[0])),
             "properties": { "kind": "wall", "iri": r[0] },
+            "geometry": { "type": "LineString", "coordinates": line },
+        })
+    }));
+    features.extend(rooms.iter().map(|r| {
+        let ring: Vec<[f64; 2]> = wkt_points(&r[1]).into_iter().map(point).collect();
+        json!({
+            "type": "Feature",
+            "id": format!("room-{}", local_number(&r[0])),
+            "properties": { "kind": "room", "iri": r[0], "label": text(&r[2]), "hallway": r[3] == "true", "area_m2": number(&r[4]) },
+            "geometry": { "type": "Polygon", "coordinates": [ring] },
+        })
+    }));
+    features.extend(doors.iter().map(|r| {
+        let line: Vec<[f64; 2]> = wkt_points(&r[1]).into_iter().map(point).collect();
+        let mut joins: Vec<&str> = r[3].split(' ').collect();
+        joins.sort_by_key(|iri| local_number(iri));
+        json!({
+            "type": "Feature",
+            "id": format!("door-{}", local_number(&r[0])),
+            "properties": { "kind": "door", "iri": r[0], "width_m": number(&r[2]), "rooms": joins },
             "geometry": { "type": "LineString", "coordinates": line },
         })
     }));

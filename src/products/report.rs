@@ -55,6 +55,8 @@ pub struct ReportInput<'a> {
     pub parameters: &'a str,
     /// Each rule file: its path and text.
     pub rule_files: &'a [(String, String)],
+    /// Where the rule file makes rooms: their picture (PNG) and `rooms.json`.
+    pub rooms: Option<(&'a [u8], &'a Value)>,
 }
 
 fn data_uri(png: &[u8]) -> String {
@@ -115,6 +117,25 @@ pub fn report_html(r: &ReportInput<'_>) -> String {
             .map(|(n, t)| vec![n.clone(), format!("{t:.3}")])
             .chain([vec!["total".into(), format!("{total:.3}")]]),
     );
+    let rooms = r.rooms.map_or(String::new(), |(png, json)| {
+        let list = json["rooms"].as_array().map_or(&[][..], Vec::as_slice);
+        let rows = list.iter().map(|room| {
+            vec![
+                text(&room["pixel"]),
+                room["label"].as_str().unwrap_or("—").to_string(),
+                if room["hallway"] == true { "hallway".into() } else { "room".into() },
+                room["area_m2"].as_f64().map_or(String::new(), |a| format!("{a:.1}")),
+                text(&room["doors"].as_array().map_or(0, Vec::len).into()),
+            ]
+        });
+        format!(
+            "<h2>Rooms</h2>\n<p>{} rooms, {} doors.</p>\n<figure><img src=\"{}\" alt=\"the rooms\"><figcaption>The rooms and their doors</figcaption></figure>\n{}\n",
+            list.len(),
+            json["doors"].as_array().map_or(0, Vec::len),
+            data_uri(png),
+            table(&["room (pixel value in rooms.png)", "label", "kind", "area (m²)", "doors"], rows)
+        )
+    });
     let rules = table(&["rule", "seconds"], r.rule_runs.iter().map(|(n, t)| vec![n.clone(), format!("{t:.3}")]));
     let files: String = r
         .rule_files
@@ -142,7 +163,7 @@ pre {{ background: #f6f6f6; padding: .8em; overflow: auto; font-size: 12px; max-
 </div>
 <h2>Legend</h2>
 {legend}
-<h2>Regions</h2>
+{rooms}<h2>Regions</h2>
 {regions}
 <h2>Place categories</h2>
 {categories}

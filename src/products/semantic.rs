@@ -264,3 +264,61 @@ pub fn semantic_svg(d: &Decomposition, program: &Program, inf: &Inferred) -> Str
     o.push_str("</svg>\n");
     o
 }
+
+/// `rooms-map.png`, the rooms drawn for people: each room in a colour of its own over the map (hallways in
+/// their label's colour), its outline, and the doors as black bars.
+pub fn render_rooms(grid: &OccupancyGrid, rooms: &crate::rooms::Rooms, program: &Program, target: f64) -> Vec<u8> {
+    let mut c = Canvas::with_map(grid, target);
+    // neighbouring rooms of one label stay apart by a tint of their own: golden-ratio hues
+    let colour = |k: usize| -> Rgba {
+        let r = &rooms.rooms[k];
+        if r.kind == crate::rules::ast::RoomKind::Hallway {
+            if let Some(l) = r.label {
+                let [red, green, blue] = program.labels[l].colour;
+                return Rgba(red, green, blue, 150);
+            }
+        }
+        let h = (k as f64 * 0.618_034).fract() * 6.0;
+        let x = (1.0 - (h % 2.0 - 1.0).abs()) * 200.0;
+        let (r, g, b) = match h as u32 {
+            0 => (200.0, x, 0.0),
+            1 => (x, 200.0, 0.0),
+            2 => (0.0, 200.0, x),
+            3 => (0.0, x, 200.0),
+            4 => (x, 0.0, 200.0),
+            _ => (200.0, 0.0, x),
+        };
+        Rgba(r as u8 + 40, g as u8 + 40, b as u8 + 40, 150)
+    };
+    let w = rooms.width;
+    c.paint_cells(|r, col| match rooms.raster[r * w + col] {
+        0 => None,
+        k => Some(colour(k as usize - 1)),
+    });
+    let k = c.scale() as f32;
+    for r in &rooms.rooms {
+        let ring = &r.shape.outline;
+        for (i, &a) in ring.iter().enumerate() {
+            c.line(a, ring[(i + 1) % ring.len()], Rgba(60, 60, 60, 220), (0.8 * k).clamp(0.7, 1.5));
+        }
+    }
+    for d in &rooms.doors {
+        c.line(d.ends[0], d.ends[1], Rgba(0, 0, 0, 255), (2.0 * k).clamp(1.5, 4.0));
+    }
+    c.legend_title("rooms");
+    let halls = rooms.rooms.iter().filter(|r| r.kind == crate::rules::ast::RoomKind::Hallway).count();
+    c.legend_entry(&format!("room ({})", rooms.rooms.len() - halls), |c, x, y, z| c.swatch_fill(x, y, z, colour(0)));
+    for (l, info) in program.labels.iter().enumerate() {
+        if info.room == Some(crate::rules::ast::RoomKind::Hallway) {
+            let n = rooms.rooms.iter().filter(|r| r.label == Some(l)).count();
+            let [red, green, blue] = info.colour;
+            c.legend_entry(&format!("hallway: {} ({n})", info.name), |c, x, y, z| {
+                c.swatch_fill(x, y, z, Rgba(red, green, blue, 150))
+            });
+        }
+    }
+    c.legend_entry(&format!("door ({})", rooms.doors.len()), |c, x, y, z| {
+        c.swatch_line(x, y, z, Rgba(0, 0, 0, 255), 4.0)
+    });
+    c.png()
+}
