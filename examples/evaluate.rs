@@ -127,7 +127,12 @@ fn rooms(dir: &str, rules: &str) -> anyhow::Result<()> {
         .collect();
     names.sort();
     let opts = semmap::LoadOptions { resolution: 0.05, ..Default::default() };
-    println!("map\tvariant\ttrue rooms\tfound rooms\trecall\trecall (micro)\tprecision\tprecision (micro)\tmean best IoU\tseconds");
+    // hallways marked by hand: a pixel inside each true hallway
+    let marked: serde_json::Value = std::fs::read("tests/room_maps/hallways.json")
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .unwrap_or_default();
+    println!("map\tvariant\ttrue rooms\tfound rooms\trecall\trecall (micro)\tprecision\tprecision (micro)\tmean best IoU\troom/hallway balanced accuracy\tseconds");
     for variant in ["", "_furnitures"] {
         let mut all = Vec::new();
         for name in &names {
@@ -144,8 +149,17 @@ fn rooms(dir: &str, rules: &str) -> anyhow::Result<()> {
             let truth =
                 semmap::evaluation::truth_rooms(gt.as_raw(), gt.width() as usize, (1.0 / (0.05f64 * 0.05)) as usize);
             let s = semmap::evaluation::room_score(&truth, &found.raster);
+            let halls: Vec<u32> = marked["hallways"][name.as_str()]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|p| Some(truth[p[1].as_u64()? as usize * gt.width() as usize + p[0].as_u64()? as usize]))
+                .collect();
+            let found_hallway: Vec<bool> =
+                found.rooms.iter().map(|r| r.kind == semmap::rules::ast::RoomKind::Hallway).collect();
+            let balanced = semmap::evaluation::hallway_accuracy(&truth, &halls, &found.raster, &found_hallway);
             println!(
-                "{name}\t{}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{seconds:.2}",
+                "{name}\t{}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{balanced:.3}\t{seconds:.2}",
                 if variant.is_empty() { "plain" } else { "furnished" },
                 s.true_rooms,
                 s.found_rooms,
@@ -155,18 +169,19 @@ fn rooms(dir: &str, rules: &str) -> anyhow::Result<()> {
                 s.precision_micro,
                 s.iou
             );
-            all.push((s, seconds));
+            all.push((s, seconds, balanced));
         }
         let n = all.len().max(1) as f64;
-        let m = |f: fn(&semmap::evaluation::RoomScore) -> f64| all.iter().map(|(s, _)| f(s)).sum::<f64>() / n;
+        let m = |f: fn(&semmap::evaluation::RoomScore) -> f64| all.iter().map(|(s, _, _)| f(s)).sum::<f64>() / n;
         println!(
-            "mean\t{}\t\t\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}",
+            "mean\t{}\t\t\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}",
             if variant.is_empty() { "plain" } else { "furnished" },
             m(|s| s.recall),
             m(|s| s.recall_micro),
             m(|s| s.precision),
             m(|s| s.precision_micro),
             m(|s| s.iou),
+            all.iter().map(|x| x.2).sum::<f64>() / n,
             all.iter().map(|x| x.1).sum::<f64>() / n
         );
     }

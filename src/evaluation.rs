@@ -493,3 +493,27 @@ pub fn room_score(truth: &[u32], found: &[u32]) -> RoomScore {
         iou: iou / truth_size.len().max(1) as f64,
     }
 }
+
+/// Balanced accuracy of telling hallways from rooms over the pixels of true rooms: the mean
+/// of the share of hallway pixels found in a hallway and the share of room pixels found in a
+/// room (a pixel in no found room counts as wrong for either). `hallways` holds the true
+/// rooms (numbers of `truth`) that are hallways; `found_hallway[k]` says whether found room
+/// k + 1 is one. NaN where the truth has no hallway or no room.
+pub fn hallway_accuracy(truth: &[u32], hallways: &[u32], found: &[u32], found_hallway: &[bool]) -> f64 {
+    let (mut hall, mut room) = ([0usize; 2], [0usize; 2]);
+    for (&t, &f) in truth.iter().zip(found) {
+        if t == 0 {
+            continue;
+        }
+        let said = (f != 0).then(|| found_hallway.get(f as usize - 1).copied().unwrap_or(false));
+        if hallways.contains(&t) {
+            hall[0] += 1;
+            hall[1] += usize::from(said == Some(true));
+        } else {
+            room[0] += 1;
+            room[1] += usize::from(said == Some(false));
+        }
+    }
+    let share = |x: [usize; 2]| if x[0] == 0 { f64::NAN } else { ratio(x[1], x[0]) };
+    (share(hall) + share(room)) / 2.0
+}

@@ -5,7 +5,10 @@
 //! A rule file marks the labels whose faces make rooms (`room`) or hallways (`hallway`) and
 //! states how the site's doors and walls measure; a room takes the room-making label that
 //! covers most of its pixels; a piece of free space no room-making label covers is a room
-//! without a label.
+//! without a label. Where the rule file says so, the room graph overrules the faces: a
+//! hallway with fewer doors than `hallway_doors_min` is a room, a room with at least
+//! `hallway_doors` doors a hallway, each taking the label of its new kind that covers most
+//! of its floor (or the table's first of that kind).
 
 use crate::decomposition::Decomposition;
 use crate::facts::{double, sm, Emitter};
@@ -96,14 +99,37 @@ fn label(seg: Segmentation, dec: &Decomposition, face_label: &[Option<usize>], p
             None => face_rooms[f].push((r, 1)),
         }
     }
+    let mut doors = vec![0usize; n];
+    for d in &seg.doors {
+        doors[d.rooms[0]] += 1;
+        doors[d.rooms[1]] += 1;
+    }
+    let spec = program.rooms.as_ref();
+    // the label of `kind` (any kind: `None`) covering most of a room's floor
+    let best = |v: &[usize], kind: Option<RoomKind>| {
+        (0..labels)
+            .filter(|&l| v[l] > 0 && kind.is_none_or(|k| program.labels[l].room == Some(k)))
+            .max_by(|&a, &b| v[a].cmp(&v[b]).then(b.cmp(&a)))
+    };
     let mut rooms: Vec<Room> = seg
         .rooms
         .into_iter()
         .enumerate()
         .map(|(k, shape)| {
             let v = &votes[k * labels..(k + 1) * labels];
-            let label = (0..labels).filter(|&l| v[l] > 0).max_by(|&a, &b| v[a].cmp(&v[b]).then(b.cmp(&a)));
-            let kind = label.and_then(|l| program.labels[l].room).unwrap_or(RoomKind::Room);
+            let mut label = best(v, None);
+            let mut kind = label.and_then(|l| program.labels[l].room).unwrap_or(RoomKind::Room);
+            // the room's place in the room graph overrules its faces: hallways lead to many
+            // rooms, a room off a hallway has one or two doors
+            let wanted = match (kind, spec.and_then(|s| s.hallway_doors_min), spec.and_then(|s| s.hallway_doors)) {
+                (RoomKind::Hallway, Some(min), _) if doors[k] < min => Some(RoomKind::Room),
+                (RoomKind::Room, _, Some(many)) if doors[k] >= many => Some(RoomKind::Hallway),
+                _ => None,
+            };
+            if let Some(w) = wanted {
+                kind = w;
+                label = best(v, Some(w)).or_else(|| program.labels.iter().position(|l| l.room == Some(w)));
+            }
             Room { shape, label, kind, faces: Vec::new() }
         })
         .collect();

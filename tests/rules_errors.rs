@@ -252,8 +252,9 @@ fn rooms_need_the_sites_door_and_wall_measures() {
     for p in ["door_width_min", "door_jamb_min", "wall_thickness_max", "room_min_area"] {
         assert!(err.contains(p), "{p}: {err}");
     }
-    let params = "param door_width_min = 2.0\nparam door_width_max = 1.0\nparam door_jamb_min = 0.3\nparam wall_thickness_max = -1\nparam room_min_area = 1\n";
+    let params = "param door_width_min = 2.0\nparam door_width_max = 1.0\nparam door_jamb_min = 0.3\nparam wall_thickness_max = -1\nparam room_min_area = 1\nparam hallway_doors = 2.5\n";
     let err = check(t.path(), "w.rules", &format!("{params}{table}"));
     assert!(err.contains("w.rules:1:") && err.contains("wider than `door_width_max`"), "{err}");
     assert!(err.contains("w.rules:4:") && err.contains("`wall_thickness_max` must be a positive number"), "{err}");
+    assert!(err.contains("w.rules:6:") && err.contains("`hallway_doors` must be a whole number"), "{err}");
 }

@@ -298,4 +298,19 @@ fn a_real_office_map_falls_into_its_true_rooms() {
     let s = semmap::evaluation::room_score(&truth, &found);
     // measured 0.999 / 1.000 / 0.999 (docs/benchmarks.md)
     assert!(s.recall >= 0.97 && s.precision >= 0.97 && s.iou >= 0.95, "{s:?}");
+    // the hallway marked by hand is found a hallway, the rooms rooms (measured 0.984)
+    let marked: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/room_maps/hallways.json")).unwrap(),
+    )
+    .unwrap();
+    let halls: Vec<u32> = marked["hallways"]["office_d"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| truth[p[1].as_u64().unwrap() as usize * gt.width() as usize + p[0].as_u64().unwrap() as usize])
+        .collect();
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(t.path().join("rooms.json")).unwrap()).unwrap();
+    let hallway: Vec<bool> = json["rooms"].as_array().unwrap().iter().map(|r| r["hallway"] == true).collect();
+    let balanced = semmap::evaluation::hallway_accuracy(&truth, &halls, &found, &hallway);
+    assert!(balanced >= 0.95, "balanced room/hallway accuracy {balanced:.3}");
 }

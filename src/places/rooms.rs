@@ -29,6 +29,10 @@ pub struct RoomSpec {
     /// Pieces of free space smaller than this (m²) are specks, not rooms: they join the room
     /// they touch through a closed gap, if any.
     pub room_min_area: f64,
+    /// A room whose faces make a hallway but with fewer doors than this is a room.
+    pub hallway_doors_min: Option<usize>,
+    /// A room with at least this many doors is a hallway, whatever its faces make.
+    pub hallway_doors: Option<usize>,
 }
 
 /// Parameters of the room stage that are not a property of the site.
@@ -496,6 +500,8 @@ mod tests {
         door_jamb_min: 0.3,
         wall_thickness_max: 0.4,
         room_min_area: 1.0,
+        hallway_doors_min: None,
+        hallway_doors: None,
     };
 
     /// A grid from rows of `#` (wall), `.` (floor) and `?` (unknown), 0.1 m per pixel.

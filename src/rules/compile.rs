@@ -409,12 +409,26 @@ fn room_spec(f: &RuleFile, params: &BTreeMap<String, f64>, diags: &mut Vec<Diagn
         door_jamb_min: get("door_jamb_min", "the wall beside a door runs along it at least this far (m)"),
         wall_thickness_max: get("wall_thickness_max", "walls are at most this thick (m)"),
         room_min_area: get("room_min_area", "free space smaller than this (m²) is a speck, not a room"),
+        hallway_doors_min: doors(f, params, "hallway_doors_min", diags),
+        hallway_doors: doors(f, params, "hallway_doors", diags),
     };
     if spec.door_width_min > spec.door_width_max {
         let span = f.params.iter().find(|(n, _)| n.text == "door_width_min").map_or(at, |(n, _)| n.span.clone());
         diags.push(Diagnostic::new(&span, "`door_width_min` is wider than `door_width_max`"));
     }
     Some(spec)
+}
+
+/// An optional count of doors: a positive whole number.
+fn doors(f: &RuleFile, params: &BTreeMap<String, f64>, name: &str, diags: &mut Vec<Diagnostic>) -> Option<usize> {
+    let v = *params.get(name)?;
+    if v >= 1.0 && v.fract() == 0.0 {
+        return Some(v as usize);
+    }
+    if let Some((n, _)) = f.params.iter().find(|(n, _)| n.text == name) {
+        diags.push(Diagnostic::new(&n.span, format!("`{name}` must be a whole number of doors, at least 1")));
+    }
+    None
 }
 
 /// Compiles a parsed rule set; every error found is returned.
