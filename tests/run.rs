@@ -314,3 +314,42 @@ fn a_real_office_map_falls_into_its_true_rooms() {
     let balanced = semmap::evaluation::hallway_accuracy(&truth, &halls, &found, &hallway);
     assert!(balanced >= 0.95, "balanced room/hallway accuracy {balanced:.3}");
 }
+
+/// A grey image turned by `deg` counter-clockwise about its centre onto a canvas that holds
+/// all of it (nearest pixel), `fill` where the image does not reach.
+fn turned(img: &image::GrayImage, deg: f64, fill: u8) -> image::GrayImage {
+    let (w, h) = (f64::from(img.width()), f64::from(img.height()));
+    let (s, c) = deg.to_radians().sin_cos();
+    let (nw, nh) = ((w * c.abs() + h * s.abs()).ceil(), (w * s.abs() + h * c.abs()).ceil());
+    image::GrayImage::from_fn(nw as u32, nh as u32, |x, y| {
+        // image rows grow downwards: counter-clockwise on screen
+        let (dx, dy) = (f64::from(x) + 0.5 - nw / 2.0, f64::from(y) + 0.5 - nh / 2.0);
+        let (sx, sy) = (c * dx - s * dy + w / 2.0, s * dx + c * dy + h / 2.0);
+        if sx >= 0.0 && sy >= 0.0 && sx < w && sy < h {
+            *img.get_pixel(sx as u32, sy as u32)
+        } else {
+            image::Luma([fill])
+        }
+    })
+}
+
+#[test]
+fn a_real_office_map_turned_by_30_degrees_falls_into_the_same_rooms() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/rooms");
+    if !dir.join("office_d.png").exists() {
+        eprintln!("skipped: {} is absent", dir.display());
+        return;
+    }
+    let t = tempfile::tempdir().unwrap();
+    let map = t.path().join("turned.png");
+    turned(&image::open(dir.join("office_d.png")).unwrap().to_luma8(), 30.0, 205).save(&map).unwrap();
+    let gt = turned(&image::open(dir.join("office_d_gt_segmentation.png")).unwrap().to_luma8(), 30.0, 0);
+    let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/office.rules");
+    let out = t.path().join("run");
+    ok(&["run", map.to_str().unwrap(), "--resolution", "0.05", "--rules", rules, "--out", out.to_str().unwrap()]);
+    let (_, found) = rooms_raster(&out);
+    let truth = semmap::evaluation::truth_rooms(gt.as_raw(), gt.width() as usize, 400);
+    let s = semmap::evaluation::room_score(&truth, &found);
+    // measured 1.000 / 0.999 / 0.999 with the map turned by 30° (0.999 upright)
+    assert!(s.recall >= 0.97 && s.precision >= 0.97 && s.iou >= 0.95, "{s:?}");
+}
