@@ -431,8 +431,10 @@ pub struct RoomScore {
 /// regions of white (≥ 250), numbered 1, 2, … in raster order; regions of fewer than
 /// `speck_pixels` pixels are specks and get 0 like the borders.
 pub fn truth_rooms(grey: &[u8], width: usize, speck_pixels: usize) -> Vec<u32> {
-    let white: Vec<bool> = grey.iter().map(|&v| v >= 250).collect();
-    let (label, sizes) = crate::places::components(&white, width, grey.len() / width.max(1));
+    // whole rows only
+    let height = grey.len() / width.max(1);
+    let white: Vec<bool> = grey[..width * height].iter().map(|&v| v >= 250).collect();
+    let (label, sizes) = crate::places::components(&white, width, height);
     let mut number = vec![0u32; sizes.len() + 1];
     let mut next = 0;
     for (k, &n) in sizes.iter().enumerate() {

@@ -1075,7 +1075,9 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let rooms =
         semmap::rooms::insert_rooms(&store, &map, &angles, &dec, &inferred.face_label, &program, &params.rooms, &base)?;
     let rooms_seconds = rooms_start.elapsed().as_secs_f64();
-    timings.0.push(("rooms".into(), rooms_seconds));
+    if rooms.is_some() {
+        timings.0.push(("rooms".into(), rooms_seconds));
+    }
     let out = OutputDir::create(&a.out).map_err(output_failure)?;
     let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];
     graphs.extend(program.rules.iter().map(|r| r.graph.clone()));

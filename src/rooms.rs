@@ -26,7 +26,7 @@ pub struct Room {
     /// rules to label), a room all the same.
     pub label: Option<usize>,
     pub kind: RoomKind,
-    /// The faces most of whose floor lies in the room.
+    /// The faces of a room-making label whose pixels in rooms lie most in this one.
     pub faces: Vec<usize>,
 }
 

@@ -353,3 +353,23 @@ fn a_real_office_map_turned_by_30_degrees_falls_into_the_same_rooms() {
     // measured 1.000 / 0.999 / 0.999 with the map turned by 30° (0.999 upright)
     assert!(s.recall >= 0.97 && s.precision >= 0.97 && s.iou >= 0.95, "{s:?}");
 }
+
+#[test]
+fn a_map_without_a_room_runs_and_says_so() {
+    // walls all round a speck of floor smaller than the smallest room
+    let t = tempfile::tempdir().unwrap();
+    let map = t.path().join("speck.png");
+    image::GrayImage::from_fn(60, 60, |x, y| {
+        image::Luma([if (25..35).contains(&x) && (25..35).contains(&y) { 255 } else { 0 }])
+    })
+    .save(&map)
+    .unwrap();
+    let out = t.path().join("run");
+    let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/office.rules");
+    ok(&["run", map.to_str().unwrap(), "--resolution", "0.05", "--rules", rules, "--out", out.to_str().unwrap()]);
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("rooms.json")).unwrap()).unwrap();
+    assert_eq!((json["rooms"].as_array().unwrap().len(), json["doors"].as_array().unwrap().len()), (0, 0));
+    let (_, raster) = rooms_raster(&out);
+    assert!(raster.iter().all(|&k| k == 0));
+    assert!(out.join("rooms-map.png").is_file());
+}

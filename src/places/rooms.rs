@@ -11,6 +11,7 @@
 //! and clutter standing in them, up to a short distance from their free floor.
 
 use crate::grid::{exterior_mask, is_occupied, OccupancyGrid, UNKNOWN};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -58,7 +59,8 @@ pub struct RoomShape {
     pub pixels: usize,
     pub area_m2: f64,
     pub centroid: [f64; 2],
-    /// The outer outline, counter-clockwise, not closed.
+    /// The outer outline, counter-clockwise, not closed; a room enclosed by another is not
+    /// cut out of it (no holes).
     pub outline: Vec<[f64; 2]>,
 }
 
@@ -115,7 +117,7 @@ fn scan(grid: &OccupancyGrid, is_free: &[bool], theta: f64, spec: &RoomSpec, bar
         let (c, r) = (x.floor() as i64, y.floor() as i64);
         (c >= 0 && r >= 0 && c < w && r < h).then(|| (r * w + c) as usize)
     };
-    let thick = (spec.wall_thickness_max / res + 1e-9).floor().max(1.0) as i64;
+    let thick = (spec.wall_thickness_max / res + 1e-9).floor().clamp(1.0, w.max(h) as f64) as i64;
     let jamb = spec.door_jamb_min / res;
     // whether free floor lies across the line within a wall's thickness of point (x, y)
     let near_free = |x: f64, y: f64| {
@@ -124,76 +126,84 @@ fn scan(grid: &OccupancyGrid, is_free: &[bool], theta: f64, spec: &RoomSpec, bar
             [1.0, -1.0].iter().any(|&sg| pixel(x + sg * k * v[0], y + sg * k * v[1]).is_some_and(|i| is_free[i]))
         })
     };
-    let mut gaps = Vec::new();
-    let mut line: Vec<(f64, usize, [f64; 2])> = Vec::new();
-    let mut s = s0;
-    while s <= s1 {
-        line.clear();
-        let mut t = t0;
-        while t <= t1 {
-            let (x, y) = (s * v[0] + t * u[0] + 0.5, s * v[1] + t * u[1] + 0.5);
-            if let Some(i) = pixel(x, y) {
-                if line.last().is_none_or(|l| l.1 != i) {
-                    line.push((t, i, [x, y]));
-                }
-            }
-            t += 1.0;
-        }
-        // runs of free and of other samples: (first, past the last)
-        let mut runs: Vec<(usize, usize)> = Vec::new();
-        let mut k = 0;
-        while k < line.len() {
-            let f = is_free[line[k].1];
-            let start = k;
-            while k < line.len() && is_free[line[k].1] == f {
-                k += 1;
-            }
-            runs.push((start, k));
-        }
-        // free runs are every other run; a gap has wall runs on both sides
-        for r in 1..runs.len().saturating_sub(1) {
-            let (a, b) = runs[r];
-            if !is_free[line[a].1] {
-                continue;
-            }
-            let length = line[b - 1].0 - line[a].0 + 1.0;
-            if length * res > spec.door_width_max {
-                continue;
-            }
-            // how far each side runs as wall along the line, from the gap outwards (enough
-            // once it reaches a jamb)
-            let wall = |idx: &mut dyn Iterator<Item = usize>| -> f64 {
-                let mut first = None;
-                let mut last = 0.0;
-                for j in idx {
-                    let (tj, _, p) = line[j];
-                    if !near_free(p[0], p[1]) {
-                        break;
-                    }
-                    let f0 = *first.get_or_insert(tj);
-                    last = (tj - f0).abs() + 1.0;
-                    if last >= jamb {
-                        break;
+    // the lines are independent: each finds its gaps, in parallel, in the order of the lines
+    let lines = (s1 - s0).max(0.0) as usize + 1;
+    let found: Vec<Vec<Gap>> = (0..lines)
+        .into_par_iter()
+        .map(|n| {
+            let s = s0 + n as f64;
+            let mut gaps = Vec::new();
+            let mut line: Vec<(f64, usize, [f64; 2])> = Vec::new();
+            let mut t = t0;
+            while t <= t1 {
+                let (x, y) = (s * v[0] + t * u[0] + 0.5, s * v[1] + t * u[1] + 0.5);
+                if let Some(i) = pixel(x, y) {
+                    if line.last().is_none_or(|l| l.1 != i) {
+                        line.push((t, i, [x, y]));
                     }
                 }
-                last
-            };
-            let before = wall(&mut (runs[r - 1].0..runs[r - 1].1).rev());
-            let after = wall(&mut (runs[r + 1].0..runs[r + 1].1));
-            if before.max(after) < jamb || before.min(after) < 1.0 {
-                continue;
+                t += 1.0;
             }
-            let pixels: Vec<usize> = line[a..b].iter().map(|l| l.1).collect();
-            for &i in &pixels {
-                barrier[i] = true;
+            // runs of free and of other samples: (first, past the last)
+            let mut runs: Vec<(usize, usize)> = Vec::new();
+            let mut k = 0;
+            while k < line.len() {
+                let f = is_free[line[k].1];
+                let start = k;
+                while k < line.len() && is_free[line[k].1] == f {
+                    k += 1;
+                }
+                runs.push((start, k));
             }
-            if length * res >= spec.door_width_min {
+            // free runs are every other run; a gap has wall runs on both sides
+            for r in 1..runs.len().saturating_sub(1) {
+                let (a, b) = runs[r];
+                if !is_free[line[a].1] {
+                    continue;
+                }
+                let length = line[b - 1].0 - line[a].0 + 1.0;
+                if length * res > spec.door_width_max {
+                    continue;
+                }
+                // how far each side runs as wall along the line, from the gap outwards (enough
+                // once it reaches a jamb)
+                let wall = |idx: &mut dyn Iterator<Item = usize>| -> f64 {
+                    let mut first = None;
+                    let mut last = 0.0;
+                    for j in idx {
+                        let (tj, _, p) = line[j];
+                        if !near_free(p[0], p[1]) {
+                            break;
+                        }
+                        let f0 = *first.get_or_insert(tj);
+                        last = (tj - f0).abs() + 1.0;
+                        if last >= jamb {
+                            break;
+                        }
+                    }
+                    last
+                };
+                let before = wall(&mut (runs[r - 1].0..runs[r - 1].1).rev());
+                let after = wall(&mut (runs[r + 1].0..runs[r + 1].1));
+                if before.max(after) < jamb || before.min(after) < 1.0 {
+                    continue;
+                }
+                let pixels: Vec<usize> = line[a..b].iter().map(|l| l.1).collect();
                 gaps.push(Gap { pixels, length_m: length * res });
             }
+            gaps
+        })
+        .collect();
+    let mut doors = Vec::new();
+    for g in found.into_iter().flatten() {
+        for &i in &g.pixels {
+            barrier[i] = true;
         }
-        s += 1.0;
+        if g.length_m >= spec.door_width_min {
+            doors.push(g);
+        }
     }
-    gaps
+    doors
 }
 
 /// Labels the 4-connected components of `mask` (row-major, `w` × `h`) 1, 2, … in raster
@@ -317,7 +327,13 @@ fn simplify(ring: &[[f64; 2]], tol: f64) -> Vec<[f64; 2]> {
     dp(&closed, tol, &mut keep, 0, far);
     dp(&closed, tol, &mut keep, far, closed.len() - 1);
     closed.pop();
-    closed.into_iter().zip(keep).filter_map(|(p, k)| k.then_some(p)).collect()
+    let kept: Vec<[f64; 2]> = closed.into_iter().zip(keep).filter_map(|(p, k)| k.then_some(p)).collect();
+    // a polygon needs three corners, whatever the tolerance
+    if kept.len() < 3 {
+        ring.to_vec()
+    } else {
+        kept
+    }
 }
 
 /// The rooms of `grid`, whose dominant orientations are `angles` (grid frame, radians).

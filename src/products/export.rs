@@ -178,8 +178,8 @@ pub fn geojson(store: &Store) -> Result<Value, String> {
         &format!(
             "{PREFIXES}SELECT ?r ?wkt ?name ?hall ?area WHERE {{
   GRAPH ?g {{ ?r a sm:Room ; sm:roomArea ?area ; geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
-    OPTIONAL {{ ?r sm:roomLabel ?l }} BIND(EXISTS {{ ?r a sm:Hallway }} AS ?hall) }}
-  OPTIONAL {{ GRAPH ?t {{ ?l rdfs:label ?name }} }}
+    BIND(EXISTS {{ ?r a sm:Hallway }} AS ?hall) }}
+  OPTIONAL {{ GRAPH ?g2 {{ ?r sm:roomLabel ?l }} GRAPH ?t {{ ?l rdfs:label ?name }} }}
 }}"
         ),
         &["r", "wkt", "name", "hall", "area"],

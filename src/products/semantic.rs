@@ -270,14 +270,7 @@ pub fn semantic_svg(d: &Decomposition, program: &Program, inf: &Inferred) -> Str
 pub fn render_rooms(grid: &OccupancyGrid, rooms: &crate::rooms::Rooms, program: &Program, target: f64) -> Vec<u8> {
     let mut c = Canvas::with_map(grid, target);
     // neighbouring rooms of one label stay apart by a tint of their own: golden-ratio hues
-    let colour = |k: usize| -> Rgba {
-        let r = &rooms.rooms[k];
-        if r.kind == crate::rules::ast::RoomKind::Hallway {
-            if let Some(l) = r.label {
-                let [red, green, blue] = program.labels[l].colour;
-                return Rgba(red, green, blue, 150);
-            }
-        }
+    let tint = |k: usize| -> Rgba {
         let h = (k as f64 * 0.618_034).fract() * 6.0;
         let x = (1.0 - (h % 2.0 - 1.0).abs()) * 200.0;
         let (r, g, b) = match h as u32 {
@@ -289,6 +282,16 @@ pub fn render_rooms(grid: &OccupancyGrid, rooms: &crate::rooms::Rooms, program: 
             _ => (200.0, 0.0, x),
         };
         Rgba(r as u8 + 40, g as u8 + 40, b as u8 + 40, 150)
+    };
+    let colour = |k: usize| -> Rgba {
+        let r = &rooms.rooms[k];
+        match (r.kind, r.label) {
+            (crate::rules::ast::RoomKind::Hallway, Some(l)) => {
+                let [red, green, blue] = program.labels[l].colour;
+                Rgba(red, green, blue, 150)
+            }
+            _ => tint(k),
+        }
     };
     let w = rooms.width;
     c.paint_cells(|r, col| match rooms.raster[r * w + col] {
@@ -307,7 +310,7 @@ pub fn render_rooms(grid: &OccupancyGrid, rooms: &crate::rooms::Rooms, program: 
     }
     c.legend_title("rooms");
     let halls = rooms.rooms.iter().filter(|r| r.kind == crate::rules::ast::RoomKind::Hallway).count();
-    c.legend_entry(&format!("room ({})", rooms.rooms.len() - halls), |c, x, y, z| c.swatch_fill(x, y, z, colour(0)));
+    c.legend_entry(&format!("room ({})", rooms.rooms.len() - halls), |c, x, y, z| c.swatch_fill(x, y, z, tint(0)));
     for (l, info) in program.labels.iter().enumerate() {
         if info.room == Some(crate::rules::ast::RoomKind::Hallway) {
             let n = rooms.rooms.iter().filter(|r| r.label == Some(l)).count();

@@ -412,6 +412,16 @@ fn room_spec(f: &RuleFile, params: &BTreeMap<String, f64>, diags: &mut Vec<Diagn
         hallway_doors_min: doors(f, params, "hallway_doors_min", diags),
         hallway_doors: doors(f, params, "hallway_doors", diags),
     };
+    if let (Some(min), Some(many)) = (spec.hallway_doors_min, spec.hallway_doors) {
+        if min > many {
+            let span = f
+                .params
+                .iter()
+                .find(|(n, _)| n.text == "hallway_doors_min")
+                .map_or(at.clone(), |(n, _)| n.span.clone());
+            diags.push(Diagnostic::new(&span, "`hallway_doors_min` is more than `hallway_doors`"));
+        }
+    }
     if spec.door_width_min > spec.door_width_max {
         let span = f.params.iter().find(|(n, _)| n.text == "door_width_min").map_or(at, |(n, _)| n.span.clone());
         diags.push(Diagnostic::new(&span, "`door_width_min` is wider than `door_width_max`"));
