@@ -149,12 +149,7 @@ fn rooms(dir: &str, rules: &str) -> anyhow::Result<()> {
             let truth =
                 semmap::evaluation::truth_rooms(gt.as_raw(), gt.width() as usize, (1.0 / (0.05f64 * 0.05)) as usize);
             let s = semmap::evaluation::room_score(&truth, &found.raster);
-            let halls: Vec<u32> = marked["hallways"][name.as_str()]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(|p| Some(truth[p[1].as_u64()? as usize * gt.width() as usize + p[0].as_u64()? as usize]))
-                .collect();
+            let halls = semmap::evaluation::marked_hallways(&marked, name, &truth, gt.width() as usize);
             let found_hallway: Vec<bool> =
                 found.rooms.iter().map(|r| r.kind == semmap::rules::ast::RoomKind::Hallway).collect();
             let balanced = semmap::evaluation::hallway_accuracy(&truth, &halls, &found.raster, &found_hallway);

@@ -496,6 +496,14 @@ pub fn room_score(truth: &[u32], found: &[u32]) -> RoomScore {
     }
 }
 
+/// The true rooms (numbers of `truth`, `width` pixels a row) that `tests/room_maps/hallways.json`
+/// (read as `marked`) marks as hallways of map `name`: the rooms holding its marked pixels
+/// (column, row). None where the file does not name the map.
+pub fn marked_hallways(marked: &serde_json::Value, name: &str, truth: &[u32], width: usize) -> Vec<u32> {
+    let at = |p: &serde_json::Value| truth.get(p[1].as_u64()? as usize * width + p[0].as_u64()? as usize).copied();
+    marked["hallways"][name].as_array().into_iter().flatten().filter_map(at).collect()
+}
+
 /// Balanced accuracy of telling hallways from rooms over the pixels of true rooms: the mean
 /// of the share of hallway pixels found in a hallway and the share of room pixels found in a
 /// room (a pixel in no found room counts as wrong for either). `hallways` holds the true

@@ -40,15 +40,10 @@ pub struct Structure {
 }
 
 impl Structure {
-    /// The orientations of the map and of every region, each once (radians, grid frame).
+    /// The orientations of the map, then of every region (radians, grid frame; repeats kept).
     pub fn all_angles(&self) -> Vec<f64> {
-        let mut all = self.orientations.angles.clone();
-        for a in self.regions.iter().flat_map(|r| &r.orientations.angles) {
-            if !all.iter().any(|b| crate::grid::fold_half_turn(a - b).abs() < 1e-9) {
-                all.push(*a);
-            }
-        }
-        all
+        let regions = self.regions.iter().flat_map(|r| r.orientations.angles.iter().copied());
+        self.orientations.angles.iter().copied().chain(regions).collect()
     }
 }
 

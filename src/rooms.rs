@@ -47,20 +47,8 @@ pub fn graph(program: &Program) -> String {
 }
 
 /// The rooms of `grid` (the map as scanned), if `program` makes any: segmented along the
-/// orientations `angles`, labelled through the faces of `dec` and their labels.
-pub fn rooms(
-    grid: &OccupancyGrid,
-    angles: &[f64],
-    dec: &Decomposition,
-    face_label: &[Option<usize>],
-    program: &Program,
-    params: &RoomParams,
-) -> Option<Rooms> {
-    let spec = program.rooms?;
-    Some(label(segment_rooms(grid, angles, &spec, params), dec, face_label, program))
-}
-
-/// [`rooms`], with their [`facts`] added to `store`.
+/// orientations `angles`, labelled through the faces of `dec` and their labels, their
+/// [`facts`] added to `store`.
 #[allow(clippy::too_many_arguments)]
 pub fn insert_rooms(
     store: &oxigraph::store::Store,
@@ -72,7 +60,7 @@ pub fn insert_rooms(
     params: &RoomParams,
     base: &str,
 ) -> Result<Option<Rooms>, oxigraph::store::StorageError> {
-    let found = rooms(grid, angles, dec, face_label, program, params);
+    let found = program.rooms.map(|spec| label(segment_rooms(grid, angles, &spec, params), dec, face_label, program));
     for q in found.iter().flat_map(|r| facts(r, program, dec, base)) {
         store.insert(&q)?;
     }

@@ -281,13 +281,19 @@ fn a_synthetic_office_falls_into_its_rooms_joined_by_doors() {
     assert!(status == 200 && head.contains("content-type: image/png"), "{head}");
 }
 
+/// The real office maps with ground truth (`../shared/data/rooms`), when they are there.
+fn rooms_data() -> Option<std::path::PathBuf> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/rooms");
+    let here = dir.join("office_d.png").exists();
+    if !here {
+        eprintln!("skipped: {} is absent", dir.display());
+    }
+    here.then_some(dir)
+}
+
 #[test]
 fn a_real_office_map_falls_into_its_true_rooms() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/rooms");
-    if !dir.join("office_d.png").exists() {
-        eprintln!("skipped: {} is absent", dir.display());
-        return;
-    }
+    let Some(dir) = rooms_data() else { return };
     let t = tempfile::tempdir().unwrap();
     let rules = concat!(env!("CARGO_MANIFEST_DIR"), "/rules/office.rules");
     let map = dir.join("office_d.png");
@@ -303,12 +309,7 @@ fn a_real_office_map_falls_into_its_true_rooms() {
         &std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/room_maps/hallways.json")).unwrap(),
     )
     .unwrap();
-    let halls: Vec<u32> = marked["hallways"]["office_d"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| truth[p[1].as_u64().unwrap() as usize * gt.width() as usize + p[0].as_u64().unwrap() as usize])
-        .collect();
+    let halls = semmap::evaluation::marked_hallways(&marked, "office_d", &truth, gt.width() as usize);
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(t.path().join("rooms.json")).unwrap()).unwrap();
     let hallway: Vec<bool> = json["rooms"].as_array().unwrap().iter().map(|r| r["hallway"] == true).collect();
     let balanced = semmap::evaluation::hallway_accuracy(&truth, &halls, &found, &hallway);
@@ -335,11 +336,7 @@ fn turned(img: &image::GrayImage, deg: f64, fill: u8) -> image::GrayImage {
 
 #[test]
 fn a_real_office_map_turned_by_30_degrees_falls_into_the_same_rooms() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/rooms");
-    if !dir.join("office_d.png").exists() {
-        eprintln!("skipped: {} is absent", dir.display());
-        return;
-    }
+    let Some(dir) = rooms_data() else { return };
     let t = tempfile::tempdir().unwrap();
     let map = t.path().join("turned.png");
     turned(&image::open(dir.join("office_d.png")).unwrap().to_luma8(), 30.0, 205).save(&map).unwrap();

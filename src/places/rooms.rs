@@ -206,9 +206,27 @@ fn scan(grid: &OccupancyGrid, is_free: &[bool], theta: f64, spec: &RoomSpec, bar
     doors
 }
 
-/// Labels the 4-connected components of `mask` (row-major, `w` × `h`) 1, 2, … in raster
-/// order of their first pixel, 0 outside the mask; with each component's size.
-pub fn components(mask: &[bool], w: usize, h: usize) -> (Vec<u32>, Vec<usize>) {
+/// The 4-neighbours of pixel `i` of a row-major `w` × `h` raster.
+fn neighbours4(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
+    let (r, c) = (i / w, i % w);
+    [(r > 0).then(|| i - w), (r + 1 < h).then(|| i + w), (c > 0).then(|| i - 1), (c + 1 < w).then(|| i + 1)]
+        .into_iter()
+        .flatten()
+}
+
+/// The 8-neighbours of pixel `i` of a row-major `w` × `h` raster.
+fn neighbours8(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
+    let (r, c) = ((i / w) as i64, (i % w) as i64);
+    (-1..=1i64)
+        .flat_map(move |dr| (-1..=1i64).map(move |dc| (r + dr, c + dc)))
+        .filter(move |&(rr, cc)| rr >= 0 && cc >= 0 && rr < h as i64 && cc < w as i64 && (rr, cc) != (r, c))
+        .map(move |(rr, cc)| rr as usize * w + cc as usize)
+}
+
+/// Labels the connected components of `mask` (row-major, `w` × `h`; 8-connected if
+/// `diagonal`, else 4-connected) 1, 2, … in raster order of their first pixel, 0 outside the
+/// mask; with each component's size.
+fn label_components(mask: &[bool], w: usize, h: usize, diagonal: bool) -> (Vec<u32>, Vec<usize>) {
     let mut label = vec![0u32; mask.len()];
     let mut sizes = Vec::new();
     let mut stack = Vec::new();
@@ -222,29 +240,27 @@ pub fn components(mask: &[bool], w: usize, h: usize) -> (Vec<u32>, Vec<usize>) {
         let mut n = 0;
         while let Some(i) = stack.pop() {
             n += 1;
-            let (r, c) = (i / w, i % w);
             let mut visit = |j: usize| {
                 if mask[j] && label[j] == 0 {
                     label[j] = id;
                     stack.push(j);
                 }
             };
-            if r > 0 {
-                visit(i - w);
-            }
-            if r + 1 < h {
-                visit(i + w);
-            }
-            if c > 0 {
-                visit(i - 1);
-            }
-            if c + 1 < w {
-                visit(i + 1);
+            if diagonal {
+                neighbours8(i, w, h).for_each(&mut visit);
+            } else {
+                neighbours4(i, w, h).for_each(&mut visit);
             }
         }
         sizes.push(n);
     }
     (label, sizes)
+}
+
+/// Labels the 4-connected components of `mask` (row-major, `w` × `h`) 1, 2, … in raster
+/// order of their first pixel, 0 outside the mask; with each component's size.
+pub fn components(mask: &[bool], w: usize, h: usize) -> (Vec<u32>, Vec<usize>) {
+    label_components(mask, w, h, false)
 }
 
 /// The outer outline of the 4-connected region `id` of `raster` whose first pixel in raster
@@ -387,10 +403,7 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
         dist[i] = 0;
     }
     while let Some(i) = queue.pop_front() {
-        let (r, c) = (i / w, i % w);
-        let near =
-            [(r > 0).then(|| i - w), (r + 1 < h).then(|| i + w), (c > 0).then(|| i - 1), (c + 1 < w).then(|| i + 1)];
-        for j in near.into_iter().flatten() {
+        for j in neighbours4(i, w, h) {
             // a speck's floor is free to cross; a closed gap costs a pixel like furniture, so
             // the rooms on its two sides share it rather than the first flooding it
             let cost = u32::from(!is_free[j] || barrier[j]);
@@ -413,33 +426,10 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
             door_px[i] = true;
         }
     }
-    let mut group = vec![0u32; w * h];
-    let mut groups: Vec<Vec<usize>> = Vec::new();
-    for start in 0..w * h {
-        if !door_px[start] || group[start] != 0 {
-            continue;
-        }
-        groups.push(Vec::new());
-        let id = groups.len() as u32;
-        group[start] = id;
-        let mut stack = vec![start];
-        while let Some(i) = stack.pop() {
-            groups[id as usize - 1].push(i);
-            let (r, c) = ((i / w) as i64, (i % w) as i64);
-            for dr in -1..=1 {
-                for dc in -1..=1 {
-                    let (rr, cc) = (r + dr, c + dc);
-                    if rr < 0 || cc < 0 || rr >= h as i64 || cc >= w as i64 {
-                        continue;
-                    }
-                    let j = rr as usize * w + cc as usize;
-                    if door_px[j] && group[j] == 0 {
-                        group[j] = id;
-                        stack.push(j);
-                    }
-                }
-            }
-        }
+    let (group, sizes) = label_components(&door_px, w, h, true);
+    let mut groups: Vec<Vec<usize>> = sizes.iter().map(|&n| Vec::with_capacity(n)).collect();
+    for (i, &g) in group.iter().enumerate().filter(|x| *x.1 != 0) {
+        groups[g as usize - 1].push(i);
     }
     let mut group_gaps: Vec<Vec<&Gap>> = vec![Vec::new(); groups.len()];
     for g in &gaps {
@@ -450,14 +440,7 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
     for (members, gs) in groups.iter().zip(&mut group_gaps) {
         let mut touch: Vec<(u32, usize)> = Vec::new();
         for &i in members {
-            let (r, c) = (i / w, i % w);
-            let near = [
-                (r > 0).then(|| i - w),
-                (r + 1 < h).then(|| i + w),
-                (c > 0).then(|| i - 1),
-                (c + 1 < w).then(|| i + 1),
-            ];
-            for j in near.into_iter().flatten() {
+            for j in neighbours4(i, w, h) {
                 let l = raster[j];
                 if l != 0 && is_free[j] && !barrier[j] {
                     match touch.iter_mut().find(|t| t.0 == l) {
