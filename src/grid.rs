@@ -164,26 +164,72 @@ pub fn exterior_mask(grid: &OccupancyGrid) -> Vec<bool> {
     let (w, h) = (grid.width(), grid.height());
     let cells = grid.cells();
     let mut mask = vec![false; w * h];
+    let open = |mask: &[bool], i: usize| !mask[i] && cells[i] == UNKNOWN;
+    // a scanline fill: each seed fills its whole run along the row, then seeds the runs it
+    // touches in the rows above and below, so the stack holds runs rather than pixels
     let mut stack: Vec<usize> = (0..w).flat_map(|c| [c, (h - 1) * w + c]).collect();
     stack.extend((0..h).flat_map(|r| [r * w, r * w + w - 1]));
     while let Some(i) = stack.pop() {
-        if mask[i] || cells[i] != UNKNOWN {
+        if !open(&mask, i) {
             continue;
         }
-        mask[i] = true;
-        let (r, c) = (i / w, i % w);
-        if r > 0 {
-            stack.push(i - w);
+        let row = i - i % w;
+        let (mut lo, mut hi) = (i, i);
+        while lo > row && open(&mask, lo - 1) {
+            lo -= 1;
         }
-        if r + 1 < h {
-            stack.push(i + w);
+        while hi + 1 < row + w && open(&mask, hi + 1) {
+            hi += 1;
         }
-        if c > 0 {
-            stack.push(i - 1);
-        }
-        if c + 1 < w {
-            stack.push(i + 1);
+        mask[lo..=hi].fill(true);
+        for next in [row.checked_sub(w), Some(row + w).filter(|&r| r < w * h)].into_iter().flatten() {
+            let mut inside = false;
+            for c in lo - row..=hi - row {
+                let j = next + c;
+                let o = open(&mask, j);
+                if o && !inside {
+                    stack.push(j);
+                }
+                inside = o;
+            }
         }
     }
     mask
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The exterior by the definition: a pixel-by-pixel flood from the border.
+    fn flood(grid: &OccupancyGrid) -> Vec<bool> {
+        let (w, h) = (grid.width(), grid.height());
+        let mut mask = vec![false; w * h];
+        let mut stack: Vec<(usize, usize)> = (0..w).flat_map(|c| [(0, c), (h - 1, c)]).collect();
+        stack.extend((0..h).flat_map(|r| [(r, 0), (r, w - 1)]));
+        while let Some((r, c)) = stack.pop() {
+            if mask[r * w + c] || grid.get(r, c) != UNKNOWN {
+                continue;
+            }
+            mask[r * w + c] = true;
+            stack.extend(
+                [(r.wrapping_sub(1), c), (r + 1, c), (r, c.wrapping_sub(1)), (r, c + 1)]
+                    .into_iter()
+                    .filter(|&(a, b)| a < h && b < w),
+            );
+        }
+        mask
+    }
+
+    #[test]
+    fn the_scanline_exterior_is_the_flood_from_the_border() {
+        let mut rng = rand_xoshiro::Xoshiro256Plus::seed_from_u64(3);
+        for (w, h, unknown) in [(1, 1, 0.5), (1, 9, 0.7), (9, 1, 0.7), (40, 30, 0.55), (64, 64, 0.6), (37, 53, 0.8)] {
+            let frame = MapFrame { resolution: 0.05, origin: [0.0; 3], width: w, height: h };
+            let cells = (0..w * h).map(|_| if rng.gen_bool(unknown) { UNKNOWN } else { FREE }).collect();
+            let grid = OccupancyGrid::new(frame, cells);
+            assert_eq!(exterior_mask(&grid), flood(&grid), "{w} x {h}");
+        }
+    }
 }

@@ -1036,6 +1036,18 @@ fn rules_cmd(action: &RulesAction) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The files of a run made from the semantic map, ready to write.
+struct Pictures {
+    labels: Vec<u8>,
+    semantic: Vec<u8>,
+    svg: String,
+    decomposition: String,
+    /// the map alone, for the report
+    map: Vec<u8>,
+    /// rooms-map.png, rooms.png and rooms.json's content
+    rooms: Option<(Vec<u8>, Vec<u8>, serde_json::Value)>,
+}
+
 fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failure> {
     semmap::output::check_target(&a.out).map_err(output_failure)?;
     let program = match builtin {
@@ -1084,39 +1096,60 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     graphs.push(semmap::pitch::graph(&program));
     graphs.push(semmap::rooms::graph(&program));
     let fact_count = quads.len();
-    let all = facts::ordered_quads(quads, &store, &graphs)?;
+    // the RDF and the pictures need nothing of each other: both cores make them at once
+    let (trig, pictures) = rayon::join(
+        || -> anyhow::Result<Vec<u8>> {
+            let all = facts::ordered_quads(quads, &store, &graphs)?;
+            let mut prefixes = facts::prefixes(&base);
+            prefixes.push(("rules".into(), program.namespace.clone()));
+            Ok(facts::serialize_with(&all, oxigraph::io::RdfFormat::TriG, &prefixes)?)
+        },
+        || -> anyhow::Result<Pictures> {
+            let raster = semmap::products::labels_raster(&dec, &inferred.face_label);
+            let img = image::GrayImage::from_raw(map.width() as u32, map.height() as u32, raster).expect("raster size");
+            let mut labels = Vec::new();
+            img.write_to(&mut std::io::Cursor::new(&mut labels), image::ImageFormat::Png)?;
+            let semantic = match a.view {
+                View::Labels => semmap::products::render_semantic(&map, &dec, &program, &inferred, 1600.0),
+                View::Categories => semmap::products::render_categories(&map, &places, 1600.0),
+            };
+            let rooms = match &rooms {
+                Some(r) => {
+                    let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
+                        r.width as u32,
+                        r.height as u32,
+                        semmap::rooms::raster_u16(r),
+                    )
+                    .expect("raster size");
+                    let mut raster = Vec::new();
+                    img.write_to(&mut std::io::Cursor::new(&mut raster), image::ImageFormat::Png)?;
+                    let picture = semmap::products::render_rooms(&map, r, &program, 1600.0);
+                    Some((picture, raster, semmap::rooms::json(r, &program, &dec, &base)))
+                }
+                None => None,
+            };
+            Ok(Pictures {
+                labels,
+                semantic,
+                svg: semmap::products::semantic_svg(&dec, &program, &inferred),
+                decomposition: doc.to_json(),
+                map: semmap::products::Canvas::with_map(&map, 1600.0).png(),
+                rooms,
+            })
+        },
+    );
     drop(store);
-    let mut prefixes = facts::prefixes(&base);
-    prefixes.push(("rules".into(), program.namespace.clone()));
-    out.write("semantic-map.trig", facts::serialize_with(&all, oxigraph::io::RdfFormat::TriG, &prefixes)?)?;
-    let raster = semmap::products::labels_raster(&dec, &inferred.face_label);
-    let img = image::GrayImage::from_raw(map.width() as u32, map.height() as u32, raster).expect("raster size");
-    let mut png = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
-    out.write("labels.png", png)?;
+    let (trig, pictures) = (trig?, pictures?);
+    out.write("semantic-map.trig", trig)?;
+    out.write("labels.png", &pictures.labels)?;
     let legend = semmap::products::labels_json(&program);
     out.write("labels.json", serde_json::to_string_pretty(&legend)? + "\n")?;
-    let picture = match a.view {
-        View::Labels => semmap::products::render_semantic(&map, &dec, &program, &inferred, 1600.0),
-        View::Categories => semmap::products::render_categories(&map, &places, 1600.0),
-    };
-    out.write("semantic-map.png", picture.clone())?;
-    out.write("semantic-map.svg", semmap::products::semantic_svg(&dec, &program, &inferred))?;
-    out.write("decomposition.json", doc.to_json())?;
-    let rooms_page = rooms.as_ref().map(|r| {
-        (semmap::products::render_rooms(&map, r, &program, 1600.0), semmap::rooms::json(r, &program, &dec, &base))
-    });
-    if let (Some(r), Some((picture, json))) = (&rooms, &rooms_page) {
-        out.write("rooms-map.png", picture.clone())?;
-        let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
-            r.width as u32,
-            r.height as u32,
-            semmap::rooms::raster_u16(r),
-        )
-        .expect("raster size");
-        let mut png = Vec::new();
-        img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
-        out.write("rooms.png", png)?;
+    out.write("semantic-map.png", &pictures.semantic)?;
+    out.write("semantic-map.svg", &pictures.svg)?;
+    out.write("decomposition.json", &pictures.decomposition)?;
+    if let Some((picture, raster, json)) = &pictures.rooms {
+        out.write("rooms-map.png", picture)?;
+        out.write("rooms.png", raster)?;
         out.write("rooms.json", serde_json::to_string_pretty(json)? + "\n")?;
     }
     timings.0.push(("products".into(), t.elapsed().as_secs_f64() - rooms_seconds));
@@ -1169,18 +1202,17 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
             (f.clone(), text)
         })
         .collect();
-    let map_png = semmap::products::Canvas::with_map(&map, 1600.0).png();
     let rule_runs: Vec<(String, f64)> = report.rules.iter().map(|r| (r.title.clone(), r.seconds)).collect();
     let page = semmap::products::report_html(&semmap::products::ReportInput {
-        map_png: &map_png,
-        semantic_png: &picture,
+        map_png: &pictures.map,
+        semantic_png: &pictures.semantic,
         labels: &legend,
         summary: &summary,
         timings: &timings.0,
         rule_runs: &rule_runs,
         parameters: &params.to_toml(),
         rule_files: &rule_files,
-        rooms: rooms_page.as_ref().map(|(png, json)| (png.as_slice(), json)),
+        rooms: pictures.rooms.as_ref().map(|(png, _, json)| (png.as_slice(), json)),
     });
     out.write("report.html", page)?;
     let dir = out.commit().map_err(output_failure)?;

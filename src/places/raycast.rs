@@ -183,29 +183,65 @@ impl Direction {
 /// accumulators to one per batch.
 const BATCH: usize = 16;
 
-/// Beam lengths from every origin, a batch of consecutive beams at a time:
-/// `emit(first_beam, lengths)` with `lengths(k, o)` the metres of beam `first_beam + k` from
-/// origin `o`.
-fn sweep_beams(
-    grid: &OccupancyGrid,
-    origins: &[Origin],
-    p: &RaycastParams,
-    mut emit: impl FnMut(usize, &(dyn Fn(usize, usize) -> f64 + Sync)),
-) {
-    let res = grid.frame().resolution;
-    let max_px = p.max_range_m / res;
+/// The free runs of a batch of consecutive beams from every origin.
+struct Batch {
+    first_beam: usize,
+    runs: Vec<Vec<u16>>,
+    steps: Vec<f64>,
+    max_px: f64,
+    resolution: f64,
+}
+
+impl Batch {
+    fn len(&self) -> usize {
+        self.runs.len()
+    }
+
+    /// Metres of beam `first_beam + k` from origin `o`: the beam leaves the origin's centre
+    /// and ends at the blocked pixel's near side.
+    #[inline]
+    fn length(&self, k: usize, o: usize) -> f64 {
+        ((f64::from(self.runs[k][o]) - 0.5).max(0.0) * self.steps[k]).min(self.max_px) * self.resolution
+    }
+}
+
+/// Beam lengths from every origin, a batch of consecutive beams at a time, in beam order.
+fn sweep_beams(grid: &OccupancyGrid, origins: &[Origin], p: &RaycastParams, mut emit: impl FnMut(&Batch)) {
+    let resolution = grid.frame().resolution;
+    let max_px = p.max_range_m / resolution;
     let rows = Lanes::new(grid, origins, false);
     let cols = Lanes::new(grid, origins, true);
     let dirs: Vec<Direction> = (0..p.beams).map(|b| Direction::new(2.0 * PI * b as f64 / p.beams as f64)).collect();
     for (batch, chunk) in dirs.chunks(BATCH).enumerate() {
-        let runs: Vec<Vec<u16>> = chunk
+        let runs = chunk
             .par_iter()
             .map(|d| (if d.along_columns { &cols } else { &rows }).sweep(d.forward, d.slope, origins.len()))
             .collect();
-        let steps: Vec<f64> = chunk.iter().map(Direction::step).collect();
-        // the beam leaves the origin's centre and ends at the blocked pixel's near side
-        let length = |k: usize, o: usize| ((f64::from(runs[k][o]) - 0.5).max(0.0) * steps[k]).min(max_px) * res;
-        emit(batch * BATCH, &length);
+        let steps = chunk.iter().map(Direction::step).collect();
+        emit(&Batch { first_beam: batch * BATCH, runs, steps, max_px, resolution });
+    }
+}
+
+/// The unit direction of each beam and what the scan's outline needs of two consecutive ones.
+struct Beams {
+    /// cos, sin, cos², sin², cos·sin of each beam's angle
+    trig: Vec<[f64; 5]>,
+    /// sine and cosine of the angle between consecutive beams
+    sin_step: f64,
+    cos_step: f64,
+    gap: f64,
+}
+
+impl Beams {
+    fn new(p: &RaycastParams) -> Self {
+        let step = 2.0 * PI / p.beams.max(1) as f64;
+        let trig = (0..p.beams)
+            .map(|b| {
+                let (s, c) = (step * b as f64).sin_cos();
+                [c, s, c * c, s * s, c * s]
+            })
+            .collect();
+        Self { trig, sin_step: step.sin(), cos_step: step.cos(), gap: p.gap_threshold_m }
     }
 }
 
@@ -225,41 +261,47 @@ struct Accumulator {
 }
 
 impl Accumulator {
-    fn add(&mut self, b: usize, l: f64, dirs: &[[f64; 2]], gap: f64) {
-        let (lp, l2) = (l, l * l);
-        for (k, v) in [lp, l2, l2 * l, l2 * l2].into_iter().enumerate() {
-            self.powers[k] += v;
-        }
-        let pt = [l * dirs[b][0], l * dirs[b][1]];
+    #[inline]
+    fn add(&mut self, b: usize, l: f64, beams: &Beams) {
+        let l2 = l * l;
+        self.powers[0] += l;
+        self.powers[1] += l2;
+        self.powers[2] += l2 * l;
+        self.powers[3] += l2 * l2;
         if b == 0 {
             self.first = l;
         } else {
-            self.edge(self.last, dirs[b - 1], l, pt, gap);
+            self.edge(self.last, l, beams);
         }
         self.last = l;
-        for (k, v) in [pt[0], pt[1], pt[0] * pt[0], pt[1] * pt[1], pt[0] * pt[1]].into_iter().enumerate() {
-            self.moments[k] += v;
-        }
+        let t = &beams.trig[b];
+        self.moments[0] += l * t[0];
+        self.moments[1] += l * t[1];
+        self.moments[2] += l2 * t[2];
+        self.moments[3] += l2 * t[3];
+        self.moments[4] += l2 * t[4];
     }
 
-    /// The outline's edge from the previous beam end (length `lq` along `dq`) to `pt`.
-    fn edge(&mut self, lq: f64, dq: [f64; 2], l: f64, pt: [f64; 2], gap: f64) {
-        let q = [lq * dq[0], lq * dq[1]];
+    /// The outline's edge from the previous beam's end (length `lq`) to the next (length `l`),
+    /// one beam step further round: its cross product and length follow from the two lengths.
+    #[inline]
+    fn edge(&mut self, lq: f64, l: f64, beams: &Beams) {
         let d = (l - lq).abs();
         self.diff[0] += d;
         self.diff[1] += d * d;
-        self.gaps += f64::from(u8::from(d > gap));
-        self.area2 += q[0] * pt[1] - pt[0] * q[1];
-        self.perimeter += (pt[0] - q[0]).hypot(pt[1] - q[1]);
+        self.gaps += f64::from(u8::from(d > beams.gap));
+        let cross = lq * l;
+        self.area2 += cross * beams.sin_step;
+        // the law of cosines; rounding must not take a zero edge below zero
+        self.perimeter += (l * l + lq * lq - 2.0 * cross * beams.cos_step).max(0.0).sqrt();
     }
 
-    fn finish(mut self, dirs: &[[f64; 2]], gap: f64) -> Features {
-        let m = dirs.len();
+    fn finish(mut self, beams: &Beams) -> Features {
+        let m = beams.trig.len();
         let n = m.max(1) as f64;
         if m > 0 {
             // close the outline: last beam back to the first
-            let pt = [self.first * dirs[0][0], self.first * dirs[0][1]];
-            self.edge(self.last, dirs[m - 1], self.first, pt, gap);
+            self.edge(self.last, self.first, beams);
         }
         let mean = self.powers[0] / n;
         let (e2, e3, e4) = (self.powers[1] / n, self.powers[2] / n, self.powers[3] / n);
@@ -297,23 +339,14 @@ impl Accumulator {
 
 /// The 13 features at each origin (in the order of `origins`).
 pub fn features(grid: &OccupancyGrid, origins: &[Origin], p: &RaycastParams) -> Vec<Features> {
-    let dirs = unit_directions(p.beams);
-    let gap = p.gap_threshold_m;
+    let beams = Beams::new(p);
     let mut acc = vec![Accumulator::default(); origins.len()];
-    sweep_beams(grid, origins, p, |b0, length| {
-        let n = BATCH.min(dirs.len() - b0);
-        acc.par_iter_mut().enumerate().for_each(|(o, a)| (0..n).for_each(|k| a.add(b0 + k, length(k, o), &dirs, gap)));
+    sweep_beams(grid, origins, p, |batch| {
+        acc.par_iter_mut().enumerate().for_each(|(o, a)| {
+            (0..batch.len()).for_each(|k| a.add(batch.first_beam + k, batch.length(k, o), &beams));
+        });
     });
-    acc.into_par_iter().map(|a| a.finish(&dirs, gap)).collect()
-}
-
-fn unit_directions(beams: usize) -> Vec<[f64; 2]> {
-    (0..beams)
-        .map(|b| {
-            let a = 2.0 * PI * b as f64 / beams as f64;
-            [a.cos(), a.sin()]
-        })
-        .collect()
+    acc.into_par_iter().map(|a| a.finish(&beams)).collect()
 }
 
 #[cfg(test)]
@@ -324,9 +357,9 @@ mod tests {
     /// One scan's beam lengths (metres), beams evenly spaced counter-clockwise from the +x axis.
     fn scan(grid: &OccupancyGrid, origin: Origin, p: &RaycastParams) -> Vec<f64> {
         let mut out = vec![0.0; p.beams];
-        sweep_beams(grid, &[origin], p, |b0, length| {
-            for (k, l) in out[b0..].iter_mut().take(BATCH).enumerate() {
-                *l = length(k, 0);
+        sweep_beams(grid, &[origin], p, |batch| {
+            for (k, l) in out[batch.first_beam..].iter_mut().take(batch.len()).enumerate() {
+                *l = batch.length(k, 0);
             }
         });
         out

@@ -251,19 +251,20 @@ fn gabor_energy(occ: &[f32], w: usize, h: usize, p: &RegionParams, cell_m: f64) 
         .flat_map(|&l| (0..p.orientations.max(1)).map(move |o| (l, o)))
         .map(|(l, o)| (cell_m / l, std::f64::consts::PI * o as f64 / p.orientations.max(1) as f64))
         .collect();
+    // the channels are independent: both cores filter at once, in channel order
     channels
-        .iter()
+        .par_iter()
         .map(|&(f0, theta)| {
             let (u0, v0) = (f0 * theta.cos(), f0 * theta.sin());
             let sigma = f0 * 0.3;
+            // the Gaussian is separable: one exponential per column and per row, not per bin
+            let gauss = |d: f64| (-(d * d) / (2.0 * sigma * sigma)).exp();
+            let gu: Vec<f64> = (0..pw).map(|c| gauss(freq(c, pw) - u0)).collect();
+            let gv: Vec<f64> = (0..ph).map(|r| gauss(freq(r, ph) - v0)).collect();
             let mut resp: Vec<Complex<f32>> = spectrum
-                .iter()
-                .enumerate()
-                .map(|(i, z)| {
-                    let (u, v) = (freq(i % pw, pw), freq(i / pw, ph));
-                    let g = (-((u - u0).powi(2) + (v - v0).powi(2)) / (2.0 * sigma * sigma)).exp() as f32;
-                    z * g
-                })
+                .chunks(pw)
+                .zip(&gv)
+                .flat_map(|(row, &g)| row.iter().zip(&gu).map(move |(z, &h)| z * (g * h) as f32))
                 .collect();
             let mut planner = FftPlanner::<f32>::new();
             fft2(&mut resp, pw, ph, &mut planner, true);
