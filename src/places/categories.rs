@@ -37,7 +37,7 @@ impl Default for PlaceParams {
             raycast: RaycastParams::default(),
             categories: 6,
             seed: 7,
-            fit_sample: 40_000,
+            fit_sample: 10_000,
             runs: 4,
             max_iterations: 200,
         }

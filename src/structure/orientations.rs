@@ -216,7 +216,7 @@ fn refine(field: &EdgeField, theta0: f64, window: f64, tolerance: f64) -> f64 {
     let span = (field.width as f64).hypot(field.height as f64) + 2.0;
     let search = |centre: f64, half: f64, steps: usize| -> f64 {
         let cand: Vec<f64> = (0..=2 * steps).map(|k| centre - half + half * k as f64 / steps as f64).collect();
-        let scores: Vec<f64> = cand.iter().map(|&t| sharpness(&pts, t, span)).collect();
+        let scores: Vec<f64> = cand.par_iter().map(|&t| sharpness(&pts, t, span)).collect();
         let best = (0..cand.len()).max_by(|&a, &b| scores[a].total_cmp(&scores[b])).expect("candidates");
         if best == 0 || best + 1 == cand.len() {
             return cand[best];
