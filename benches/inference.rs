@@ -7,7 +7,7 @@
 
 use semmap::facts::{map_facts, store_of};
 use semmap::synth::{self, WarehouseParams};
-use semmap::{categorise_map, decompose_map, Params};
+use semmap::{decompose_and_categorise, Params};
 use std::time::Instant;
 
 mod support;
@@ -19,8 +19,16 @@ fn main() {
     let rules = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules"));
     let program = semmap::rules::load(rules).expect("warehouse.rules compiles");
     let params = Params::default();
-    let (s, d, mut t) = decompose_map(&map.grid, &params, &mut |_| {});
-    let places = categorise_map(&map.grid, &d, &params, program.categories, &mut |_| {}, &mut t).expect("categories");
+    let (s, d, places, _) = decompose_and_categorise(
+        &map.grid,
+        &map.grid,
+        &params,
+        &[],
+        program.categories,
+        &mut |_| {},
+        Default::default(),
+    )
+    .expect("categories");
     let base = "https://example.org/bench/";
     let quads = map_facts(&semmap::products::DecompositionDoc::of(&d, &s, &params), &places, base);
     println!(

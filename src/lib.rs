@@ -36,7 +36,7 @@ pub use decomposition::{decompose, Decomposition, DecompositionParams, Place};
 pub use grid::{load_map, GridError, LoadOptions, MapFrame, OccupancyGrid};
 pub use params::Params;
 pub use pipeline::{
-    categorise_map, decompose_map, decompose_map_with, semantic_map, Categorised, PipelineError, RegionStructure,
-    SemanticMap, Structure, Timings,
+    decompose_and_categorise, decompose_map, decompose_map_with, semantic_map, Categorised, PipelineError,
+    RegionStructure, SemanticMap, Structure, Timings,
 };
 pub use structure::{Line, Orientations};

@@ -599,19 +599,29 @@ fn decompose(
     (structure, dec, before)
 }
 
-fn categorise(
+/// [`semmap::decompose_and_categorise`] with a spinner naming each stage; the stages' times
+/// follow `before`'s.
+fn decompose_and_categorise(
     grid: &semmap::OccupancyGrid,
-    dec: &semmap::Decomposition,
+    seen: &semmap::OccupancyGrid,
     params: &Params,
+    rack_lines: &[[[f64; 2]; 2]],
     k: Option<usize>,
-    timings: &mut semmap::Timings,
-) -> Result<semmap::Categorised, Failure> {
-    let pb = spinner("place categories");
-    let n = timings.0.len();
-    let out = semmap::categorise_map(grid, dec, params, k, &mut |stage| pb.set_message(stage.to_string()), timings)
-        .map_err(|e| Failure { code: 1, error: e.into() })?;
+    before: semmap::Timings,
+) -> Result<(semmap::Structure, semmap::Decomposition, semmap::Categorised, semmap::Timings), Failure> {
+    let pb = spinner("loading");
+    let out = semmap::decompose_and_categorise(
+        grid,
+        seen,
+        params,
+        rack_lines,
+        k,
+        &mut |stage| pb.set_message(stage.to_string()),
+        before,
+    )
+    .map_err(|e| Failure { code: 1, error: e.into() })?;
     pb.finish_and_clear();
-    let stages: Vec<String> = timings.0[n..].iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
+    let stages: Vec<String> = out.3 .0.iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
     eprintln!("timings: {}", stages.join(", "));
     Ok(out)
 }
@@ -657,8 +667,9 @@ fn facts_cmd(a: &FactsArgs) -> Result<(), Failure> {
         let doc = DecompositionDoc::read(&a.input.map).map_err(|e| anyhow::anyhow!(e)).bad_input()?;
         facts::document_facts(&doc, &base)
     } else {
-        let (grid, params, structure, dec, mut timings) = load_and_decompose(&a.input, map_params(&a.input)?, &[])?;
-        let places = categorise(&grid, &dec, &params, None, &mut timings)?;
+        let (grid, params) = (load_input(&a.input)?, map_params(&a.input)?);
+        let (structure, dec, places, _) =
+            decompose_and_categorise(&grid, &grid, &params, &[], None, semmap::Timings::default())?;
         facts::map_facts(&DecompositionDoc::of(&dec, &structure, &params), &places, &base)
     };
     let bytes = facts::serialize(&quads, format, &base)?;
@@ -1067,28 +1078,39 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let mut before = semmap::Timings::default();
     let (analysed, loads) = semmap::pipeline::analysed_grid(&map, &params, &program, &mut before);
     let grid = &*analysed;
-    let (structure, dec, mut timings) = decompose(grid, &map, &params, &rack_lines, before);
-    let places = categorise(grid, &dec, &params, program.categories, &mut timings)?;
-    let t = std::time::Instant::now();
-    let doc = DecompositionDoc::of(&dec, &structure, &params);
-    let mut quads = facts::map_facts(&doc, &places, &base);
-    quads.extend(facts::rack_model_facts(&models, &doc.faces, &base));
-    let store = facts::store_of(&quads)?;
-    timings.0.push(("facts".into(), t.elapsed().as_secs_f64()));
-    let report = rules::run(&program, &store)?;
-    timings.0.push(("rules".into(), report.seconds));
-    let t = std::time::Instant::now();
-    semmap::pitch::insert_cell_pitches(&store, &map, &dec, &doc, &base, &program).map_err(|e| anyhow::anyhow!(e))?;
-    timings.0.push(("cell pitch".into(), t.elapsed().as_secs_f64()));
+    let (structure, dec, places, mut timings) =
+        decompose_and_categorise(grid, &map, &params, &rack_lines, program.categories, before)?;
+    let angles = structure.all_angles();
+    let mut segmentation = None;
+    // the rooms are segmented from the map alone while the facts are made and reasoned on
+    let (doc, quads, store, report) = rayon::in_place_scope(|s| -> Result<_, Failure> {
+        s.spawn(|_| {
+            let t = std::time::Instant::now();
+            let found = semmap::rooms::segment(&map, &angles, &program, &params.rooms);
+            segmentation = Some((found, t.elapsed().as_secs_f64()));
+        });
+        let t = std::time::Instant::now();
+        let doc = DecompositionDoc::of(&dec, &structure, &params);
+        let mut quads = facts::map_facts(&doc, &places, &base);
+        quads.extend(facts::rack_model_facts(&models, &doc.faces, &base));
+        let store = facts::store_of(&quads)?;
+        timings.0.push(("facts".into(), t.elapsed().as_secs_f64()));
+        let report = rules::run(&program, &store)?;
+        timings.0.push(("rules".into(), report.seconds));
+        let t = std::time::Instant::now();
+        semmap::pitch::insert_cell_pitches(&store, &map, &dec, &doc, &base, &program)
+            .map_err(|e| anyhow::anyhow!(e))?;
+        timings.0.push(("cell pitch".into(), t.elapsed().as_secs_f64()));
+        Ok((doc, quads, store, report))
+    })?;
+    let (segmentation, segment_seconds) = segmentation.expect("the scope waits for its tasks");
     let t = std::time::Instant::now();
     let inferred = semmap::products::read_inferred(&store, &dec, &program, &base).map_err(|e| anyhow::anyhow!(e))?;
     let rooms_start = std::time::Instant::now();
-    let angles = structure.all_angles();
-    let rooms =
-        semmap::rooms::insert_rooms(&store, &map, &angles, &dec, &inferred.face_label, &program, &params.rooms, &base)?;
+    let rooms = semmap::rooms::insert_rooms(&store, segmentation, &dec, &inferred.face_label, &program, &base)?;
     let rooms_seconds = rooms_start.elapsed().as_secs_f64();
     if rooms.is_some() {
-        timings.0.push(("rooms".into(), rooms_seconds));
+        timings.0.push(("rooms".into(), segment_seconds + rooms_seconds));
     }
     let out = OutputDir::create(&a.out).map_err(output_failure)?;
     let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];

@@ -242,20 +242,34 @@ pub struct Categorised {
     pub faces: FaceCategories,
 }
 
-/// Raycast features, k-means categories (k from `k`, else the parameters) and the faces'
-/// votes; the stages' times are added to `t`.
-pub fn categorise_map(
+/// [`decompose_map_with`] and the place categories of `grid` (raycast features, k-means with
+/// k from `k`, else the parameters), made at once since neither needs the other, then the
+/// faces' votes; the stages' times follow `before`'s, the categories' after the
+/// decomposition's though they overlap it.
+pub fn decompose_and_categorise(
     grid: &OccupancyGrid,
-    dec: &Decomposition,
+    seen: &OccupancyGrid,
     p: &Params,
+    rack_lines: &[[[f64; 2]; 2]],
     k: Option<usize>,
     observer: &mut dyn FnMut(&str),
-    t: &mut Timings,
-) -> Result<Categorised, CategoryError> {
-    let categories =
-        t.time("place categories", observer, || categorise(grid, &p.places, k.unwrap_or(p.places.categories)))?;
-    let faces = t.time("subdivision annotation", observer, || annotate(dec, &categories));
-    Ok(Categorised { categories, faces })
+    mut before: Timings,
+) -> Result<(Structure, Decomposition, Categorised, Timings), CategoryError> {
+    let mut categories = None;
+    let (structure, dec, stages) = rayon::in_place_scope(|s| {
+        s.spawn(|_| {
+            let t = Instant::now();
+            let c = categorise(grid, &p.places, k.unwrap_or(p.places.categories));
+            categories = Some((c, t.elapsed().as_secs_f64()));
+        });
+        decompose_map_with(grid, seen, p, rack_lines, observer)
+    });
+    before.0.extend(stages.0);
+    let (categories, seconds) = categories.expect("the scope waits for its tasks");
+    before.0.push(("place categories".into(), seconds));
+    let categories = categories?;
+    let faces = before.time("subdivision annotation", observer, || annotate(&dec, &categories));
+    Ok((structure, dec, Categorised { categories, faces }, before))
 }
 
 /// Everything `semmap run` computes for a map before its products: the decomposition, its
@@ -323,32 +337,34 @@ pub fn semantic_map(
 ) -> Result<SemanticMap, PipelineError> {
     let mut timings = Timings::default();
     let (analysed, loads) = analysed_grid(grid, params, program, &mut timings);
-    let (structure, decomposition, stages) = decompose_map_with(&analysed, grid, params, &[], &mut |_| {});
-    timings.0.extend(stages.0);
-    let places = categorise_map(&analysed, &decomposition, params, program.categories, &mut |_| {}, &mut timings)?;
-    let doc = crate::products::DecompositionDoc::of(&decomposition, &structure, params);
-    let facts = crate::facts::map_facts(&doc, &places, base);
-    let store = crate::facts::store_of(&facts)?;
-    let report = crate::rules::run(program, &store)?;
-    crate::pitch::insert_cell_pitches(&store, grid, &decomposition, &doc, base, program)
-        .map_err(PipelineError::Pitch)?;
-    let rooms = match program.rooms {
-        Some(_) => {
+    let (structure, decomposition, places, mut timings) =
+        decompose_and_categorise(&analysed, grid, params, &[], program.categories, &mut |_| {}, timings)?;
+    let angles = structure.all_angles();
+    let mut segmentation = None;
+    // the rooms are segmented from the map alone while the facts are made and reasoned on
+    let (facts, store, report) = rayon::in_place_scope(|s| -> Result<_, PipelineError> {
+        s.spawn(|_| {
+            let t = Instant::now();
+            let found = crate::rooms::segment(grid, &angles, program, &params.rooms);
+            segmentation = Some((found, t.elapsed().as_secs_f64()));
+        });
+        let doc = crate::products::DecompositionDoc::of(&decomposition, &structure, params);
+        let facts = crate::facts::map_facts(&doc, &places, base);
+        let store = crate::facts::store_of(&facts)?;
+        let report = crate::rules::run(program, &store)?;
+        crate::pitch::insert_cell_pitches(&store, grid, &decomposition, &doc, base, program)
+            .map_err(PipelineError::Pitch)?;
+        Ok((facts, store, report))
+    })?;
+    let (segmentation, segment_seconds) = segmentation.expect("the scope waits for its tasks");
+    let rooms = match segmentation {
+        Some(found) => {
             let t = Instant::now();
             let labels =
                 crate::products::read_inferred(&store, &decomposition, program, base).map_err(PipelineError::Rooms)?;
-            let angles = structure.all_angles();
-            let rooms = crate::rooms::insert_rooms(
-                &store,
-                grid,
-                &angles,
-                &decomposition,
-                &labels.face_label,
-                program,
-                &params.rooms,
-                base,
-            )?;
-            timings.0.push(("rooms".into(), t.elapsed().as_secs_f64()));
+            let rooms =
+                crate::rooms::insert_rooms(&store, Some(found), &decomposition, &labels.face_label, program, base)?;
+            timings.0.push(("rooms".into(), segment_seconds + t.elapsed().as_secs_f64()));
             rooms
         }
         None => None,

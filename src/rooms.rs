@@ -46,21 +46,23 @@ pub fn graph(program: &Program) -> String {
     format!("{}rooms", program.namespace)
 }
 
-/// The rooms of `grid` (the map as scanned), if `program` makes any: segmented along the
-/// orientations `angles`, labelled through the faces of `dec` and their labels, their
-/// [`facts`] added to `store`.
-#[allow(clippy::too_many_arguments)]
+/// The rooms of `grid` (the map as scanned) segmented along the orientations `angles`, if
+/// `program` makes any.
+pub fn segment(grid: &OccupancyGrid, angles: &[f64], program: &Program, params: &RoomParams) -> Option<Segmentation> {
+    program.rooms.map(|spec| segment_rooms(grid, angles, &spec, params))
+}
+
+/// The rooms `found` by [`segment`], labelled through the faces of `dec` and their labels,
+/// their [`facts`] added to `store`.
 pub fn insert_rooms(
     store: &oxigraph::store::Store,
-    grid: &OccupancyGrid,
-    angles: &[f64],
+    found: Option<Segmentation>,
     dec: &Decomposition,
     face_label: &[Option<usize>],
     program: &Program,
-    params: &RoomParams,
     base: &str,
 ) -> Result<Option<Rooms>, oxigraph::store::StorageError> {
-    let found = program.rooms.map(|spec| label(segment_rooms(grid, angles, &spec, params), dec, face_label, program));
+    let found = found.map(|seg| label(seg, dec, face_label, program));
     for q in found.iter().flat_map(|r| facts(r, program, dec, base)) {
         store.insert(&q)?;
     }
