@@ -15,6 +15,9 @@ mod support;
 use support::median;
 
 /// Wall seconds and peak resident memory (MB) of one run of the binary.
+// the child is reaped by wait4, which std's Child::wait cannot replace: it alone reports the
+// child's peak resident set
+#[allow(clippy::zombie_processes)]
 fn run_once(args: &[&std::ffi::OsStr]) -> (f64, f64) {
     let t = Instant::now();
     let child = Command::new(env!("CARGO_BIN_EXE_semmap"))
@@ -24,7 +27,6 @@ fn run_once(args: &[&std::ffi::OsStr]) -> (f64, f64) {
         .spawn()
         .expect("semmap starts");
     let (mut status, mut usage) = (0, unsafe { std::mem::zeroed::<libc::rusage>() });
-    // wait4, not Child::wait: it also reports the child's peak resident set
     let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
     let seconds = t.elapsed().as_secs_f64();
     assert!(pid > 0 && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0, "semmap run failed: {args:?}");
