@@ -13,7 +13,7 @@
 //! `cargo run --release --example evaluate public [MAPS] [RULES]`: the public maps in MAPS
 //! (default ../shared/data/maps) against the racks and floor marked by hand in
 //! tests/public_maps, with RULES (default rules/warehouse.rules)
-//! `cargo run --release --example evaluate rooms [DIR] [RULES]`: the room segmentation of
+//! `cargo run --release --example evaluate rooms [DIR] [RULES] [PARAMS.toml]`: the room segmentation of
 //! every map in DIR (default ../shared/data/rooms) with a ground truth beside it
 //! (`NAME_gt_segmentation.png`, 0.05 m/px), as scanned and furnished
 //! (`NAME_furnitures.png`), with RULES (default rules/office.rules): recall, precision
@@ -120,8 +120,12 @@ fn public(maps: &str, rules: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn rooms(dir: &str, rules: &str) -> anyhow::Result<()> {
+fn rooms(dir: &str, rules: &str, params: Option<&str>) -> anyhow::Result<()> {
     let program = load(rules)?;
+    let params = match params {
+        Some(file) => Params::from_toml_file(std::path::Path::new(file))?,
+        None => Params::default(),
+    };
     let mut names: Vec<String> = std::fs::read_dir(dir)?
         .filter_map(|e| e.ok()?.file_name().to_str()?.strip_suffix("_gt_segmentation.png").map(str::to_string))
         .collect();
@@ -142,7 +146,7 @@ fn rooms(dir: &str, rules: &str) -> anyhow::Result<()> {
             }
             let grid = semmap::grid::load_map(&path, Some(&opts))?;
             let t = std::time::Instant::now();
-            let map = semmap::pipeline::semantic_map(&grid, &Params::default(), &program, "https://example.org/map/")?;
+            let map = semmap::pipeline::semantic_map(&grid, &params, &program, "https://example.org/map/")?;
             let seconds = t.elapsed().as_secs_f64();
             let found = map.rooms.ok_or_else(|| anyhow::anyhow!("{rules} makes no rooms"))?;
             let gt = image::open(std::path::Path::new(dir).join(format!("{name}_gt_segmentation.png")))?.to_luma8();
@@ -187,7 +191,7 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.first().map(String::as_str) == Some("rooms") {
         let dir = args.get(1).map_or("../shared/data/rooms", String::as_str);
-        return rooms(dir, args.get(2).map_or("rules/office.rules", String::as_str));
+        return rooms(dir, args.get(2).map_or("rules/office.rules", String::as_str), args.get(3).map(String::as_str));
     }
     if args.first().map(String::as_str) == Some("public") {
         let maps = args.get(1).map_or("../shared/data/maps", String::as_str);

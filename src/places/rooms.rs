@@ -45,11 +45,14 @@ pub struct RoomParams {
     pub grow_m: f64,
     /// Outlines are simplified to within this many pixels.
     pub outline_tolerance_px: f64,
+    /// A room behind no door that meets one larger room along at least this share of its
+    /// outline lies inside it (floor a desk's outline closes in) and joins it.
+    pub enclosed_share: f64,
 }
 
 impl Default for RoomParams {
     fn default() -> Self {
-        Self { grow_m: 0.5, outline_tolerance_px: 1.0 }
+        Self { grow_m: 0.5, outline_tolerance_px: 1.0, enclosed_share: 0.6 }
     }
 }
 
@@ -460,6 +463,7 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
         let ends = [to_grid(mid.pixels[0]), to_grid(*mid.pixels.last().expect("a gap has pixels"))];
         doors.push(Door { rooms: [a.min(b), a.max(b)], width_m: mid.length_m, ends });
     }
+    let count = absorb_enclosed(&mut raster, &mut doors, count as usize, w, p.enclosed_share) as u32;
     let mut first = vec![usize::MAX; count as usize];
     let mut sum = vec![[0.0f64; 3]; count as usize];
     for (i, &l) in raster.iter().enumerate() {
@@ -486,6 +490,81 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
         })
         .collect();
     Segmentation { width: w, height: h, raster, rooms, doors }
+}
+
+/// Joins each room behind no door that meets one larger room along at least `share` of its
+/// outline (the rooms meet where both grew into what parts them) to that room: floor a desk's
+/// or a cupboard's outline closes in, not a room of its own. The rooms left keep their order,
+/// renumbered from 0, the doors with them; returns the number of rooms left.
+fn absorb_enclosed(raster: &mut [u32], doors: &mut [Door], count: usize, w: usize, share: f64) -> usize {
+    let mut size = vec![0usize; count];
+    // per room, the pixel sides on its outline, and those it shares with each other room
+    let mut outline = vec![0usize; count];
+    let mut shared: Vec<Vec<(usize, usize)>> = vec![Vec::new(); count];
+    for (i, &l) in raster.iter().enumerate() {
+        if l == 0 {
+            continue;
+        }
+        let a = l as usize - 1;
+        size[a] += 1;
+        let (r, c) = (i / w, i % w);
+        let h = raster.len() / w;
+        let sides =
+            [(r > 0).then(|| i - w), (r + 1 < h).then(|| i + w), (c > 0).then(|| i - 1), (c + 1 < w).then(|| i + 1)];
+        for j in sides {
+            let m = j.map_or(0, |j| raster[j]);
+            if m == l {
+                continue;
+            }
+            outline[a] += 1;
+            if m != 0 {
+                let b = m as usize - 1;
+                match shared[a].iter_mut().find(|x| x.0 == b) {
+                    Some(x) => x.1 += 1,
+                    None => shared[a].push((b, 1)),
+                }
+            }
+        }
+    }
+    let mut has_door = vec![false; count];
+    for d in doors.iter() {
+        has_door[d.rooms[0]] = true;
+        has_door[d.rooms[1]] = true;
+    }
+    let direct: Vec<usize> = (0..count)
+        .map(|r| {
+            let enclosing =
+                shared[r].iter().find(|&&(s, n)| n as f64 >= share * outline[r] as f64 && size[s] > size[r]);
+            match enclosing {
+                Some(&(s, _)) if !has_door[r] => s,
+                _ => r,
+            }
+        })
+        .collect();
+    // hosts are larger than what they take in, so following them ends
+    let host: Vec<usize> = (0..count)
+        .map(|mut r| {
+            while direct[r] != r {
+                r = direct[r];
+            }
+            r
+        })
+        .collect();
+    // the rooms left keep their order
+    let mut number = vec![u32::MAX; count];
+    let mut next = 0u32;
+    for r in (0..count).filter(|&r| host[r] == r) {
+        number[r] = next;
+        next += 1;
+    }
+    for l in raster.iter_mut().filter(|l| **l != 0) {
+        *l = number[host[*l as usize - 1]] + 1;
+    }
+    for d in doors.iter_mut() {
+        let (a, b) = (number[host[d.rooms[0]]] as usize, number[host[d.rooms[1]]] as usize);
+        d.rooms = [a.min(b), a.max(b)];
+    }
+    next as usize
 }
 
 #[cfg(test)]
@@ -547,6 +626,29 @@ mod tests {
         }
         // the outline of a rectangle simplifies to its four corners
         assert_eq!(s.rooms[0].outline.len(), 4, "{:?}", s.rooms[0].outline);
+    }
+
+    #[test]
+    fn floor_closed_in_by_a_desk_belongs_to_the_room_around_it() {
+        // a 5 m × 3 m room with a desk drawn as a closed outline, 1.2 m² of floor inside it
+        let mut rows: Vec<String> = vec!["?".repeat(54)];
+        rows.push(format!("?{}?", "#".repeat(52)));
+        for r in 0..30 {
+            let row = match r {
+                8 | 21 => format!("{}{}{}", ".".repeat(18), "#".repeat(14), ".".repeat(18)),
+                9..=20 => format!("{}#{}#{}", ".".repeat(18), ".".repeat(12), ".".repeat(18)),
+                _ => ".".repeat(50),
+            };
+            rows.push(format!("?#{row}#?"));
+        }
+        rows.push(format!("?{}?", "#".repeat(52)));
+        rows.push("?".repeat(54));
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        let s = segment(&grid(&refs), &[0.0], &SPEC, &RoomParams::default());
+        let areas: Vec<f64> = s.rooms.iter().map(|r| r.area_m2).collect();
+        assert_eq!(s.rooms.len(), 1, "one room, the desk's inside in it: {areas:?}");
+        assert!(areas[0] >= 15.0, "the whole floor: {areas:?}");
+        assert!(s.raster.iter().filter(|&&l| l != 0).all(|&l| l == 1));
     }
 
     #[test]
