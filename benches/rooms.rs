@@ -36,7 +36,7 @@ fn run_once(args: &[&std::ffi::OsStr]) -> (f64, f64) {
 fn stage(out: &Path, name: &str) -> f64 {
     let text = std::fs::read_to_string(out.join("timings.json")).expect("timings.json");
     let json: serde_json::Value = serde_json::from_str(&text).expect("timings.json is JSON");
-    json[name].as_f64().unwrap_or(0.0)
+    json[name].as_f64().unwrap_or_else(|| panic!("{}: no stage {name}", out.display()))
 }
 
 fn main() {
@@ -78,10 +78,10 @@ fn main() {
             rooms.push(stage(&out, "rooms"));
             categories.push(stage(&out, "place categories"));
         }
+        let fastest = walls.iter().copied().fold(f64::INFINITY, f64::min);
         let m = median(&mut walls);
         println!(
-            "| {name} | {m:.2} | {:.2} | {peak:.0} | {:.3} | {:.3} |",
-            walls[0],
+            "| {name} | {m:.2} | {fastest:.2} | {peak:.0} | {:.3} | {:.3} |",
             median(&mut rooms),
             median(&mut categories)
         );

@@ -13,10 +13,11 @@
 //! `cargo run --release --example evaluate public [MAPS] [RULES]`: the public maps in MAPS
 //! (default ../shared/data/maps) against the racks and floor marked by hand in
 //! tests/public_maps, with RULES (default rules/warehouse.rules)
-//! `cargo run --release --example evaluate rooms [DIR] [RULES] [PARAMS.toml]`: the room segmentation of
-//! every map in DIR (default ../shared/data/rooms) with a ground truth beside it
-//! (`NAME_gt_segmentation.png`, 0.05 m/px), as scanned and furnished
-//! (`NAME_furnitures.png`), with RULES (default rules/office.rules): recall, precision
+//! `cargo run --release --example evaluate rooms [DIR] [RULES] [PARAMS.toml]`: the room
+//! segmentation of every map in DIR (default ../shared/data/rooms) with a ground truth beside
+//! it (`NAME_gt_segmentation.png`, 0.05 m/px), as scanned and furnished
+//! (`NAME_furnitures.png`), with RULES (default rules/office.rules) and the parameters of
+//! PARAMS.toml (default: the built-in ones): recall, precision
 //! (macro and micro), mean best IoU and the time of the semantic map, and the means
 
 use semmap::evaluation::{distribution, Score};

@@ -164,6 +164,9 @@ pub fn exterior_mask(grid: &OccupancyGrid) -> Vec<bool> {
     let (w, h) = (grid.width(), grid.height());
     let cells = grid.cells();
     let mut mask = vec![false; w * h];
+    if w == 0 || h == 0 {
+        return mask;
+    }
     let open = |mask: &[bool], i: usize| !mask[i] && cells[i] == UNKNOWN;
     // a scanline fill: each seed fills its whole run along the row, then seeds the runs it
     // touches in the rows above and below, so the stack holds runs rather than pixels

@@ -618,9 +618,9 @@ fn decompose_and_categorise(
         k,
         &mut |stage| pb.set_message(stage.to_string()),
         before,
-    )
-    .map_err(|e| Failure { code: 1, error: e.into() })?;
+    );
     pb.finish_and_clear();
+    let out = out.map_err(|e| Failure { code: 1, error: e.into() })?;
     let stages: Vec<String> = out.3 .0.iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
     eprintln!("timings: {}", stages.join(", "));
     Ok(out)
@@ -667,7 +667,8 @@ fn facts_cmd(a: &FactsArgs) -> Result<(), Failure> {
         let doc = DecompositionDoc::read(&a.input.map).map_err(|e| anyhow::anyhow!(e)).bad_input()?;
         facts::document_facts(&doc, &base)
     } else {
-        let (grid, params) = (load_input(&a.input)?, map_params(&a.input)?);
+        let params = map_params(&a.input)?;
+        let grid = load_input(&a.input)?;
         let (structure, dec, places, _) =
             decompose_and_categorise(&grid, &grid, &params, &[], None, semmap::Timings::default())?;
         facts::map_facts(&DecompositionDoc::of(&dec, &structure, &params), &places, &base)
@@ -1080,37 +1081,18 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let grid = &*analysed;
     let (structure, dec, places, mut timings) =
         decompose_and_categorise(grid, &map, &params, &rack_lines, program.categories, before)?;
-    let angles = structure.all_angles();
-    let mut segmentation = None;
-    // the rooms are segmented from the map alone while the facts are made and reasoned on
-    let (doc, quads, store, report) = rayon::in_place_scope(|s| -> Result<_, Failure> {
-        s.spawn(|_| {
-            let t = std::time::Instant::now();
-            let found = semmap::rooms::segment(&map, &angles, &program, &params.rooms);
-            segmentation = Some((found, t.elapsed().as_secs_f64()));
-        });
-        let t = std::time::Instant::now();
-        let doc = DecompositionDoc::of(&dec, &structure, &params);
-        let mut quads = facts::map_facts(&doc, &places, &base);
-        quads.extend(facts::rack_model_facts(&models, &doc.faces, &base));
-        let store = facts::store_of(&quads)?;
-        timings.0.push(("facts".into(), t.elapsed().as_secs_f64()));
-        let report = rules::run(&program, &store)?;
-        timings.0.push(("rules".into(), report.seconds));
-        let t = std::time::Instant::now();
-        semmap::pitch::insert_cell_pitches(&store, &map, &dec, &doc, &base, &program)
-            .map_err(|e| anyhow::anyhow!(e))?;
-        timings.0.push(("cell pitch".into(), t.elapsed().as_secs_f64()));
-        Ok((doc, quads, store, report))
-    })?;
-    let (segmentation, segment_seconds) = segmentation.expect("the scope waits for its tasks");
+    let semmap::pipeline::Reasoned { doc, facts: quads, store, report, segmentation } =
+        semmap::pipeline::reason(&map, &structure, &dec, &places, &models, &params, &program, &base, &mut timings)
+            .map_err(|e| Failure { code: 1, error: e.into() })?;
     let t = std::time::Instant::now();
     let inferred = semmap::products::read_inferred(&store, &dec, &program, &base).map_err(|e| anyhow::anyhow!(e))?;
     let rooms_start = std::time::Instant::now();
-    let rooms = semmap::rooms::insert_rooms(&store, segmentation, &dec, &inferred.face_label, &program, &base)?;
+    let segment_seconds = segmentation.as_ref().map(|s| s.1);
+    let rooms =
+        semmap::rooms::insert_rooms(&store, segmentation.map(|s| s.0), &dec, &inferred.face_label, &program, &base)?;
     let rooms_seconds = rooms_start.elapsed().as_secs_f64();
-    if rooms.is_some() {
-        timings.0.push(("rooms".into(), segment_seconds + rooms_seconds));
+    if let Some(seconds) = segment_seconds {
+        timings.0.push(("rooms".into(), seconds + rooms_seconds));
     }
     let out = OutputDir::create(&a.out).map_err(output_failure)?;
     let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];
@@ -1118,7 +1100,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     graphs.push(semmap::pitch::graph(&program));
     graphs.push(semmap::rooms::graph(&program));
     let fact_count = quads.len();
-    // the RDF and the pictures need nothing of each other: both cores make them at once
+    // the RDF and the pictures need nothing of each other: they are made in parallel
     let (trig, pictures) = rayon::join(
         || -> anyhow::Result<Vec<u8>> {
             let all = facts::ordered_quads(quads, &store, &graphs)?;

@@ -305,6 +305,61 @@ pub enum PipelineError {
     Rooms(String),
 }
 
+/// What [`reason`] leaves.
+pub struct Reasoned {
+    pub doc: crate::products::DecompositionDoc,
+    /// The facts in the order they were emitted.
+    pub facts: Vec<oxigraph::model::Quad>,
+    /// The facts with the rules' conclusions and the cell pitches.
+    pub store: oxigraph::store::Store,
+    pub report: crate::rules::RunReport,
+    /// The rooms of the map, where the rule file makes rooms, not yet labelled; with the
+    /// seconds the segmentation took.
+    pub segmentation: Option<(crate::places::Segmentation, f64)>,
+}
+
+/// Emits the facts of a decomposition with its place categories, and of the rack models
+/// `models` (Paper A) with the cell openings they give the faces, under `base`; loads them, runs `program` to its fixpoint and measures the
+/// cell pitch of what it labelled storage. The rooms of `map` (the map as scanned) are
+/// segmented meanwhile, needing nothing of the rest. The stages' times go to `t`.
+#[allow(clippy::too_many_arguments)]
+pub fn reason(
+    map: &OccupancyGrid,
+    structure: &Structure,
+    dec: &Decomposition,
+    places: &Categorised,
+    models: &[crate::landmarks::RackModel],
+    params: &Params,
+    program: &crate::rules::Program,
+    base: &str,
+    t: &mut Timings,
+) -> Result<Reasoned, PipelineError> {
+    let angles = structure.all_angles();
+    let mut segmentation = None;
+    let reasoned = rayon::in_place_scope(|s| -> Result<_, PipelineError> {
+        s.spawn(|_| {
+            let t = Instant::now();
+            let found = crate::rooms::segment(map, &angles, program, &params.rooms);
+            segmentation = Some(found.map(|f| (f, t.elapsed().as_secs_f64())));
+        });
+        let (doc, facts, store) = t.time("facts", &mut |_| {}, || {
+            let doc = crate::products::DecompositionDoc::of(dec, structure, params);
+            let mut facts = crate::facts::map_facts(&doc, places, base);
+            facts.extend(crate::facts::rack_model_facts(models, &doc.faces, base));
+            let store = crate::facts::store_of(&facts);
+            (doc, facts, store)
+        });
+        let store = store?;
+        let report = crate::rules::run(program, &store)?;
+        t.0.push(("rules".into(), report.seconds));
+        t.time("cell pitch", &mut |_| {}, || crate::pitch::insert_cell_pitches(&store, map, dec, &doc, base, program))
+            .map_err(PipelineError::Pitch)?;
+        Ok((doc, facts, store, report))
+    })?;
+    let (doc, facts, store, report) = reasoned;
+    Ok(Reasoned { doc, facts, store, report, segmentation: segmentation.expect("the scope waits for its tasks") })
+}
+
 /// The grid that the stages after loading read: `grid` with the dots of loads seen by their
 /// feet closed into blocks ([`close_loads`]) where the rule file says how far apart a load's
 /// feet may be (`param load_gap_max`, metres), and what the closing measured; its time goes
@@ -339,32 +394,16 @@ pub fn semantic_map(
     let (analysed, loads) = analysed_grid(grid, params, program, &mut timings);
     let (structure, decomposition, places, mut timings) =
         decompose_and_categorise(&analysed, grid, params, &[], program.categories, &mut |_| {}, timings)?;
-    let angles = structure.all_angles();
-    let mut segmentation = None;
-    // the rooms are segmented from the map alone while the facts are made and reasoned on
-    let (facts, store, report) = rayon::in_place_scope(|s| -> Result<_, PipelineError> {
-        s.spawn(|_| {
-            let t = Instant::now();
-            let found = crate::rooms::segment(grid, &angles, program, &params.rooms);
-            segmentation = Some((found, t.elapsed().as_secs_f64()));
-        });
-        let doc = crate::products::DecompositionDoc::of(&decomposition, &structure, params);
-        let facts = crate::facts::map_facts(&doc, &places, base);
-        let store = crate::facts::store_of(&facts)?;
-        let report = crate::rules::run(program, &store)?;
-        crate::pitch::insert_cell_pitches(&store, grid, &decomposition, &doc, base, program)
-            .map_err(PipelineError::Pitch)?;
-        Ok((facts, store, report))
-    })?;
-    let (segmentation, segment_seconds) = segmentation.expect("the scope waits for its tasks");
+    let Reasoned { facts, store, report, segmentation, .. } =
+        reason(grid, &structure, &decomposition, &places, &[], params, program, base, &mut timings)?;
     let rooms = match segmentation {
-        Some(found) => {
+        Some((found, seconds)) => {
             let t = Instant::now();
             let labels =
                 crate::products::read_inferred(&store, &decomposition, program, base).map_err(PipelineError::Rooms)?;
             let rooms =
                 crate::rooms::insert_rooms(&store, Some(found), &decomposition, &labels.face_label, program, base)?;
-            timings.0.push(("rooms".into(), segment_seconds + t.elapsed().as_secs_f64()));
+            timings.0.push(("rooms".into(), seconds + t.elapsed().as_secs_f64()));
             rooms
         }
         None => None,

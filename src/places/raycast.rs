@@ -234,10 +234,12 @@ struct Beams {
 
 impl Beams {
     fn new(p: &RaycastParams) -> Self {
-        let step = 2.0 * PI / p.beams.max(1) as f64;
+        let n = p.beams.max(1) as f64;
+        let step = 2.0 * PI / n;
         let trig = (0..p.beams)
             .map(|b| {
-                let (s, c) = (step * b as f64).sin_cos();
+                // the beams' own angles, as the sweeps compute them
+                let (s, c) = (2.0 * PI * b as f64 / n).sin_cos();
                 [c, s, c * c, s * s, c * s]
             })
             .collect();

@@ -8,7 +8,9 @@
 //! so neither closes a corridor. Every such gap is closed; the free space left falls into
 //! 4-connected pieces, as ground-truth segmentations draw them, and each piece large enough
 //! is a room. The gaps at least a door wide are its doors. Rooms then take in the furniture
-//! and clutter standing in them, up to a short distance from their free floor.
+//! and clutter standing in them, up to a short distance from their free floor, and a room
+//! behind no door that another, larger room mostly surrounds (floor a desk's outline closes
+//! in) joins that room.
 
 use crate::grid::{exterior_mask, is_occupied, OccupancyGrid, UNKNOWN};
 use rayon::prelude::*;
@@ -46,7 +48,8 @@ pub struct RoomParams {
     /// Outlines are simplified to within this many pixels.
     pub outline_tolerance_px: f64,
     /// A room behind no door that meets one larger room along at least this share of its
-    /// outline lies inside it (floor a desk's outline closes in) and joins it.
+    /// outline lies inside it (floor a desk's outline closes in) and joins it; above 0.5 so
+    /// that only one room can hold so much of an outline, above 1 to join none.
     pub enclosed_share: f64,
 }
 
@@ -501,6 +504,7 @@ fn absorb_enclosed(raster: &mut [u32], doors: &mut [Door], count: usize, w: usiz
     // per room, the pixel sides on its outline, and those it shares with each other room
     let mut outline = vec![0usize; count];
     let mut shared: Vec<Vec<(usize, usize)>> = vec![Vec::new(); count];
+    let h = raster.len() / w.max(1);
     for (i, &l) in raster.iter().enumerate() {
         if l == 0 {
             continue;
@@ -508,7 +512,6 @@ fn absorb_enclosed(raster: &mut [u32], doors: &mut [Door], count: usize, w: usiz
         let a = l as usize - 1;
         size[a] += 1;
         let (r, c) = (i / w, i % w);
-        let h = raster.len() / w;
         let sides =
             [(r > 0).then(|| i - w), (r + 1 < h).then(|| i + w), (c > 0).then(|| i - 1), (c + 1 < w).then(|| i + 1)];
         for j in sides {
@@ -533,8 +536,12 @@ fn absorb_enclosed(raster: &mut [u32], doors: &mut [Door], count: usize, w: usiz
     }
     let direct: Vec<usize> = (0..count)
         .map(|r| {
-            let enclosing =
-                shared[r].iter().find(|&&(s, n)| n as f64 >= share * outline[r] as f64 && size[s] > size[r]);
+            // the neighbour sharing most of the outline (the first met of equals)
+            let most = shared[r].iter().fold(None, |m: Option<&(usize, usize)>, x| match m {
+                Some(y) if y.1 >= x.1 => Some(y),
+                _ => Some(x),
+            });
+            let enclosing = most.filter(|&&(s, n)| n as f64 >= share * outline[r] as f64 && size[s] > size[r]);
             match enclosing {
                 Some(&(s, _)) if !has_door[r] => s,
                 _ => r,
@@ -628,27 +635,54 @@ mod tests {
         assert_eq!(s.rooms[0].outline.len(), 4, "{:?}", s.rooms[0].outline);
     }
 
+    /// Floor 5 m wide and `rows` deep, walled, with a desk drawn as a closed outline (1.2 m ×
+    /// 1.2 m of floor inside) from row `desk`, and, at row `wall` if any, a wall with a 0.9 m
+    /// door across the floor.
+    fn floor_with_desk(rows: usize, desk: usize, wall: Option<usize>) -> OccupancyGrid {
+        let mut lines: Vec<String> = vec!["?".repeat(54)];
+        lines.push(format!("?{}?", "#".repeat(52)));
+        for r in 0..rows {
+            let row = if r == desk || r == desk + 13 {
+                format!("{}{}{}", ".".repeat(18), "#".repeat(14), ".".repeat(18))
+            } else if r > desk && r < desk + 13 {
+                format!("{}#{}#{}", ".".repeat(18), ".".repeat(12), ".".repeat(18))
+            } else if Some(r) == wall {
+                format!("{}{}{}", "#".repeat(20), ".".repeat(9), "#".repeat(21))
+            } else {
+                ".".repeat(50)
+            };
+            lines.push(format!("?#{row}#?"));
+        }
+        lines.push(format!("?{}?", "#".repeat(52)));
+        lines.push("?".repeat(54));
+        let refs: Vec<&str> = lines.iter().map(String::as_str).collect();
+        grid(&refs)
+    }
+
     #[test]
     fn floor_closed_in_by_a_desk_belongs_to_the_room_around_it() {
-        // a 5 m × 3 m room with a desk drawn as a closed outline, 1.2 m² of floor inside it
-        let mut rows: Vec<String> = vec!["?".repeat(54)];
-        rows.push(format!("?{}?", "#".repeat(52)));
-        for r in 0..30 {
-            let row = match r {
-                8 | 21 => format!("{}{}{}", ".".repeat(18), "#".repeat(14), ".".repeat(18)),
-                9..=20 => format!("{}#{}#{}", ".".repeat(18), ".".repeat(12), ".".repeat(18)),
-                _ => ".".repeat(50),
-            };
-            rows.push(format!("?#{row}#?"));
-        }
-        rows.push(format!("?{}?", "#".repeat(52)));
-        rows.push("?".repeat(54));
-        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
-        let s = segment(&grid(&refs), &[0.0], &SPEC, &RoomParams::default());
+        let s = segment(&floor_with_desk(30, 8, None), &[0.0], &SPEC, &RoomParams::default());
         let areas: Vec<f64> = s.rooms.iter().map(|r| r.area_m2).collect();
         assert_eq!(s.rooms.len(), 1, "one room, the desk's inside in it: {areas:?}");
         assert!(areas[0] >= 15.0, "the whole floor: {areas:?}");
         assert!(s.raster.iter().filter(|&&l| l != 0).all(|&l| l == 1));
+    }
+
+    #[test]
+    fn a_door_keeps_its_rooms_when_floor_before_them_joins_another() {
+        // room A above, with a desk whose inside comes second in raster order; room B below,
+        // through a door in the wall between: after the desk joins A, the door is [0, 1]
+        let s = segment(&floor_with_desk(51, 4, Some(30)), &[0.0], &SPEC, &RoomParams::default());
+        let areas: Vec<f64> = s.rooms.iter().map(|r| r.area_m2).collect();
+        assert_eq!(s.rooms.len(), 2, "{areas:?}");
+        assert_eq!(s.doors.len(), 1);
+        assert_eq!(s.doors[0].rooms, [0, 1]);
+        for (k, room) in s.rooms.iter().enumerate() {
+            assert_eq!(room.pixels, s.raster.iter().filter(|&&l| l == k as u32 + 1).count());
+        }
+        assert!(s.raster.iter().all(|&l| l <= 2));
+        // A (30 rows, the desk in it) is the first room, B (20 rows) the second
+        assert!(areas[0] > areas[1], "{areas:?}");
     }
 
     #[test]

@@ -251,7 +251,7 @@ fn gabor_energy(occ: &[f32], w: usize, h: usize, p: &RegionParams, cell_m: f64) 
         .flat_map(|&l| (0..p.orientations.max(1)).map(move |o| (l, o)))
         .map(|(l, o)| (cell_m / l, std::f64::consts::PI * o as f64 / p.orientations.max(1) as f64))
         .collect();
-    // the channels are independent: both cores filter at once, in channel order
+    // the channels are independent: filtered in parallel, collected in channel order
     channels
         .par_iter()
         .map(|&(f0, theta)| {
