@@ -83,6 +83,9 @@ struct Lanes {
     len: usize,
     /// For each lane, the origins on it as (position along the lane, origin index), sorted.
     origins: Vec<Vec<(usize, usize)>>,
+    /// For each lane, the positions from its first free pixel to past its last (empty when it
+    /// has none): outside them every pixel is blocked.
+    free: Vec<(usize, usize)>,
 }
 
 impl Lanes {
@@ -102,7 +105,14 @@ impl Lanes {
             on_lane[lane].push((pos, k));
         }
         on_lane.iter_mut().for_each(|v| v.sort_unstable());
-        Self { mask, count, len, origins: on_lane }
+        let free = mask
+            .chunks(len.max(1))
+            .map(|lane| match lane.iter().position(|&b| b == 0) {
+                Some(lo) => (lo, len - lane.iter().rev().position(|&b| b == 0).unwrap_or(0)),
+                None => (0, 0),
+            })
+            .collect();
+        Self { mask, count, len, origins: on_lane, free }
     }
 
     fn lane(&self, i: usize) -> &[u8] {
@@ -131,16 +141,27 @@ impl Lanes {
             run[..off].fill(0);
             run[off + self.len..].fill(0);
             let span = &mut run[off..off + self.len];
-            match previous.filter(|&p| f(p) != f(x)) {
+            let sideways = previous.filter(|&p| f(p) != f(x));
+            // only between the free ends of the lanes read is there anything to count; the
+            // unexplored margins of a map are runs of blocked pixels
+            let (lo, hi) = match sideways {
+                Some(p) => (self.free[x].0.max(self.free[p].0), self.free[x].1.min(self.free[p].1)),
+                None => self.free[x],
+            };
+            let (lo, hi) = if lo < hi { (lo, hi) } else { (0, 0) };
+            span[..lo].fill(0);
+            span[hi..].fill(0);
+            let (inner, lane) = (&mut span[lo..hi], &lane[lo..hi]);
+            match sideways {
                 // the line steps sideways here: it also needs the pixel beside it in the lane
                 // it came from, or it would slip through a diagonal wall
                 Some(p) => {
-                    for ((r, &b), &b2) in span.iter_mut().zip(lane).zip(self.lane(p)) {
+                    for ((r, &b), &b2) in inner.iter_mut().zip(lane).zip(&self.lane(p)[lo..hi]) {
                         *r = if b | b2 != 0 { 0 } else { r.saturating_add(1) };
                     }
                 }
                 None => {
-                    for (r, &b) in span.iter_mut().zip(lane) {
+                    for (r, &b) in inner.iter_mut().zip(lane) {
                         *r = if b != 0 { 0 } else { r.saturating_add(1) };
                     }
                 }
