@@ -1087,13 +1087,9 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let t = std::time::Instant::now();
     let inferred = semmap::products::read_inferred(&store, &dec, &program, &base).map_err(|e| anyhow::anyhow!(e))?;
     let rooms_start = std::time::Instant::now();
-    let segment_seconds = segmentation.as_ref().map(|s| s.1);
     let rooms =
-        semmap::rooms::insert_rooms(&store, segmentation.map(|s| s.0), &dec, &inferred.face_label, &program, &base)?;
+        semmap::pipeline::label_rooms(&store, segmentation, &dec, &inferred.face_label, &program, &base, &mut timings)?;
     let rooms_seconds = rooms_start.elapsed().as_secs_f64();
-    if let Some(seconds) = segment_seconds {
-        timings.0.push(("rooms".into(), seconds + rooms_seconds));
-    }
     let out = OutputDir::create(&a.out).map_err(output_failure)?;
     let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];
     graphs.extend(program.rules.iter().map(|r| r.graph.clone()));

@@ -360,6 +360,25 @@ pub fn reason(
     Ok(Reasoned { doc, facts, store, report, segmentation: segmentation.expect("the scope waits for its tasks") })
 }
 
+/// The rooms [`reason`] segmented, labelled by the faces' labels and their facts added to
+/// `store` ([`crate::rooms::insert_rooms`]); the stage `rooms` in `t` takes the segmentation's
+/// seconds and the labelling's.
+pub fn label_rooms(
+    store: &oxigraph::store::Store,
+    segmentation: Option<(crate::places::Segmentation, f64)>,
+    dec: &Decomposition,
+    face_label: &[Option<usize>],
+    program: &crate::rules::Program,
+    base: &str,
+    t: &mut Timings,
+) -> Result<Option<crate::rooms::Rooms>, oxigraph::store::StorageError> {
+    let Some((found, seconds)) = segmentation else { return Ok(None) };
+    let start = Instant::now();
+    let rooms = crate::rooms::insert_rooms(store, found, dec, face_label, program, base)?;
+    t.0.push(("rooms".into(), seconds + start.elapsed().as_secs_f64()));
+    Ok(Some(rooms))
+}
+
 /// The grid that the stages after loading read: `grid` with the dots of loads seen by their
 /// feet closed into blocks ([`close_loads`]) where the rule file says how far apart a load's
 /// feet may be (`param load_gap_max`, metres), and what the closing measured; its time goes
@@ -397,14 +416,10 @@ pub fn semantic_map(
     let Reasoned { facts, store, report, segmentation, .. } =
         reason(grid, &structure, &decomposition, &places, &[], params, program, base, &mut timings)?;
     let rooms = match segmentation {
-        Some((found, seconds)) => {
-            let t = Instant::now();
+        Some(found) => {
             let labels =
                 crate::products::read_inferred(&store, &decomposition, program, base).map_err(PipelineError::Rooms)?;
-            let rooms =
-                crate::rooms::insert_rooms(&store, Some(found), &decomposition, &labels.face_label, program, base)?;
-            timings.0.push(("rooms".into(), seconds + t.elapsed().as_secs_f64()));
-            rooms
+            label_rooms(&store, Some(found), &decomposition, &labels.face_label, program, base, &mut timings)?
         }
         None => None,
     };

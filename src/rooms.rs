@@ -56,17 +56,17 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], program: &Program, params: 
 /// their [`facts`] added to `store`.
 pub fn insert_rooms(
     store: &oxigraph::store::Store,
-    found: Option<Segmentation>,
+    found: Segmentation,
     dec: &Decomposition,
     face_label: &[Option<usize>],
     program: &Program,
     base: &str,
-) -> Result<Option<Rooms>, oxigraph::store::StorageError> {
-    let found = found.map(|seg| label(seg, dec, face_label, program));
-    for q in found.iter().flat_map(|r| facts(r, program, dec, base)) {
+) -> Result<Rooms, oxigraph::store::StorageError> {
+    let rooms = label(found, dec, face_label, program);
+    for q in facts(&rooms, program, dec, base) {
         store.insert(&q)?;
     }
-    Ok(found)
+    Ok(rooms)
 }
 
 fn label(seg: Segmentation, dec: &Decomposition, face_label: &[Option<usize>], program: &Program) -> Rooms {

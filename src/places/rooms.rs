@@ -511,11 +511,10 @@ fn absorb_enclosed(raster: &mut [u32], doors: &mut [Door], count: usize, w: usiz
         }
         let a = l as usize - 1;
         size[a] += 1;
-        let (r, c) = (i / w, i % w);
-        let sides =
-            [(r > 0).then(|| i - w), (r + 1 < h).then(|| i + w), (c > 0).then(|| i - 1), (c + 1 < w).then(|| i + 1)];
-        for j in sides {
-            let m = j.map_or(0, |j| raster[j]);
+        let mut sides = 0;
+        for j in neighbours4(i, w, h) {
+            sides += 1;
+            let m = raster[j];
             if m == l {
                 continue;
             }
@@ -528,6 +527,8 @@ fn absorb_enclosed(raster: &mut [u32], doors: &mut [Door], count: usize, w: usiz
                 }
             }
         }
+        // sides on the map's border are outline too
+        outline[a] += 4 - sides;
     }
     let mut has_door = vec![false; count];
     for d in doors.iter() {
@@ -537,10 +538,7 @@ fn absorb_enclosed(raster: &mut [u32], doors: &mut [Door], count: usize, w: usiz
     let direct: Vec<usize> = (0..count)
         .map(|r| {
             // the neighbour sharing most of the outline (the first met of equals)
-            let most = shared[r].iter().fold(None, |m: Option<&(usize, usize)>, x| match m {
-                Some(y) if y.1 >= x.1 => Some(y),
-                _ => Some(x),
-            });
+            let most = shared[r].iter().min_by_key(|x| std::cmp::Reverse(x.1));
             let enclosing = most.filter(|&&(s, n)| n as f64 >= share * outline[r] as f64 && size[s] > size[r]);
             match enclosing {
                 Some(&(s, _)) if !has_door[r] => s,
