@@ -337,7 +337,8 @@ pub struct MarkedScore {
     pub storage_on_floor_m2: f64,
     /// Storage faces narrower than the narrowest pallet ([`MarkedScore::THIN_M`]).
     pub thin_storage_faces: usize,
-    /// Storage faces most of which is unexplored space outside the hall.
+    /// Storage faces most of which lies outside the hall: beyond the convex hull of the marked
+    /// racks and floor (the truth, so that it does not lean on the pipeline's own exterior).
     pub exterior_storage_faces: usize,
 }
 
@@ -355,6 +356,28 @@ fn mask(frame: &MapFrame, polygons: &[Marked]) -> Vec<bool> {
         }
     }
     m
+}
+
+/// The convex hull of `points`, counter-clockwise (Andrew's monotone chain).
+fn convex_hull(mut points: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    points.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    points.dedup();
+    if points.len() < 3 {
+        return points;
+    }
+    let turn = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+    let mut hull: Vec<[f64; 2]> = Vec::with_capacity(2 * points.len());
+    for pass in [&points[..], &points.iter().rev().copied().collect::<Vec<_>>()[..]] {
+        let floor = hull.len();
+        for &p in pass {
+            while hull.len() >= floor + 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
 }
 
 /// Scores labelled faces (`face_labels[f]` indexes `names`) against marked truth.
@@ -377,13 +400,11 @@ pub fn score_marked(
         drive_ok += usize::from(f && labelled_as(v, names, &roles.drivable));
         on_floor += usize::from(f && storage);
     }
-    let storage_faces: Vec<&crate::decomposition::FaceStats> = d
-        .face_stats
-        .iter()
-        .zip(face_labels)
-        .filter(|(_, l)| l.is_some_and(|k| roles.storage.contains(&names[k])))
-        .map(|(s, _)| s)
-        .collect();
+    let storage_faces: Vec<usize> =
+        (0..face_labels.len()).filter(|&f| face_labels[f].is_some_and(|k| roles.storage.contains(&names[k]))).collect();
+    let corners: Vec<[f64; 2]> =
+        marked.racks.iter().chain(&marked.drivable).flat_map(|m| m.polygon.iter().copied()).collect();
+    let hall = mask(frame, &[Marked { polygon: convex_hull(corners) }]);
     let pixel_m2 = frame.resolution * frame.resolution;
     MarkedScore {
         rack_area_m2: rack as f64 * pixel_m2,
@@ -393,9 +414,22 @@ pub fn score_marked(
         storage_on_floor_m2: on_floor as f64 * pixel_m2,
         thin_storage_faces: storage_faces
             .iter()
+            .map(|&f| &d.face_stats[f])
             .filter(|s| crate::decomposition::rectangle_sides(s.area_m2, s.elongation).0 < MarkedScore::THIN_M)
             .count(),
-        exterior_storage_faces: storage_faces.iter().filter(|s| s.exterior > 0.5).count(),
+        exterior_storage_faces: storage_faces
+            .iter()
+            .filter(|&&f| {
+                let (n, inside) = d.spans[f].iter().fold((0, 0), |(n, inside), s| {
+                    let row = s.row * frame.width;
+                    (
+                        n + s.cols.1 - s.cols.0,
+                        inside + hall[row + s.cols.0..row + s.cols.1].iter().filter(|&&h| h).count(),
+                    )
+                });
+                2 * inside < n
+            })
+            .count(),
     }
 }
 
@@ -526,4 +560,16 @@ pub fn hallway_accuracy(truth: &[u32], hallways: &[u32], found: &[u32], found_ha
     }
     let share = |x: [usize; 2]| if x[0] == 0 { f64::NAN } else { ratio(x[1], x[0]) };
     (share(hall) + share(room)) / 2.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::convex_hull;
+
+    #[test]
+    fn the_hull_keeps_the_corners_and_drops_what_lies_inside_or_on_an_edge() {
+        let square = vec![[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
+        assert_eq!(convex_hull(square), vec![[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]);
+        assert_eq!(convex_hull(vec![[1.0, 1.0], [0.0, 0.0]]), vec![[0.0, 0.0], [1.0, 1.0]]);
+    }
 }
