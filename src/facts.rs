@@ -349,7 +349,19 @@ fn contains(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
 /// inside a cell may be a sliver of floor before the pallet); one that holds both points of a
 /// side is `sm:frontsOpening` it: it reaches half a metre out, as an aisle does and the flue
 /// behind a rack's back pillars does not.
-pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc], base: &str) -> Vec<Quad> {
+///
+/// Where the rule file says how deep a rack is at most (`depth_max`, metres: two parallel
+/// models closer than that are the front and back pillars of one rack, or the back pillars of
+/// two racks across their flue; aisles are wider), a face whose centroid lies between two
+/// parallel models that close, and along both, is `sm:insideRack`: floor the scanner sees
+/// there is an empty cell, not a way through. One between two parallel models farther apart,
+/// and none closer, is `sm:inAisle`: between the fronts of two racks.
+pub fn rack_model_facts(
+    models: &[crate::landmarks::RackModel],
+    faces: &[FaceDoc],
+    depth_max: Option<f64>,
+    base: &str,
+) -> Vec<Quad> {
     // faces, and models widened by a rack's depth, by the 2 m squares their bounding boxes
     // cover: a large map has tens of thousands of faces and of openings
     const SQUARE: f64 = 2.0;
@@ -375,7 +387,7 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc
         (k, lo, hi)
     }));
     let model_index = index_of(&mut models.iter().enumerate().map(|(k, m)| {
-        let [lo, hi] = bounds(&mut m.ends().into_iter(), RACK_DEPTH_MAX_M);
+        let [lo, hi] = bounds(&mut m.ends().into_iter(), depth_max.unwrap_or(0.0));
         (k, lo, hi)
     }));
     let model_index = |p: [f64; 2]| model_index.get(&(square(p[0]), square(p[1]))).map_or(&[][..], Vec::as_slice);
@@ -384,8 +396,13 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc
         near.iter().map(|&k| &faces[k]).find(|f| contains(&f.polygon, p))
     };
     let mut e = Emitter::new(base);
-    for f in faces.iter().filter(|f| inside_rack(models, &model_index, f.centroid)) {
-        e.add(&e.iri(&format!("face/{}", f.id)), sm("insideRack"), boolean(true));
+    for (f, depth) in depth_max.into_iter().flat_map(|d| faces.iter().map(move |f| (f, d))) {
+        let property = match between_racks(models, &model_index, f.centroid, depth) {
+            Some(Between::Rack) => "insideRack",
+            Some(Between::Aisle) => "inAisle",
+            None => continue,
+        };
+        e.add(&e.iri(&format!("face/{}", f.id)), sm(property), boolean(true));
     }
     let map = e.iri("");
     for (k, m) in models.iter().enumerate() {
@@ -423,18 +440,23 @@ pub fn rack_model_facts(models: &[crate::landmarks::RackModel], faces: &[FaceDoc
     e.quads
 }
 
-/// Two parallel rack models at most this far apart (metres) are the front and back pillars
-/// of one rack, or the back pillars of two racks across their flue; aisles are wider.
-const RACK_DEPTH_MAX_M: f64 = 1.5;
+/// Where a point lies between two parallel rack models.
+enum Between {
+    /// Two at most a rack's depth apart: inside a rack.
+    Rack,
+    /// Only ones farther apart: in the aisle between two racks' fronts.
+    Aisle,
+}
 
-/// Whether `p` lies between two parallel models (directions within 5°, `PARALLEL_SIN`) at most
-/// [`RACK_DEPTH_MAX_M`] apart, and along both of them: inside a rack, where floor the scanner
-/// sees is an empty cell, not a way through. `near` gives the models near a point.
-fn inside_rack<'a>(
+/// Where `p` lies between two parallel models (directions within 5°, `PARALLEL_SIN`), along
+/// both of them, if it does: inside a rack when some two such models are at most `depth_max`
+/// apart, else in an aisle. `near` gives the models near a point.
+fn between_racks<'a>(
     models: &[crate::landmarks::RackModel],
     near: &impl Fn([f64; 2]) -> &'a [usize],
     p: [f64; 2],
-) -> bool {
+    depth_max: f64,
+) -> Option<Between> {
     // signed distance across, and position along, model m
     let place = |m: &crate::landmarks::RackModel| {
         let (s, c) = m.theta_rad.sin_cos();
@@ -443,20 +465,29 @@ fn inside_rack<'a>(
         (v[1] * c - v[0] * s, (0.0..=(m.n.max(1) - 1) as f64 * m.d).contains(&along))
     };
     let ks = near(p);
-    ks.iter().enumerate().any(|(i, &a)| {
+    let mut narrowest = f64::INFINITY;
+    for (i, &a) in ks.iter().enumerate() {
         let (sa, on_a) = place(&models[a]);
-        on_a && ks[i + 1..].iter().any(|&b| {
+        if !on_a {
+            continue;
+        }
+        for &b in &ks[i + 1..] {
             let (mut sb, on_b) = place(&models[b]);
             let turn = models[a].theta_rad - models[b].theta_rad;
-            let parallel = turn.sin().abs() < crate::landmarks::PARALLEL_SIN;
             // directions near ±90° may point opposite ways, and so the normals
             if turn.cos() < 0.0 {
                 sb = -sb;
             }
-            let across = (sa - sb).abs();
-            on_b && parallel && sa * sb < 0.0 && across <= RACK_DEPTH_MAX_M
-        })
-    })
+            if on_b && turn.sin().abs() < crate::landmarks::PARALLEL_SIN && sa * sb < 0.0 {
+                narrowest = narrowest.min((sa - sb).abs());
+            }
+        }
+    }
+    match narrowest {
+        d if d <= depth_max => Some(Between::Rack),
+        d if d.is_finite() => Some(Between::Aisle),
+        _ => None,
+    }
 }
 
 /// The facts of a decomposition document: the decomposition and its regions.

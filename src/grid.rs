@@ -12,6 +12,7 @@ mod load;
 mod loads;
 
 pub use load::{load_image, load_map, LoadOptions, MapMode, MapYaml};
+pub(crate) use loads::components;
 pub use loads::{close_loads, LoadClosing, LoadParams};
 
 use thiserror::Error;

@@ -741,7 +741,8 @@ fn landmarks_cmd(file: &Path, out_dir: &Path, base: Option<&str>, params: Option
     let out = OutputDir::create(out_dir).map_err(output_failure)?;
     out.write("models.json", serde_json::to_string_pretty(&models)? + "\n")?;
     out.write("models.svg", semmap::products::landmarks_svg(&lms, &models))?;
-    let quads = facts::rack_model_facts(&models, &[], &base);
+    // no faces, so nothing to place inside a rack
+    let quads = facts::rack_model_facts(&models, &[], None, &base);
     out.write("models.ttl", facts::serialize(&quads, oxigraph::io::RdfFormat::Turtle, &base)?)?;
     let dir = out.commit().map_err(output_failure)?;
     let modelled: usize = models.iter().map(|m| m.landmarks.len()).sum();
@@ -1069,14 +1070,12 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     .map_err(|d| Failure { code: 2, error: anyhow::anyhow!("{d}") })?;
     let base = base_iri(a.base.as_deref(), &a.input.map)?;
     let params = map_params(&a.input)?;
-    // rack models first: their lines join the decomposition's
-    let models = match &a.landmarks {
-        Some(file) => semmap::landmarks::model(&semmap::landmarks::read(file).bad_input()?, &params.landmarks),
-        None => Vec::new(),
-    };
-    let rack_lines: Vec<[[f64; 2]; 2]> = models.iter().map(|m| m.ends()).collect();
+    let landmarks = a.landmarks.as_deref().map(semmap::landmarks::read).transpose().bad_input()?;
     let map = load_input(&a.input)?;
     let mut before = semmap::Timings::default();
+    // rack models first: their lines join the decomposition's
+    let models = semmap::pipeline::rack_models(&map, landmarks.as_deref(), &params, &program, &mut before);
+    let rack_lines: Vec<[[f64; 2]; 2]> = models.iter().map(|m| m.ends()).collect();
     let (analysed, loads) = semmap::pipeline::analysed_grid(&map, &params, &program, &mut before);
     let grid = &*analysed;
     let (structure, dec, places, mut timings) =

@@ -345,7 +345,8 @@ pub fn reason(
         let (doc, facts, store) = t.time("facts", &mut |_| {}, || {
             let doc = crate::products::DecompositionDoc::of(dec, structure, params);
             let mut facts = crate::facts::map_facts(&doc, places, base);
-            facts.extend(crate::facts::rack_model_facts(models, &doc.faces, base));
+            let depth_max = program.params.get("rack_depth_max").copied();
+            facts.extend(crate::facts::rack_model_facts(models, &doc.faces, depth_max, base));
             let store = crate::facts::store_of(&facts);
             (doc, facts, store)
         });
@@ -400,6 +401,28 @@ pub fn analysed_grid<'g>(
     })
 }
 
+/// The rack models (Paper A) whose lines join the decomposition and whose openings the rules
+/// read (`sm:insideRack`): those of the landmark map `landmarks` when one is given; else, where
+/// the rule file says how large a pillar its maps draw (`param pillar_size_max`, metres: the
+/// longest upright frame, seen from above as a dash across the rack), those of the pillars of
+/// `grid` as scanned ([`crate::landmarks::pillars`]); else none. Its time goes to `t` as the
+/// stage `rack models`.
+pub fn rack_models(
+    grid: &OccupancyGrid,
+    landmarks: Option<&[crate::landmarks::Landmark]>,
+    params: &Params,
+    program: &crate::rules::Program,
+    t: &mut Timings,
+) -> Vec<crate::landmarks::RackModel> {
+    t.time("rack models", &mut |_| {}, || match (landmarks, program.params.get("pillar_size_max")) {
+        (Some(lms), _) => crate::landmarks::model(lms, &params.landmarks),
+        (None, Some(&size)) if size > 0.0 => {
+            crate::landmarks::model(&crate::landmarks::pillars(grid, size), &params.landmarks)
+        }
+        (None, _) => Vec::new(),
+    })
+}
+
 /// Decomposes `grid` (its loads closed as [`analysed_grid`] says), categorises its places,
 /// emits the facts under `base`, runs `program` on them to its fixpoint and measures the
 /// cell pitch of what it labelled storage.
@@ -410,11 +433,13 @@ pub fn semantic_map(
     base: &str,
 ) -> Result<SemanticMap, PipelineError> {
     let mut timings = Timings::default();
+    let models = rack_models(grid, None, params, program, &mut timings);
+    let rack_lines: Vec<[[f64; 2]; 2]> = models.iter().map(|m| m.ends()).collect();
     let (analysed, loads) = analysed_grid(grid, params, program, &mut timings);
     let (structure, decomposition, places, mut timings) =
-        decompose_and_categorise(&analysed, grid, params, &[], program.categories, &mut |_| {}, timings)?;
+        decompose_and_categorise(&analysed, grid, params, &rack_lines, program.categories, &mut |_| {}, timings)?;
     let Reasoned { facts, store, report, segmentation, .. } =
-        reason(grid, &structure, &decomposition, &places, &[], params, program, base, &mut timings)?;
+        reason(grid, &structure, &decomposition, &places, &models, params, program, base, &mut timings)?;
     let rooms = match segmentation {
         Some(found) => {
             let labels =

@@ -92,12 +92,14 @@ fn public_maps_score_against_their_hand_marked_truth() {
     };
     // least share of the marked rack area carrying storage, most marked floor (m²) labelled
     // storage, and most storage faces mostly outside the hall (the hull of the marked truth:
-    // strips along a wall line), today; lgsvl's racks are dashed uprights the pipeline does not
-    // see
+    // strips along a wall line), today. lgsvl draws its racks by their uprights alone: with
+    // warehouse.rules the pipeline does not see them, with warehouse-uprights.rules it models
+    // them as lines of pillars
     let floors = [
         ("aws_small_warehouse_005", "warehouse.rules", 0.08, 7.0, 5),
         ("isaac_iw_hub", "warehouse.rules", 0.95, 23.0, 1),
         ("lgsvl_warehouse_dt", "warehouse.rules", 0.0, 1.0, 0),
+        ("lgsvl_warehouse_dt", "warehouse-uprights.rules", 0.8, 35.0, 0),
         ("nav2_depot", "warehouse.rules", 0.30, 26.0, 0),
         ("nav2_warehouse", "warehouse.rules", 0.75, 10.0, 0),
     ];

@@ -202,6 +202,60 @@ fn a_scan_at_pallet_foot_height_runs_with_the_floor_rule_file() {
     assert!(summary("warehouse.rules")["loads"].is_null());
 }
 
+/// A rendered map that draws each rack by its upright frames alone, a dash across the rack's
+/// depth every bay with free floor between: warehouse.rules sees no rack there, and
+/// warehouse-uprights.rules models the dashes' ends as lines of pillars (Paper A) whose floor
+/// is inside a rack, while the aisles between the racks stay corridor.
+#[test]
+fn racks_drawn_by_their_uprights_are_storage_with_the_uprights_rule_file() {
+    let t = tempfile::tempdir().unwrap();
+    // 24 m × 16 m at 0.05 m/px, walled; three racks 1.1 m deep and 18 m long, a 1 px dash
+    // every 0.9 m, with 3 m aisles between them
+    let (w, h) = (480u32, 320u32);
+    let rows = [60u32, 142, 224];
+    let rack = |x: u32, y: u32| rows.iter().any(|&r| (r..r + 22).contains(&y)) && (60..420).contains(&x);
+    let img = image::GrayImage::from_fn(w, h, |x, y| {
+        let wall = x < 2 || y < 2 || x >= w - 2 || y >= h - 2;
+        let dash = rack(x, y) && (x - 60) % 18 == 0;
+        image::Luma([if wall || dash { 0 } else { 254 }])
+    });
+    img.save(t.path().join("map.png")).unwrap();
+    let yaml = "image: map.png\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+    std::fs::write(t.path().join("map.yaml"), yaml).unwrap();
+    // the share of the racks' pixels, and of the aisles', labelled with a storage label
+    let storage = |rules: &str| {
+        let out = t.path().join(rules);
+        let rules = format!("{}/rules/{rules}", env!("CARGO_MANIFEST_DIR"));
+        let map = t.path().join("map.yaml");
+        ok(&["run", map.to_str().unwrap(), "--rules", &rules, "--out", out.to_str().unwrap()]);
+        let legend: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("labels.json")).unwrap()).unwrap();
+        let stored: Vec<u8> = (1..=5u8)
+            .filter(|k| ["pallet_cell", "rack"].contains(&legend[k.to_string()]["name"].as_str().unwrap()))
+            .collect();
+        let labels = image::open(out.join("labels.png")).unwrap().to_luma8();
+        let (mut racks, mut aisles) = ([0u32; 2], [0u32; 2]);
+        for (x, y, p) in labels.enumerate_pixels() {
+            let aisle = (60..420).contains(&x) && rows.windows(2).any(|r| (r[0] + 26..r[1] - 4).contains(&y));
+            let count = if rack(x, y) {
+                &mut racks
+            } else if aisle {
+                &mut aisles
+            } else {
+                continue;
+            };
+            count[0] += 1;
+            count[1] += u32::from(stored.contains(&p.0[0]));
+        }
+        (f64::from(racks[1]) / f64::from(racks[0]), f64::from(aisles[1]) / f64::from(aisles[0]))
+    };
+    let (racks, _) = storage("warehouse.rules");
+    assert!(racks < 0.2, "warehouse.rules: {racks:.2} of the racks storage");
+    let (racks, aisles) = storage("warehouse-uprights.rules");
+    assert!(racks >= 0.8, "warehouse-uprights.rules: {racks:.2} of the racks storage");
+    assert!(aisles <= 0.1, "warehouse-uprights.rules: {aisles:.2} of the aisles storage");
+}
+
 /// The rooms of `semmap run` as their raster: the room number of each pixel.
 fn rooms_raster(run: &std::path::Path) -> (u32, Vec<u32>) {
     let img = image::open(run.join("rooms.png")).unwrap();

@@ -123,7 +123,7 @@ pub fn close_loads(grid: &OccupancyGrid, max_gap_m: f64, p: &LoadParams) -> (Opt
 
 /// Occupied pixels' 8-connected components: a label per pixel (0 free or unknown, k + 1 for
 /// component k) and each component's box [col0, row0, col1, row1], inclusive.
-fn components(grid: &OccupancyGrid) -> (Vec<u32>, Vec<[usize; 4]>) {
+pub(crate) fn components(grid: &OccupancyGrid) -> (Vec<u32>, Vec<[usize; 4]>) {
     let (w, h) = (grid.width(), grid.height());
     let cells = grid.cells();
     let mut label = vec![0u32; w * h];

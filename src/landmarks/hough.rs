@@ -263,6 +263,9 @@ pub(super) fn segment(lms: &[Landmark], p: &LandmarkParams) -> Vec<AlignedSet> {
 /// them in one place would make every neighbour search scan them all. Returns the distinct
 /// landmarks (the first of each square, in map order) and, for each landmark, its distinct one.
 fn distinct(lms: &[Landmark]) -> (Vec<Landmark>, Vec<usize>) {
+    if lms.is_empty() {
+        return (Vec::new(), Vec::new());
+    }
     let mut sd: Vec<f64> = lms.iter().map(|l| ((l.cov_xx + l.cov_yy) / 2.0).sqrt()).collect();
     let mid = sd.len() / 2;
     let q = sd.select_nth_unstable_by(mid, f64::total_cmp).1.max(f64::MIN_POSITIVE);

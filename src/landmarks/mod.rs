@@ -12,8 +12,10 @@ mod fit;
 mod global;
 mod hough;
 mod near;
+mod pillars;
 
 pub use bearing::{map_bearings, read_observations, BearingParams, Observation};
+pub use pillars::pillars;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -225,13 +227,49 @@ pub fn model(lms: &[Landmark], p: &LandmarkParams) -> Vec<RackModel> {
     } else {
         free.into_iter().flatten().collect()
     };
+    drop_lines_across_racks(&mut models, lms.len());
     models.sort_by(|a, b| a.landmarks.cmp(&b.landmarks));
     models
+}
+
+/// Drops the lines across racks. A pillar stands in one line along a rack (its front or its
+/// back), but a lattice of pillars — the uprights of parallel racks — lines up across the
+/// racks too, where the Fourier spacing is a common divisor of the rack depth and the aisle
+/// width. Such a line holds only pillars that the lines along the racks hold as well, while a
+/// line along a rack shares one pillar with each line crossing it: of the models most of whose
+/// pillars others hold too, the one sharing the largest share goes first, until none is left.
+fn drop_lines_across_racks(models: &mut Vec<RackModel>, landmarks: usize) {
+    let mut holders = vec![0u32; landmarks];
+    for &k in models.iter().flat_map(|m| &m.landmarks) {
+        holders[k] += 1;
+    }
+    loop {
+        let shared = |m: &RackModel| {
+            m.landmarks.iter().filter(|&&k| holders[k] > 1).count() as f64 / m.landmarks.len().max(1) as f64
+        };
+        let worst =
+            (0..models.len()).map(|i| (shared(&models[i]), i)).max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
+        match worst {
+            Some((share, i)) if share > 0.5 => {
+                for &k in &models.remove(i).landmarks {
+                    holders[k] -= 1;
+                }
+            }
+            _ => return,
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_map_without_landmarks_has_no_models() {
+        // a grid whose every obstacle is too large to be a pillar gives none
+        assert!(model(&[], &LandmarkParams::default()).is_empty());
+        assert!(model(&[Landmark::at(1.0, 2.0)], &LandmarkParams::default()).is_empty());
+    }
 
     #[test]
     fn bad_covariances_are_refused() {
