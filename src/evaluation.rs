@@ -241,18 +241,8 @@ pub fn hall_orientation_errors(frame: &MapFrame, truth: &GroundTruth, regions: &
         .collect()
 }
 
-/// The semantic map of `grid` under `program`, its inferred labels and the labels' names.
-fn infer<'p>(
-    grid: &crate::grid::OccupancyGrid,
-    program: &'p crate::rules::Program,
-    params: &crate::Params,
-) -> anyhow::Result<(crate::pipeline::SemanticMap, crate::products::Inferred, Vec<&'p str>)> {
-    let base = "https://example.org/eval/";
-    let sm = crate::semantic_map(grid, params, program, base)?;
-    let inf =
-        crate::products::read_inferred(&sm.store, &sm.decomposition, program, base).map_err(|e| anyhow::anyhow!(e))?;
-    Ok((sm, inf, program.labels.iter().map(|l| l.name.as_str()).collect()))
-}
+/// The base of the maps the evaluation makes semantic.
+const BASE: &str = "https://example.org/eval/";
 
 /// Runs the whole pipeline (decomposition, regions, categories, facts, rules) on a synthetic
 /// map with `program` and scores it, with the stations of its route graph: the score and
@@ -262,24 +252,23 @@ pub fn evaluate(
     program: &crate::rules::Program,
     params: &crate::Params,
 ) -> anyhow::Result<(Score, Vec<Option<f64>>)> {
-    let (sm, inf, _) = infer(&map.grid, program, params)?;
+    let sm = crate::semantic_map(&map.grid, params, program, BASE)?;
     let route = crate::products::RouteGraph::from_store(&sm.store).map_err(|e| anyhow::anyhow!(e))?;
-    Ok(score_semantic_map(map, program, &sm, &inf, &route))
+    Ok(score_semantic_map(map, program, &sm, &route))
 }
 
-/// Scores `sm`, the semantic map of synthetic `map` under `program`, with its inferred labels
-/// `inf` and the stations of `route`: the score and [`hall_orientation_errors`].
+/// Scores `sm`, the semantic map of synthetic `map` under `program`, with the stations of
+/// `route`: the score and [`hall_orientation_errors`].
 pub fn score_semantic_map(
     map: &crate::synth::SynthMap,
     program: &crate::rules::Program,
     sm: &crate::pipeline::SemanticMap,
-    inf: &crate::products::Inferred,
     route: &crate::products::RouteGraph,
 ) -> (Score, Vec<Option<f64>>) {
     let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
     let stations: Vec<[f64; 2]> = route.stations.iter().map(|s| s.position).collect();
     let roles = Roles::of(program);
-    let score = score(&sm.decomposition, &map.truth, &map.labels, &inf.face_label, &names, &roles, &stations);
+    let score = score(&sm.decomposition, &map.truth, &map.labels, &sm.labels.face_label, &names, &roles, &stations);
     (score, hall_orientation_errors(map.grid.frame(), &map.truth, &sm.structure.regions))
 }
 
@@ -440,8 +429,9 @@ pub fn evaluate_marked(
     program: &crate::rules::Program,
     params: &crate::Params,
 ) -> anyhow::Result<MarkedScore> {
-    let (sm, inf, names) = infer(grid, program, params)?;
-    Ok(score_marked(&sm.decomposition, &inf.face_label, &names, &Roles::of(program), marked))
+    let sm = crate::semantic_map(grid, params, program, BASE)?;
+    let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
+    Ok(score_marked(&sm.decomposition, &sm.labels.face_label, &names, &Roles::of(program), marked))
 }
 
 /// How a room segmentation compares with a ground-truth one, by the measures of Bormann et

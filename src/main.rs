@@ -564,7 +564,7 @@ fn load_and_decompose(
     rack_lines: &[[[f64; 2]; 2]],
 ) -> Result<(semmap::OccupancyGrid, Params, semmap::Structure, semmap::Decomposition, semmap::Timings), Failure> {
     let grid = load_input(a)?;
-    let (structure, dec, timings) = decompose(&grid, &grid, &params, rack_lines, semmap::Timings::default());
+    let (structure, dec, timings) = decompose(&grid, &params, rack_lines);
     Ok((grid, params, structure, dec, timings))
 }
 
@@ -580,49 +580,44 @@ fn load_input(a: &MapArgs) -> Result<semmap::OccupancyGrid, Failure> {
     load_map(&a.map, bare.as_ref()).bad_input()
 }
 
-/// Decomposes a grid (analysed from the map as `seen`) with a spinner naming each stage; the
-/// stages' times follow `before`'s.
-fn decompose(
-    grid: &semmap::OccupancyGrid,
-    seen: &semmap::OccupancyGrid,
-    params: &Params,
-    rack_lines: &[[[f64; 2]; 2]],
-    mut before: semmap::Timings,
-) -> (semmap::Structure, semmap::Decomposition, semmap::Timings) {
-    let pb = spinner("loading");
-    let (structure, dec, timings) =
-        semmap::decompose_map_with(grid, seen, params, rack_lines, &mut |stage| pb.set_message(stage.to_string()));
-    pb.finish_and_clear();
-    before.0.extend(timings.0);
-    let stages: Vec<String> = before.0.iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
+/// The stages' times on standard error, as every long command reports them.
+fn print_timings(t: &semmap::Timings) {
+    let stages: Vec<String> = t.0.iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
     eprintln!("timings: {}", stages.join(", "));
-    (structure, dec, before)
 }
 
-/// [`semmap::decompose_and_categorise`] with a spinner naming each stage; the stages' times
-/// follow `before`'s.
-fn decompose_and_categorise(
+/// Decomposes a grid with a spinner naming each stage.
+fn decompose(
     grid: &semmap::OccupancyGrid,
-    seen: &semmap::OccupancyGrid,
     params: &Params,
     rack_lines: &[[[f64; 2]; 2]],
-    k: Option<usize>,
-    before: semmap::Timings,
+) -> (semmap::Structure, semmap::Decomposition, semmap::Timings) {
+    let pb = spinner("loading");
+    let out =
+        semmap::decompose_map_with(grid, grid, params, rack_lines, &mut |stage| pb.set_message(stage.to_string()));
+    pb.finish_and_clear();
+    print_timings(&out.2);
+    out
+}
+
+/// [`semmap::decompose_and_categorise`] with a spinner naming each stage.
+fn decompose_and_categorise(
+    grid: &semmap::OccupancyGrid,
+    params: &Params,
 ) -> Result<(semmap::Structure, semmap::Decomposition, semmap::Categorised, semmap::Timings), Failure> {
     let pb = spinner("loading");
     let out = semmap::decompose_and_categorise(
         grid,
-        seen,
+        grid,
         params,
-        rack_lines,
-        k,
+        &[],
+        None,
         &mut |stage| pb.set_message(stage.to_string()),
-        before,
+        semmap::Timings::default(),
     );
     pb.finish_and_clear();
     let out = out.map_err(|e| Failure { code: 1, error: e.into() })?;
-    let stages: Vec<String> = out.3 .0.iter().map(|(n, s)| format!("{n} {s:.2}s")).collect();
-    eprintln!("timings: {}", stages.join(", "));
+    print_timings(&out.3);
     Ok(out)
 }
 
@@ -669,8 +664,7 @@ fn facts_cmd(a: &FactsArgs) -> Result<(), Failure> {
     } else {
         let params = map_params(&a.input)?;
         let grid = load_input(&a.input)?;
-        let (structure, dec, places, _) =
-            decompose_and_categorise(&grid, &grid, &params, &[], None, semmap::Timings::default())?;
+        let (structure, dec, places, _) = decompose_and_categorise(&grid, &params)?;
         facts::map_facts(&DecompositionDoc::of(&dec, &structure, &params), &places, &base)
     };
     let bytes = facts::serialize(&quads, format, &base)?;
@@ -1072,23 +1066,25 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let params = map_params(&a.input)?;
     let landmarks = a.landmarks.as_deref().map(semmap::landmarks::read).transpose().bad_input()?;
     let map = load_input(&a.input)?;
-    let mut before = semmap::Timings::default();
-    // rack models first: their lines join the decomposition's
-    let models = semmap::pipeline::rack_models(&map, landmarks.as_deref(), &params, &program, &mut before);
-    let rack_lines: Vec<[[f64; 2]; 2]> = models.iter().map(|m| m.ends()).collect();
-    let (analysed, loads) = semmap::pipeline::analysed_grid(&map, &params, &program, &mut before);
-    let grid = &*analysed;
-    let (structure, dec, places, mut timings) =
-        decompose_and_categorise(grid, &map, &params, &rack_lines, program.categories, before)?;
-    let semmap::pipeline::Reasoned { doc, facts: quads, store, report, segmentation } =
-        semmap::pipeline::reason(&map, &structure, &dec, &places, &models, &params, &program, &base, &mut timings)
-            .map_err(|e| Failure { code: 1, error: e.into() })?;
+    let pb = spinner("loading");
+    let sm = semmap::pipeline::run(&map, landmarks.as_deref(), &params, &program, &base, &mut |stage| {
+        pb.set_message(stage.to_string())
+    });
+    pb.finish_and_clear();
+    let semmap::SemanticMap {
+        decomposition: dec,
+        places,
+        doc,
+        facts: quads,
+        store,
+        report,
+        labels: inferred,
+        mut timings,
+        loads,
+        rooms,
+        ..
+    } = sm.map_err(|e| Failure { code: 1, error: e.into() })?;
     let t = std::time::Instant::now();
-    let inferred = semmap::products::read_inferred(&store, &dec, &program, &base).map_err(|e| anyhow::anyhow!(e))?;
-    let rooms_start = std::time::Instant::now();
-    let rooms =
-        semmap::pipeline::label_rooms(&store, segmentation, &dec, &inferred.face_label, &program, &base, &mut timings)?;
-    let rooms_seconds = rooms_start.elapsed().as_secs_f64();
     let out = OutputDir::create(&a.out).map_err(output_failure)?;
     let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];
     graphs.extend(program.rules.iter().map(|r| r.graph.clone()));
@@ -1151,7 +1147,8 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
         out.write("rooms.png", raster)?;
         out.write("rooms.json", serde_json::to_string_pretty(json)? + "\n")?;
     }
-    timings.0.push(("products".into(), t.elapsed().as_secs_f64() - rooms_seconds));
+    timings.0.push(("products".into(), t.elapsed().as_secs_f64()));
+    print_timings(&timings);
     let cell = map.frame().cell_area();
     let counts: serde_json::Map<String, serde_json::Value> = program
         .labels

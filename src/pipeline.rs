@@ -278,10 +278,16 @@ pub struct SemanticMap {
     pub structure: Structure,
     pub decomposition: Decomposition,
     pub places: Categorised,
+    /// The decomposition as `decomposition.json` and the facts describe it.
+    pub doc: crate::products::DecompositionDoc,
+    /// The rack models whose lines joined the decomposition.
+    pub models: Vec<crate::landmarks::RackModel>,
     /// The facts in the order they were emitted.
     pub facts: Vec<oxigraph::model::Quad>,
     pub store: oxigraph::store::Store,
     pub report: crate::rules::RunReport,
+    /// The labels, cogency and connectivity the rules inferred, read back from the store.
+    pub labels: crate::products::Inferred,
     pub timings: Timings,
     /// What closing the loads seen by their feet measured, where the rule file asks for it.
     pub loads: Option<LoadClosing>,
@@ -301,8 +307,8 @@ pub enum PipelineError {
     Rules(#[from] crate::rules::EngineError),
     #[error("measuring the cell pitch: {0}")]
     Pitch(String),
-    #[error("reading the labels for rooms: {0}")]
-    Rooms(String),
+    #[error("reading the inferred labels: {0}")]
+    Labels(String),
 }
 
 /// What [`reason`] leaves.
@@ -389,8 +395,9 @@ pub fn analysed_grid<'g>(
     params: &Params,
     program: &crate::rules::Program,
     t: &mut Timings,
+    observer: &mut dyn FnMut(&str),
 ) -> (Cow<'g, OccupancyGrid>, Option<LoadClosing>) {
-    t.time("loads", &mut |_| {}, || {
+    t.time("loads", observer, || {
         let Some(&max_gap) = program.params.get("load_gap_max") else {
             return (Cow::Borrowed(grid), None);
         };
@@ -402,7 +409,7 @@ pub fn analysed_grid<'g>(
 }
 
 /// The rack models (Paper A) whose lines join the decomposition and whose openings the rules
-/// read (`sm:insideRack`): those of the landmark map `landmarks` when one is given; else, where
+/// read (`sm:insideRack`, `sm:inAisle`): those of the landmark map `landmarks` when one is given; else, where
 /// the rule file says how large a pillar its maps draw (`param pillar_size_max`, metres: the
 /// longest upright frame, seen from above as a dash across the rack), those of the pillars of
 /// `grid` as scanned ([`crate::landmarks::pillars`]); else none. Its time goes to `t` as the
@@ -413,8 +420,9 @@ pub fn rack_models(
     params: &Params,
     program: &crate::rules::Program,
     t: &mut Timings,
+    observer: &mut dyn FnMut(&str),
 ) -> Vec<crate::landmarks::RackModel> {
-    t.time("rack models", &mut |_| {}, || match (landmarks, program.params.get("pillar_size_max")) {
+    t.time("rack models", observer, || match (landmarks, program.params.get("pillar_size_max")) {
         (Some(lms), _) => crate::landmarks::model(lms, &params.landmarks),
         (None, Some(&size)) if size > 0.0 => {
             crate::landmarks::model(&crate::landmarks::pillars(grid, size), &params.landmarks)
@@ -423,30 +431,56 @@ pub fn rack_models(
     })
 }
 
-/// Decomposes `grid` (its loads closed as [`analysed_grid`] says), categorises its places,
-/// emits the facts under `base`, runs `program` on them to its fixpoint and measures the
-/// cell pitch of what it labelled storage.
+/// [`run`] without a landmark map or a watcher: what the evaluation, the regression suites
+/// and the benches call.
 pub fn semantic_map(
     grid: &OccupancyGrid,
     params: &Params,
     program: &crate::rules::Program,
     base: &str,
 ) -> Result<SemanticMap, PipelineError> {
+    run(grid, None, params, program, base, &mut |_| {})
+}
+
+/// The whole pipeline of `semmap run` up to its products: the rack models ([`rack_models`]),
+/// the grid with its loads closed ([`analysed_grid`]), the decomposition and the place
+/// categories, the facts under `base` with `program` run on them to its fixpoint and the cell
+/// pitch of what it labelled storage ([`reason`]), the labels read back, and the rooms where
+/// the rule file makes rooms. `observer` hears the name of each stage as it starts.
+pub fn run(
+    grid: &OccupancyGrid,
+    landmarks: Option<&[crate::landmarks::Landmark]>,
+    params: &Params,
+    program: &crate::rules::Program,
+    base: &str,
+    observer: &mut dyn FnMut(&str),
+) -> Result<SemanticMap, PipelineError> {
     let mut timings = Timings::default();
-    let models = rack_models(grid, None, params, program, &mut timings);
+    let models = rack_models(grid, landmarks, params, program, &mut timings, observer);
     let rack_lines: Vec<[[f64; 2]; 2]> = models.iter().map(|m| m.ends()).collect();
-    let (analysed, loads) = analysed_grid(grid, params, program, &mut timings);
+    let (analysed, loads) = analysed_grid(grid, params, program, &mut timings, observer);
     let (structure, decomposition, places, mut timings) =
-        decompose_and_categorise(&analysed, grid, params, &rack_lines, program.categories, &mut |_| {}, timings)?;
-    let Reasoned { facts, store, report, segmentation, .. } =
+        decompose_and_categorise(&analysed, grid, params, &rack_lines, program.categories, observer, timings)?;
+    drop(analysed);
+    observer("facts and rules");
+    let Reasoned { doc, facts, store, report, segmentation } =
         reason(grid, &structure, &decomposition, &places, &models, params, program, base, &mut timings)?;
-    let rooms = match segmentation {
-        Some(found) => {
-            let labels =
-                crate::products::read_inferred(&store, &decomposition, program, base).map_err(PipelineError::Rooms)?;
-            label_rooms(&store, Some(found), &decomposition, &labels.face_label, program, base, &mut timings)?
-        }
-        None => None,
-    };
-    Ok(SemanticMap { structure, decomposition, places, facts, store, report, timings, loads, rooms })
+    let labels = timings
+        .time("labels", observer, || crate::products::read_inferred(&store, &decomposition, program, base))
+        .map_err(PipelineError::Labels)?;
+    let rooms = label_rooms(&store, segmentation, &decomposition, &labels.face_label, program, base, &mut timings)?;
+    Ok(SemanticMap {
+        structure,
+        decomposition,
+        places,
+        doc,
+        models,
+        facts,
+        store,
+        report,
+        labels,
+        timings,
+        loads,
+        rooms,
+    })
 }

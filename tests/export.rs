@@ -142,9 +142,9 @@ fn labels_and_exports_hold_up_on_synthetic_warehouses() {
         let base = format!("https://example.org/w{seed}/");
         let sm = semmap::semantic_map(&map.grid, &semmap::Params::default(), &program, &base).unwrap();
         let g = RouteGraph::from_store(&sm.store).unwrap();
-        let inf = products::read_inferred(&sm.store, &sm.decomposition, &program, &base).unwrap();
+        let inf = &sm.labels;
         // the labels
-        let (score, halls) = semmap::evaluation::score_semantic_map(&map, &program, &sm, &inf, &g);
+        let (score, halls) = semmap::evaluation::score_semantic_map(&map, &program, &sm, &g);
         assert!(score.pallet_detection >= 0.95, "seed {seed}: {score:?}");
         assert!(score.drivable_iou >= 0.92, "seed {seed}: {score:?}");
         assert_eq!(score.pallet_faces_on_drivable, 0, "seed {seed}: pallet cells on the aisles: {score:?}");

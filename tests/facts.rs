@@ -78,6 +78,28 @@ fn every_emitted_term_is_declared() {
     let mut quads = semmap::facts::document_facts(&doc, base);
     let cats = semmap::places::categorise(&map.grid, &semmap::places::PlaceParams::default(), 6).unwrap();
     quads.extend(semmap::facts::category_facts(&cats, &semmap::places::annotate(&d, &cats), base));
+    // rack models across the whole map: two lines 0.2 m apart about one face's centroid (a rack)
+    // and two 5 m apart about another's, far from the first (an aisle, with a depth of 4 m)
+    let xs = doc.faces.iter().flat_map(|f| f.polygon.iter().map(|p| p[0]));
+    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let (a, b) = (
+        doc.faces[0].centroid,
+        doc.faces.iter().map(|f| f.centroid).find(|c| (c[1] - doc.faces[0].centroid[1]).abs() > 10.0).unwrap(),
+    );
+    let line = |y: f64| semmap::landmarks::RackModel {
+        n: (x1 - x0).ceil() as usize + 1,
+        d: 1.0,
+        x: x0,
+        y,
+        theta_rad: 0.0,
+        landmarks: Vec::new(),
+    };
+    let models = [line(a[1] - 0.1), line(a[1] + 0.1), line(b[1] - 2.5), line(b[1] + 2.5)];
+    let racks = semmap::facts::rack_model_facts(&models, &doc.faces, Some(4.0), base);
+    for t in ["insideRack", "inAisle", "RackModel", "RackOpening"] {
+        assert!(racks.iter().any(|q| q.predicate.as_str().ends_with(t) || q.object.to_string().contains(t)), "{t}");
+    }
+    quads.extend(racks);
     assert!(s.regions.len() == 2, "two regions");
     let terms = declared();
     let mut used = BTreeSet::new();

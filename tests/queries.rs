@@ -6,7 +6,7 @@ mod common;
 
 use common::Server;
 use semmap::facts::default_base;
-use semmap::products::{read_inferred, Inferred};
+use semmap::products::Inferred;
 use semmap::{load_map, semantic_map, Decomposition, Params};
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::path::{Path, PathBuf};
@@ -58,9 +58,8 @@ fn fixture() -> &'static Fixture {
         let program = semmap::rules::load(&rules).unwrap();
         let base = default_base(&yaml);
         let sm = semantic_map(&grid, &Params::default(), &program, &base).unwrap();
-        let inf = read_inferred(&sm.store, &sm.decomposition, &program, &base).unwrap();
         let labels = program.labels.iter().map(|l| l.name.clone()).collect();
-        Fixture { _tmp: tmp, run, base, d: sm.decomposition, inf, labels }
+        Fixture { _tmp: tmp, run, base, d: sm.decomposition, inf: sm.labels, labels }
     })
 }
 

@@ -230,8 +230,12 @@ fn racks_drawn_by_their_uprights_are_storage_with_the_uprights_rule_file() {
         ok(&["run", map.to_str().unwrap(), "--rules", &rules, "--out", out.to_str().unwrap()]);
         let legend: serde_json::Value =
             serde_json::from_slice(&std::fs::read(out.join("labels.json")).unwrap()).unwrap();
-        let stored: Vec<u8> = (1..=5u8)
-            .filter(|k| ["pallet_cell", "rack"].contains(&legend[k.to_string()]["name"].as_str().unwrap()))
+        let stored: Vec<u8> = legend
+            .as_object()
+            .unwrap()
+            .iter()
+            .filter(|(_, l)| ["pallet_cell", "rack"].contains(&l["name"].as_str().unwrap()))
+            .map(|(k, _)| k.parse().unwrap())
             .collect();
         let labels = image::open(out.join("labels.png")).unwrap().to_luma8();
         let (mut racks, mut aisles) = ([0u32; 2], [0u32; 2]);

@@ -247,10 +247,13 @@ fn drop_lines_across_racks(models: &mut Vec<RackModel>, landmarks: usize) {
         let shared = |m: &RackModel| {
             m.landmarks.iter().filter(|&&k| holders[k] > 1).count() as f64 / m.landmarks.len().max(1) as f64
         };
-        let worst =
-            (0..models.len()).map(|i| (shared(&models[i]), i)).max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
+        // of equal shares (a full lattice holds every pillar twice) the line explaining fewer
+        // pillars goes first: a rack runs for many uprights, a line across racks meets two a rack
+        let worst = (0..models.len())
+            .map(|i| (shared(&models[i]), models[i].landmarks.len(), i))
+            .max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)).then(b.2.cmp(&a.2)));
         match worst {
-            Some((share, i)) if share > 0.5 => {
+            Some((share, _, i)) if share > 0.5 => {
                 for &k in &models.remove(i).landmarks {
                     holders[k] -= 1;
                 }
@@ -263,6 +266,20 @@ fn drop_lines_across_racks(models: &mut Vec<RackModel>, landmarks: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_lattice_of_uprights_gives_the_lines_along_its_racks_only() {
+        // four racks 1 m deep, 12 uprights 0.9 m apart, aisles 2 m: the columns line up too, at
+        // a spacing of 1 m with every third upright missing
+        let lms: Vec<Landmark> = [0.0, 1.0, 3.0, 4.0, 6.0, 7.0, 9.0, 10.0]
+            .iter()
+            .flat_map(|&y| (0..12).map(move |j| Landmark::at(j as f64 * 0.9, y)))
+            .collect();
+        let models = model(&lms, &LandmarkParams { global_constraints: false, ..Default::default() });
+        assert_eq!(models.len(), 8, "{models:?}");
+        // (the end uprights of the inner racks went to the end columns' lines, which then went)
+        assert!(models.iter().all(|m| m.theta_rad.sin().abs() < 0.01 && m.landmarks.len() >= 10), "{models:?}");
+    }
 
     #[test]
     fn a_map_without_landmarks_has_no_models() {

@@ -12,8 +12,8 @@ use crate::grid::{components, OccupancyGrid};
 /// above, a dash with a pillar at each end; a rounder one is one pillar. A shape, not a size.
 const FRAME_ELONGATION: f64 = 3.0;
 
-/// The pillars of `grid`: of its occupied 8-connected components whose bounding box is no
-/// longer than `size_max_m`, the centre of each compact one and the two ends of each dash.
+/// The pillars of `grid`: of its occupied 8-connected components no longer than `size_max_m`,
+/// the centre of each compact one and the two ends of each dash.
 /// Each pillar's covariance is a pixel's: its position is read to the pixel. Ordered by the
 /// components' first pixels in scan order, so the same map gives the same landmarks.
 pub fn pillars(grid: &OccupancyGrid, size_max_m: f64) -> Vec<Landmark> {
@@ -50,6 +50,10 @@ pub fn pillars(grid: &OccupancyGrid, size_max_m: f64) -> Vec<Landmark> {
         let (major, minor) = ((sxx + syy) / 2.0 + half + 1.0 / 12.0, (sxx + syy) / 2.0 - half + 1.0 / 12.0);
         // a uniform bar of length L has variance L²/12 along it
         let (length, width) = ((12.0 * major).sqrt(), (12.0 * minor.max(0.0)).sqrt());
+        // a diagonal dash is longer than its bounding box
+        if length > size_max {
+            continue;
+        }
         if length < FRAME_ELONGATION * width {
             out.push(at([cx, cy]));
             continue;
