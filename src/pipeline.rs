@@ -309,6 +309,12 @@ pub enum PipelineError {
     Pitch(String),
     #[error("reading the inferred labels: {0}")]
     Labels(String),
+    #[error(
+        "the map has {0} obstacles no larger than the rule file's pillar_size_max, more than the {max} \
+         landmarks a map may have: is it noise, or is the bound too large?",
+        max = crate::landmarks::MAX_LANDMARKS
+    )]
+    Pillars(usize),
 }
 
 /// What [`reason`] leaves.
@@ -412,8 +418,8 @@ pub fn analysed_grid<'g>(
 /// read (`sm:insideRack`, `sm:inAisle`): those of the landmark map `landmarks` when one is given; else, where
 /// the rule file says how large a pillar its maps draw (`param pillar_size_max`, metres: the
 /// longest upright frame, seen from above as a dash across the rack), those of the pillars of
-/// `grid` as scanned ([`crate::landmarks::pillars`]); else none. Its time goes to `t` as the
-/// stage `rack models`.
+/// `grid` as scanned ([`crate::landmarks::pillars`]), unless there are more than a landmark
+/// map may have; else none. Its time goes to `t` as the stage `rack models`.
 pub fn rack_models(
     grid: &OccupancyGrid,
     landmarks: Option<&[crate::landmarks::Landmark]>,
@@ -421,13 +427,18 @@ pub fn rack_models(
     program: &crate::rules::Program,
     t: &mut Timings,
     observer: &mut dyn FnMut(&str),
-) -> Vec<crate::landmarks::RackModel> {
+) -> Result<Vec<crate::landmarks::RackModel>, PipelineError> {
     t.time("rack models", observer, || match (landmarks, program.params.get("pillar_size_max")) {
-        (Some(lms), _) => crate::landmarks::model(lms, &params.landmarks),
+        (Some(lms), _) => Ok(crate::landmarks::model(lms, &params.landmarks)),
         (None, Some(&size)) if size > 0.0 => {
-            crate::landmarks::model(&crate::landmarks::pillars(grid, size), &params.landmarks)
+            let pillars = crate::landmarks::pillars(grid, size);
+            // the bound of a landmark file: beyond it the modelling's pairs outgrow memory
+            if pillars.len() > crate::landmarks::MAX_LANDMARKS {
+                return Err(PipelineError::Pillars(pillars.len()));
+            }
+            Ok(crate::landmarks::model(&pillars, &params.landmarks))
         }
-        (None, _) => Vec::new(),
+        (None, _) => Ok(Vec::new()),
     })
 }
 
@@ -456,7 +467,7 @@ pub fn run(
     observer: &mut dyn FnMut(&str),
 ) -> Result<SemanticMap, PipelineError> {
     let mut timings = Timings::default();
-    let models = rack_models(grid, landmarks, params, program, &mut timings, observer);
+    let models = rack_models(grid, landmarks, params, program, &mut timings, observer)?;
     let rack_lines: Vec<[[f64; 2]; 2]> = models.iter().map(|m| m.ends()).collect();
     let (analysed, loads) = analysed_grid(grid, params, program, &mut timings, observer);
     let (structure, decomposition, places, mut timings) =
@@ -483,4 +494,23 @@ pub fn run(
         loads,
         rooms,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{MapFrame, FREE, OCCUPIED};
+
+    #[test]
+    fn a_map_of_specks_is_refused_rather_than_modelled() {
+        // 2002 × 2002 px, an occupied pixel at every other column of every other row: a
+        // million and two specks, each a pillar
+        let n = 2002;
+        let cells = (0..n * n).map(|i| if (i / n) % 2 == 0 && (i % n) % 2 == 0 { OCCUPIED } else { FREE }).collect();
+        let grid = OccupancyGrid::new(MapFrame { resolution: 0.05, origin: [0.0; 3], width: n, height: n }, cells);
+        let text = "param pillar_size_max = 1\nlabel floor connects floor;\nclassify { otherwise floor; }\n";
+        let program = crate::rules::load_str("specks.rules", text).unwrap();
+        let found = rack_models(&grid, None, &Params::default(), &program, &mut Timings::default(), &mut |_| {});
+        assert!(matches!(found, Err(PipelineError::Pillars(1_002_001))), "{:?}", found.map(|m| m.len()));
+    }
 }
