@@ -386,23 +386,25 @@ pub fn rack_model_facts(
         let [lo, hi] = bounds(&mut f.polygon.iter().copied(), 0.0);
         (k, lo, hi)
     }));
-    let model_index = index_of(&mut models.iter().enumerate().map(|(k, m)| {
-        let [lo, hi] = bounds(&mut m.ends().into_iter(), depth_max.unwrap_or(0.0));
-        (k, lo, hi)
-    }));
-    let model_index = |p: [f64; 2]| model_index.get(&(square(p[0]), square(p[1]))).map_or(&[][..], Vec::as_slice);
     let face_at = |p: [f64; 2]| {
         let near = index.get(&(square(p[0]), square(p[1])))?;
         near.iter().map(|&k| &faces[k]).find(|f| contains(&f.polygon, p))
     };
     let mut e = Emitter::new(base);
-    for (f, depth) in depth_max.into_iter().flat_map(|d| faces.iter().map(move |f| (f, d))) {
-        let property = match between_racks(models, &model_index, f.centroid, depth) {
-            Some(Between::Rack) => "insideRack",
-            Some(Between::Aisle) => "inAisle",
-            None => continue,
-        };
-        e.add(&e.iri(&format!("face/{}", f.id)), sm(property), boolean(true));
+    if let Some(depth) = depth_max {
+        let model_index = index_of(&mut models.iter().enumerate().map(|(k, m)| {
+            let [lo, hi] = bounds(&mut m.ends().into_iter(), depth);
+            (k, lo, hi)
+        }));
+        let near = |p: [f64; 2]| model_index.get(&(square(p[0]), square(p[1]))).map_or(&[][..], Vec::as_slice);
+        for f in faces {
+            let property = match between_racks(models, &near, f.centroid, depth) {
+                Some(Between::Rack) => "insideRack",
+                Some(Between::Aisle) => "inAisle",
+                None => continue,
+            };
+            e.add(&e.iri(&format!("face/{}", f.id)), sm(property), boolean(true));
+        }
     }
     let map = e.iri("");
     for (k, m) in models.iter().enumerate() {

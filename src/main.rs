@@ -535,6 +535,14 @@ fn spinner(msg: &str) -> ProgressBar {
     pb
 }
 
+/// Runs a pipeline stage by stage under a spinner that names the stage under way.
+fn staged<T>(f: impl FnOnce(&mut dyn FnMut(&str)) -> T) -> T {
+    let pb = spinner("loading");
+    let out = f(&mut |stage| pb.set_message(stage.to_string()));
+    pb.finish_and_clear();
+    out
+}
+
 fn load_params(path: Option<&Path>) -> Result<Params, Failure> {
     match path {
         Some(p) => Params::from_toml_file(p).bad_input(),
@@ -592,10 +600,7 @@ fn decompose(
     params: &Params,
     rack_lines: &[[[f64; 2]; 2]],
 ) -> (semmap::Structure, semmap::Decomposition, semmap::Timings) {
-    let pb = spinner("loading");
-    let out =
-        semmap::decompose_map_with(grid, grid, params, rack_lines, &mut |stage| pb.set_message(stage.to_string()));
-    pb.finish_and_clear();
+    let out = staged(|observer| semmap::decompose_map_with(grid, grid, params, rack_lines, observer));
     print_timings(&out.2);
     out
 }
@@ -605,18 +610,10 @@ fn decompose_and_categorise(
     grid: &semmap::OccupancyGrid,
     params: &Params,
 ) -> Result<(semmap::Structure, semmap::Decomposition, semmap::Categorised, semmap::Timings), Failure> {
-    let pb = spinner("loading");
-    let out = semmap::decompose_and_categorise(
-        grid,
-        grid,
-        params,
-        &[],
-        None,
-        &mut |stage| pb.set_message(stage.to_string()),
-        semmap::Timings::default(),
-    );
-    pb.finish_and_clear();
-    let out = out.map_err(|e| Failure { code: 1, error: e.into() })?;
+    let out = staged(|observer| {
+        semmap::decompose_and_categorise(grid, grid, params, &[], None, observer, semmap::Timings::default())
+    })
+    .map_err(|e| Failure { code: 1, error: e.into() })?;
     print_timings(&out.3);
     Ok(out)
 }
@@ -1066,11 +1063,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let params = map_params(&a.input)?;
     let landmarks = a.landmarks.as_deref().map(semmap::landmarks::read).transpose().bad_input()?;
     let map = load_input(&a.input)?;
-    let pb = spinner("loading");
-    let sm = semmap::pipeline::run(&map, landmarks.as_deref(), &params, &program, &base, &mut |stage| {
-        pb.set_message(stage.to_string())
-    });
-    pb.finish_and_clear();
+    let sm = staged(|observer| semmap::pipeline::run(&map, landmarks.as_deref(), &params, &program, &base, observer));
     let semmap::SemanticMap {
         decomposition: dec,
         places,

@@ -331,8 +331,8 @@ pub struct Reasoned {
 }
 
 /// Emits the facts of a decomposition with its place categories, and of the rack models
-/// `models` (Paper A) with the cell openings they give the faces, under `base`; loads them, runs `program` to its fixpoint and measures the
-/// cell pitch of what it labelled storage. The rooms of `map` (the map as scanned) are
+/// `models` (Paper A) with the cell openings they give the faces, under `base`; loads them,
+/// runs `program` to its fixpoint and measures the cell pitch of what it labelled storage. The rooms of `map` (the map as scanned) are
 /// segmented meanwhile, needing nothing of the rest. The stages' times go to `t`.
 #[allow(clippy::too_many_arguments)]
 pub fn reason(
@@ -415,11 +415,12 @@ pub fn analysed_grid<'g>(
 }
 
 /// The rack models (Paper A) whose lines join the decomposition and whose openings the rules
-/// read (`sm:insideRack`, `sm:inAisle`): those of the landmark map `landmarks` when one is given; else, where
-/// the rule file says how large a pillar its maps draw (`param pillar_size_max`, metres: the
-/// longest upright frame, seen from above as a dash across the rack), those of the pillars of
-/// `grid` as scanned ([`crate::landmarks::pillars`]), unless there are more than a landmark
-/// map may have; else none. Its time goes to `t` as the stage `rack models`.
+/// read (`sm:insideRack`, `sm:inAisle`): those of the landmark map `landmarks` when one is
+/// given; else, where the rule file says how large a pillar its maps draw
+/// (`param pillar_size_max`, metres: the longest upright frame, seen from above as a dash
+/// across the rack), those of the pillars of `grid` as scanned
+/// ([`crate::landmarks::pillars`]), unless there are more than a landmark map may have; else
+/// none. Its time goes to `t` as the stage `rack models`.
 pub fn rack_models(
     grid: &OccupancyGrid,
     landmarks: Option<&[crate::landmarks::Landmark]>,

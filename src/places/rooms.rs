@@ -603,19 +603,27 @@ mod tests {
         OccupancyGrid::new(frame, cells)
     }
 
+    /// A building: the rows `inside` (of equal length) walled round, with unknown space
+    /// around the walls.
+    fn building(inside: &[String]) -> OccupancyGrid {
+        let w = inside[0].len();
+        let mut rows: Vec<String> = vec!["?".repeat(w + 4), format!("?{}?", "#".repeat(w + 2))];
+        rows.extend(inside.iter().map(|r| format!("?#{r}#?")));
+        rows.extend([format!("?{}?", "#".repeat(w + 2)), "?".repeat(w + 4)]);
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        grid(&refs)
+    }
+
     /// Two rooms of 3 m × 2 m side by side, a wall between them with a door `door` pixels wide,
     /// and unknown space around the building.
     fn two_rooms(door: usize) -> OccupancyGrid {
-        let mut rows: Vec<String> = vec!["?".repeat(65)];
-        rows.push(format!("?{}?", "#".repeat(63)));
-        for r in 0..20 {
-            let wall = if (8..8 + door).contains(&r) { '.' } else { '#' };
-            rows.push(format!("?#{}{}{}#?", ".".repeat(30), wall, ".".repeat(30)));
-        }
-        rows.push(format!("?{}?", "#".repeat(63)));
-        rows.push("?".repeat(65));
-        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
-        grid(&refs)
+        let inside: Vec<String> = (0..20)
+            .map(|r| {
+                let wall = if (8..8 + door).contains(&r) { '.' } else { '#' };
+                format!("{}{}{}", ".".repeat(30), wall, ".".repeat(30))
+            })
+            .collect();
+        building(&inside)
     }
 
     #[test]
@@ -637,24 +645,20 @@ mod tests {
     /// 1.2 m of floor inside) from row `desk`, and, at row `wall` if any, a wall with a 0.9 m
     /// door across the floor.
     fn floor_with_desk(rows: usize, desk: usize, wall: Option<usize>) -> OccupancyGrid {
-        let mut lines: Vec<String> = vec!["?".repeat(54)];
-        lines.push(format!("?{}?", "#".repeat(52)));
-        for r in 0..rows {
-            let row = if r == desk || r == desk + 13 {
-                format!("{}{}{}", ".".repeat(18), "#".repeat(14), ".".repeat(18))
-            } else if r > desk && r < desk + 13 {
-                format!("{}#{}#{}", ".".repeat(18), ".".repeat(12), ".".repeat(18))
-            } else if Some(r) == wall {
-                format!("{}{}{}", "#".repeat(20), ".".repeat(9), "#".repeat(21))
-            } else {
-                ".".repeat(50)
-            };
-            lines.push(format!("?#{row}#?"));
-        }
-        lines.push(format!("?{}?", "#".repeat(52)));
-        lines.push("?".repeat(54));
-        let refs: Vec<&str> = lines.iter().map(String::as_str).collect();
-        grid(&refs)
+        let inside: Vec<String> = (0..rows)
+            .map(|r| {
+                if r == desk || r == desk + 13 {
+                    format!("{}{}{}", ".".repeat(18), "#".repeat(14), ".".repeat(18))
+                } else if r > desk && r < desk + 13 {
+                    format!("{}#{}#{}", ".".repeat(18), ".".repeat(12), ".".repeat(18))
+                } else if Some(r) == wall {
+                    format!("{}{}{}", "#".repeat(20), ".".repeat(9), "#".repeat(21))
+                } else {
+                    ".".repeat(50)
+                }
+            })
+            .collect();
+        building(&inside)
     }
 
     #[test]
