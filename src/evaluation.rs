@@ -253,7 +253,7 @@ pub fn evaluate(
     params: &crate::Params,
 ) -> anyhow::Result<(Score, Vec<Option<f64>>)> {
     let sm = crate::semantic_map(&map.grid, params, program, BASE)?;
-    let route = crate::products::RouteGraph::from_store(&sm.store).map_err(|e| anyhow::anyhow!(e))?;
+    let route = crate::route::RouteGraph::from_store(&sm.store).map_err(|e| anyhow::anyhow!(e))?;
     Ok(score_semantic_map(map, program, &sm, &route))
 }
 
@@ -263,7 +263,7 @@ pub fn score_semantic_map(
     map: &crate::synth::SynthMap,
     program: &crate::rules::Program,
     sm: &crate::pipeline::SemanticMap,
-    route: &crate::products::RouteGraph,
+    route: &crate::route::RouteGraph,
 ) -> (Score, Vec<Option<f64>>) {
     let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
     let stations: Vec<[f64; 2]> = route.stations.iter().map(|s| s.position).collect();

@@ -4,7 +4,7 @@
 //! connectivity, the labels or cogency on the other side of the duality.
 
 use crate::facts::select_rows as rows;
-use crate::facts::SM;
+use crate::vocab::SM;
 use oxigraph::store::Store;
 use std::fmt::Write as _;
 

@@ -7,46 +7,12 @@ use crate::decomposition::Place;
 use crate::pipeline::Categorised;
 use crate::places::{FaceCategories, PlaceCategories};
 use crate::products::{round6, DecompositionDoc, EdgeCarrier, FaceDoc};
+use crate::vocab::{geo, prefixes, sm, MAP_NAMESPACE};
 use oxigraph::io::{RdfFormat, RdfSerializer};
 use oxigraph::model::vocab::{rdf, xsd};
 use oxigraph::model::{GraphName, Literal, NamedNode, Quad, Term};
 use oxigraph::store::Store;
 use std::path::Path;
-
-/// The vocabulary, `ontologies/semmap.ttl`, built in.
-pub const VOCABULARY: &str = include_str!("../ontologies/semmap.ttl");
-
-/// The local names of every term the vocabulary declares (`Face`, `hasLabel`, …).
-pub fn vocabulary_terms() -> &'static std::collections::BTreeSet<String> {
-    static TERMS: std::sync::OnceLock<std::collections::BTreeSet<String>> = std::sync::OnceLock::new();
-    TERMS.get_or_init(|| {
-        oxigraph::io::RdfParser::from_format(RdfFormat::Turtle)
-            .for_slice(VOCABULARY.as_bytes())
-            .filter_map(Result::ok)
-            .filter_map(|q| match q.subject {
-                oxigraph::model::NamedOrBlankNode::NamedNode(n) => n.as_str().strip_prefix(SM).map(str::to_string),
-                _ => None,
-            })
-            .filter(|l| !l.is_empty())
-            .collect()
-    })
-}
-
-/// The vocabulary's namespace.
-pub const SM: &str = "https://w3id.org/semmap#";
-/// GeoSPARQL's namespace.
-pub const GEO: &str = "http://www.opengis.net/ont/geosparql#";
-/// The namespace under which maps get their base IRI by default.
-pub const MAP_NAMESPACE: &str = "https://w3id.org/semmap/map/";
-
-/// A term of the semmap vocabulary.
-pub fn sm(local: &str) -> NamedNode {
-    NamedNode::new_unchecked(format!("{SM}{local}"))
-}
-
-fn geo(local: &str) -> NamedNode {
-    NamedNode::new_unchecked(format!("{GEO}{local}"))
-}
 
 /// The default base IRI of a map: the namespace, then the map file's stem — or its folder's
 /// name when the file is called `map.*`, as `semmap synth` writes it — with characters other
@@ -522,28 +488,6 @@ pub fn format_for(path: &Path) -> Option<RdfFormat> {
         "nq" => Some(RdfFormat::NQuads),
         _ => None,
     }
-}
-
-/// The kinds of instance IRIs under a map's base, each written with its own prefix.
-const KINDS: [&str; 11] =
-    ["line", "vertex", "face", "node", "edge", "link", "geometry", "category", "vote", "region", "model"];
-
-/// The vocabularies' prefixes.
-pub const STANDARD_PREFIXES: [(&str, &str); 5] = [
-    ("sm", SM),
-    ("geo", GEO),
-    ("rdf", "http://www.w3.org/1999/02/22-rdf-syntax-ns#"),
-    ("rdfs", "http://www.w3.org/2000/01/rdf-schema#"),
-    ("xsd", "http://www.w3.org/2001/XMLSchema#"),
-];
-
-/// The vocabularies' prefixes, the map's base as `map:` and one prefix per kind of element
-/// (`face:`).
-pub fn prefixes(base: &str) -> Vec<(String, String)> {
-    let mut prefixes: Vec<(String, String)> =
-        STANDARD_PREFIXES.iter().chain(&[("map", base)]).map(|(p, i)| (p.to_string(), i.to_string())).collect();
-    prefixes.extend(KINDS.iter().map(|k| (k.to_string(), format!("{base}{k}/"))));
-    prefixes
 }
 
 /// Serialises quads in the given order with the [`prefixes`] of `base` (`face:17`). Triple

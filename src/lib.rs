@@ -5,9 +5,11 @@
 //! labelling of Paper C (see `README.md`).
 //!
 //! The stages run one way: [`grid`] (maps in) → [`structure`] (orientations, lines) →
-//! [`decomposition`] (subdivision, adjacency graph, cogency) → [`facts`] (RDF in oxigraph)
-//! and [`products`] (JSON, pictures). [`synth`] makes warehouses and offices with ground truth; [`pipeline`] chains
-//! the stages; [`params`] holds every parameter.
+//! [`decomposition`] (subdivision, adjacency graph, cogency) → [`facts`] (RDF in oxigraph,
+//! in the terms of [`vocab`]) → [`rules`] → [`route`] (the graph a fleet drives, read from the
+//! inferred triples) → [`products`] (JSON, pictures, exports) and [`sparql`] (queries, whose
+//! `sm:route` searches the same route graph). [`synth`] makes warehouses and offices with
+//! ground truth; [`pipeline`] chains the stages; [`params`] holds every parameter.
 
 pub mod decomposition;
 mod disjoint;
@@ -25,12 +27,14 @@ pub mod pitch;
 pub mod places;
 pub mod products;
 pub mod rooms;
+pub mod route;
 pub mod rules;
 pub mod server;
 pub mod sparql;
 pub mod structure;
 pub mod suite;
 pub mod synth;
+pub mod vocab;
 
 pub use decomposition::{decompose, Decomposition, DecompositionParams, Place};
 pub use grid::{load_map, GridError, LoadOptions, MapFrame, OccupancyGrid};

@@ -762,7 +762,8 @@ fn bearings_cmd(file: &Path, out: &Path, params: Option<&Path>) -> Result<(), Fa
 }
 
 fn export_cmd(a: &ExportArgs) -> Result<(), Failure> {
-    use semmap::products::{self as p, RouteGraph};
+    use semmap::products as p;
+    use semmap::route::RouteGraph;
     // bad options are refused before the dataset is loaded
     let timestamp = match a.format {
         ExportFormat::Lif => export_timestamp(a.timestamp.as_deref())?,
@@ -1088,7 +1089,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let (trig, pictures) = rayon::join(
         || -> anyhow::Result<Vec<u8>> {
             let all = facts::ordered_quads(quads, &store, &graphs)?;
-            let mut prefixes = facts::prefixes(&base);
+            let mut prefixes = semmap::vocab::prefixes(&base);
             prefixes.push(("rules".into(), program.namespace.clone()));
             Ok(facts::serialize_with(&all, oxigraph::io::RdfFormat::TriG, &prefixes)?)
         },

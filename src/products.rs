@@ -7,7 +7,6 @@ mod decomposition_png;
 mod export;
 mod landmarks_svg;
 mod report;
-mod route;
 mod semantic;
 
 pub use canvas::{Canvas, Rgba};
@@ -18,8 +17,6 @@ pub use decomposition_png::render_decomposition;
 pub use export::{geojson, iso8601_utc, lif, nav2_route, LifOptions};
 pub use landmarks_svg::landmarks_svg;
 pub use report::{escape_html, legend_html, report_html, ReportInput};
-pub(crate) use route::{local_number, PREFIXES};
-pub use route::{wkt_points, RouteEdge, RouteGraph, RouteNode, Station};
 pub use semantic::{
     labels_json, labels_raster, read_inferred, render_categories, render_rooms, render_semantic, semantic_svg, Inferred,
 };

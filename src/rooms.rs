@@ -11,10 +11,11 @@
 //! of its floor (or the table's first of that kind).
 
 use crate::decomposition::Decomposition;
-use crate::facts::{double, sm, Emitter};
+use crate::facts::{double, Emitter};
 use crate::grid::OccupancyGrid;
 use crate::places::{segment_rooms, Door, RoomParams, RoomShape, Segmentation};
 use crate::rules::{ast::RoomKind, Program};
+use crate::vocab::sm;
 use oxigraph::model::{NamedNode, Quad};
 
 /// One labelled room.

@@ -8,13 +8,14 @@
 //! default graph: `?f sm:hasLabel ?l` finds the inferred labels without naming the rule's graph.
 
 use crate::facts::format_for;
+use crate::route::RouteGraph;
 use oxigraph::io::{RdfFormat, RdfParser, RdfSerializer};
-use oxigraph::model::{GraphName, Literal, NamedNode, NamedOrBlankNode, NamedOrBlankNodeRef, Quad, Term, TermRef};
+use oxigraph::model::{GraphName, Literal, NamedNode, NamedOrBlankNode, Quad, Term};
 use oxigraph::sparql::results::{QueryResultsFormat, QueryResultsSerializer};
 use oxigraph::sparql::{CancellationToken, QueryEvaluationError, QueryResults, SparqlEvaluator};
 use oxigraph::store::Store;
-use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 /// What can go wrong between a file or a query and its answer.
 #[derive(Debug, thiserror::Error)]
@@ -353,11 +354,16 @@ pub fn evaluate(
         _ => {}
     }
     let (routes, cancel) = (store.clone(), limits.cancel.clone());
+    // built on the first call only, and once per query: the store does not change under it
+    let network: OnceLock<Option<RouteGraph>> = OnceLock::new();
     let mut prepared = SparqlEvaluator::new()
         .with_cancellation_token(limits.cancel.clone())
-        .with_custom_function(crate::facts::sm("route"), move |args| match args {
+        .with_custom_function(crate::vocab::sm("route"), move |args| match args {
             [Term::NamedNode(from), Term::NamedNode(to)] => {
-                route(&routes, from, to, &cancel).map(|r| Literal::from(r).into())
+                let g = network.get_or_init(|| RouteGraph::network(&routes).ok()).as_ref()?;
+                let path = g.route(from.as_str(), to.as_str(), || cancel.is_cancelled()).ok()?;
+                let faces: Vec<&str> = path.iter().map(|&n| g.nodes[n].face.as_str()).collect();
+                Some(Literal::from(faces.join(" ")).into())
             }
             _ => None,
         })
@@ -443,103 +449,6 @@ fn capped<T>(
         rows += 1;
     }
     Ok((rows, false))
-}
-
-/// `sm:route(from, to)`: the shortest drivable route between two faces as their IRIs, space
-/// separated, in order; "" when there is none. Faces are drivable when their label has a
-/// functionality of the drivable role (`sm:DrivableRole`, whatever its name) and links passable
-/// when their connectivity is labelled "connected", as the rules inferred them (any graph). Breadth-first over the dual graph,
-/// neighbours in IRI order, so ties resolve the same way every time; O(faces + links) lookups.
-/// Unbound (an error) once `cancel` is cancelled, so a timed-out query stops searching.
-fn route(store: &Store, from: &NamedNode, to: &NamedNode, cancel: &CancellationToken) -> Option<String> {
-    let sm = crate::facts::sm;
-    let label = oxigraph::model::vocab::rdfs::LABEL;
-    let objects = |s: NamedOrBlankNodeRef<'_>, p: &NamedNode| -> Vec<Term> {
-        store
-            .quads_for_pattern(Some(s), Some(p.as_ref()), None, None)
-            .filter_map(Result::ok)
-            .map(|q| q.object)
-            .collect()
-    };
-    let labelled = |t: &Term, name: &str| match t {
-        Term::NamedNode(n) => objects(n.as_ref().into(), &label.into_owned())
-            .iter()
-            .any(|l| matches!(l.as_ref(), TermRef::Literal(l) if l.value() == name)),
-        _ => false,
-    };
-    let (has_label, functionality, has_role, drivable_role, dual_node, dual_face, links_node, connectivity) = (
-        sm("hasLabel"),
-        sm("hasFunctionality"),
-        sm("hasRole"),
-        Term::from(sm(crate::rules::ast::Role::Drivable.term())),
-        sm("dualNode"),
-        sm("dualFace"),
-        sm("linksNode"),
-        sm("hasConnectivity"),
-    );
-    let mut drivable_labels: HashMap<Term, bool> = HashMap::new();
-    let mut drivable = |f: &NamedNode| {
-        objects(f.as_ref().into(), &has_label).into_iter().any(|l| {
-            *drivable_labels.entry(l.clone()).or_insert_with(|| match &l {
-                Term::NamedNode(n) => objects(n.as_ref().into(), &functionality).iter().any(|x| match x {
-                    Term::NamedNode(x) => objects(x.as_ref().into(), &has_role).contains(&drivable_role),
-                    _ => false,
-                }),
-                _ => false,
-            })
-        })
-    };
-    let neighbours = |f: &NamedNode| -> Vec<NamedNode> {
-        let mut out = Vec::new();
-        for node in objects(f.as_ref().into(), &dual_node) {
-            let Term::NamedNode(node) = node else { continue };
-            for link in store.quads_for_pattern(None, Some(links_node.as_ref()), Some(node.as_ref().into()), None) {
-                let Ok(link) = link else { continue };
-                if !objects(link.subject.as_ref(), &connectivity).iter().any(|v| labelled(v, "connected")) {
-                    continue;
-                }
-                for other in objects(link.subject.as_ref(), &links_node) {
-                    let Term::NamedNode(other) = other else { continue };
-                    if other != node {
-                        out.extend(objects(other.as_ref().into(), &dual_face).into_iter().filter_map(|t| match t {
-                            Term::NamedNode(n) => Some(n),
-                            _ => None,
-                        }));
-                    }
-                }
-            }
-        }
-        out.sort_by(|a, b| a.as_str().cmp(b.as_str()));
-        out.dedup();
-        out
-    };
-    if !drivable(from) || !drivable(to) {
-        return Some(String::new());
-    }
-    let mut previous: HashMap<NamedNode, Option<NamedNode>> = HashMap::from([(from.clone(), None)]);
-    let mut queue = VecDeque::from([from.clone()]);
-    while let Some(f) = queue.pop_front() {
-        if cancel.is_cancelled() {
-            return None;
-        }
-        if &f == to {
-            let mut path = vec![f.as_str().to_string()];
-            let mut at = &f;
-            while let Some(Some(p)) = previous.get(at) {
-                path.push(p.as_str().to_string());
-                at = p;
-            }
-            path.reverse();
-            return Some(path.join(" "));
-        }
-        for n in neighbours(&f) {
-            if !previous.contains_key(&n) && drivable(&n) {
-                previous.insert(n.clone(), Some(f.clone()));
-                queue.push_back(n);
-            }
-        }
-    }
-    Some(String::new())
 }
 
 /// A term as a person reads it: `face:17` where a prefix fits, a literal's value alone when it

@@ -167,7 +167,7 @@ fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(Stri
         let base = default_base(&path);
         let store = crate::facts::store_of(&crate::facts::document_facts(&doc, &base)).map_err(|e| e.to_string())?;
         crate::rules::run(program, &store).map_err(|e| e.to_string())?;
-        return Ok((store, crate::facts::prefixes(&base)));
+        return Ok((store, crate::vocab::prefixes(&base)));
     }
     let (grid, base) = match (&case.map, &case.synth) {
         (Some(m), _) => {
@@ -176,12 +176,12 @@ fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(Stri
         }
         (_, Some(s)) => {
             let map = synthesise(s)?;
-            (map.grid, format!("{}{}-{}/", crate::facts::MAP_NAMESPACE, s.kind, s.seed))
+            (map.grid, format!("{}{}-{}/", crate::vocab::MAP_NAMESPACE, s.kind, s.seed))
         }
         _ => unreachable!("one source is given"),
     };
     let sm = crate::semantic_map(&grid, &params, program, &base).map_err(|e| e.to_string())?;
-    Ok((sm.store, crate::facts::prefixes(&base)))
+    Ok((sm.store, crate::vocab::prefixes(&base)))
 }
 
 fn synthesise(s: &SynthSpec) -> Result<crate::synth::SynthMap, String> {
@@ -232,7 +232,7 @@ fn run_case(
     let (store, mut prefixes) = infer(case, dir, &program)?;
     prefixes.push(("rules".into(), program.namespace.clone()));
     // facts files may declare fewer prefixes than semmap writes
-    for (p, iri) in crate::facts::STANDARD_PREFIXES {
+    for (p, iri) in crate::vocab::STANDARD_PREFIXES {
         if !prefixes.iter().any(|(q, _)| q == p) {
             prefixes.push((p.to_string(), iri.to_string()));
         }

@@ -7,7 +7,8 @@
 
 mod common;
 
-use semmap::products::{self, DecompositionDoc, LifOptions, RouteGraph};
+use semmap::products::{self, DecompositionDoc, LifOptions};
+use semmap::route::RouteGraph;
 use semmap::synth::{self, ScannerHeight, WarehouseParams};
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
@@ -176,6 +177,11 @@ fn labels_and_exports_hold_up_on_synthetic_warehouses() {
         assert!(left <= 0.02 * all, "seed {seed}: {} fragments, {left:.1} of {all:.1} m² drivable left out", g.dropped);
         let lif = products::lif(&g, &options());
         validate_lif(&lif);
+        // the endpoint's sm:route drives the layout's graph
+        let routes = common::routes_agree_with_lif(&lif, &format!("seed {seed}"), |f| {
+            common::csv_rows(&sm.store, &common::routes_from_query(f))
+        });
+        assert!(routes >= 30, "seed {seed}: {routes} routes");
         // every detected pallet cell: exactly one station, served from inside a corridor face
         let raster = products::labels_raster(&sm.decomposition, &inf.face_label);
         let detected =
@@ -241,7 +247,14 @@ fn a_one_way_rule_gives_one_direction() {
     let base = "https://example.org/w3/";
     let graph = |program| {
         let sm = semmap::semantic_map(&map.grid, &semmap::Params::default(), program, base).unwrap();
-        RouteGraph::from_store(&sm.store).unwrap()
+        let g = RouteGraph::from_store(&sm.store).unwrap();
+        // sm:route drives one-way links their way only, as the layout does
+        let lif = products::lif(&g, &options());
+        let routes = common::routes_agree_with_lif(&lif, "one way", |f| {
+            common::csv_rows(&sm.store, &common::routes_from_query(f))
+        });
+        assert!(routes >= 30, "{routes} routes");
+        g
     };
     let (a, b) = (graph(&both), graph(&one));
     assert_eq!(a.nodes, b.nodes);
@@ -406,4 +419,16 @@ fn an_offices_geojson_holds_its_rooms_and_doors() {
     assert_eq!(kind("room"), rooms["rooms"].as_array().unwrap().len());
     assert_eq!(kind("door"), rooms["doors"].as_array().unwrap().len());
     assert!(kind("door") > 0);
+    // sm:route through `semmap query` and the layout of `semmap export lif` agree
+    let layout = t.path().join("layout.json");
+    assert!(run(&["export", "lif", dir.to_str().unwrap(), "--out", layout.to_str().unwrap()]).status.success());
+    let lif: Value = serde_json::from_slice(&std::fs::read(&layout).unwrap()).unwrap();
+    let routes = common::routes_agree_with_lif(&lif, "office", |f| {
+        let q = t.path().join("routes.rq");
+        std::fs::write(&q, common::routes_from_query(f)).unwrap();
+        let out = run(&["query", dir.to_str().unwrap(), "--file", q.to_str().unwrap(), "--format", "csv"]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        common::rows_of_csv(&String::from_utf8(out.stdout).unwrap())
+    });
+    assert!(routes >= 10, "{routes} routes");
 }

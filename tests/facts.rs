@@ -7,9 +7,10 @@ mod common;
 use oxigraph::io::{RdfFormat, RdfParser};
 use oxigraph::model::Term;
 use oxigraph::sparql::{QueryResults, SparqlEvaluator};
-use semmap::facts::{decomposition_facts, store_of, SM};
+use semmap::facts::{decomposition_facts, store_of};
 use semmap::products::DecompositionDoc;
 use semmap::synth::Survey;
+use semmap::vocab::SM;
 use std::collections::BTreeSet;
 use std::process::Command;
 

@@ -297,7 +297,7 @@ fn two_halls_are_modelled_each_at_its_angle() {
 /// that would make a T-junction of the aisle before it.
 #[test]
 fn rack_models_give_one_station_per_cell() {
-    use semmap::products::RouteGraph;
+    use semmap::route::RouteGraph;
     use semmap::synth::{self, PillarSurvey, ScannerHeight, WarehouseParams};
     let t = tempfile::tempdir().unwrap();
     let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_semmap")).args(args).output().unwrap();
@@ -324,6 +324,17 @@ fn rack_models_give_one_station_per_cell() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let data = semmap::sparql::load(&out).unwrap();
         let g = RouteGraph::from_store(&data.store).unwrap();
+        let options = semmap::products::LifOptions {
+            project: "test".into(),
+            layout_id: "test".into(),
+            timestamp: "2026-12-20T12:00:00.00Z".into(),
+            vehicle_types: vec!["forklift".into()],
+        };
+        let lif = semmap::products::lif(&g, &options);
+        let routes = common::routes_agree_with_lif(&lif, &format!("seed {seed}"), |f| {
+            common::csv_rows(&data.store, &common::routes_from_query(f))
+        });
+        assert!(routes >= 30, "seed {seed}: {routes} routes");
         let raster = image::open(out.join("labels.png")).unwrap().to_luma8().into_raw();
         let detected =
             semmap::evaluation::detected_cells(map.grid.frame(), &map.truth, &raster, &names, &["pallet_cell"]);

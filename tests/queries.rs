@@ -7,8 +7,9 @@ mod common;
 use common::Server;
 use semmap::facts::default_base;
 use semmap::products::Inferred;
+use semmap::route::RouteGraph;
 use semmap::{load_map, semantic_map, Decomposition, Params};
-use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -23,6 +24,8 @@ struct Fixture {
     d: Decomposition,
     inf: Inferred,
     labels: Vec<String>,
+    /// The route graph the exports are made of.
+    route: RouteGraph,
 }
 
 fn ok(args: &[&str]) -> String {
@@ -59,7 +62,8 @@ fn fixture() -> &'static Fixture {
         let base = default_base(&yaml);
         let sm = semantic_map(&grid, &Params::default(), &program, &base).unwrap();
         let labels = program.labels.iter().map(|l| l.name.clone()).collect();
-        Fixture { _tmp: tmp, run, base, d: sm.decomposition, inf: sm.labels, labels }
+        let route = RouteGraph::from_store(&sm.store).unwrap();
+        Fixture { _tmp: tmp, run, base, d: sm.decomposition, inf: sm.labels, labels, route }
     })
 }
 
@@ -143,30 +147,39 @@ fn storage_access_from_a_corridor() {
 #[test]
 fn drivable_route_between_two_faces() {
     let fx = fixture();
-    let n = fx.d.subdivision.faces.len();
-    // breadth-first distances over drivable faces and connected links, from a junction
-    let from = fx.faces_labelled("junction")[0];
-    let mut dist = vec![usize::MAX; n];
-    dist[from] = 0;
-    let mut queue = VecDeque::from([from]);
-    while let Some(f) = queue.pop_front() {
-        for g in fx.across(f, "connected") {
-            if fx.drivable(g) && dist[g] == usize::MAX {
-                dist[g] = dist[f] + 1;
-                queue.push_back(g);
-            }
-        }
+    let g = &fx.route;
+    let node = |f: usize| g.nodes.iter().position(|n| n.id == format!("face-{f}")).unwrap();
+    // shortest distances on the exported route graph by petgraph's Dijkstra, from a junction
+    let mut net = petgraph::graph::DiGraph::<(), f64>::new();
+    let ids: Vec<_> = g.nodes.iter().map(|_| net.add_node(())).collect();
+    for e in &g.edges {
+        net.add_edge(ids[e.from], ids[e.to], e.length);
     }
-    let to = (0..n).filter(|&f| dist[f] != usize::MAX).max_by_key(|&f| (dist[f], std::cmp::Reverse(f))).unwrap();
-    assert!(dist[to] >= 5, "a long route: {}", dist[to]);
+    let from = fx.faces_labelled("junction")[0];
+    let dist = petgraph::algo::dijkstra(&net, ids[node(from)], None, |e| *e.weight());
+    // to the face farthest from it by road
+    let (far, length) = dist
+        .iter()
+        .map(|(n, d)| (n.index(), *d))
+        .filter(|(n, _)| g.nodes[*n].id.starts_with("face-"))
+        .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+        .unwrap();
+    let to: usize = g.nodes[far].id["face-".len()..].parse().unwrap();
     let values = format!("(?from ?to) {{ (<{}> <{}>) }}", fx.face(from), fx.face(to));
     let (_, rows) = fx.query("route", Some(&values));
     let route: Vec<usize> = rows[0][2].split(' ').map(|iri| iri.rsplit('/').next().unwrap().parse().unwrap()).collect();
-    assert_eq!(rows[0][3], (dist[to] + 1).to_string());
-    assert_eq!((route[0], *route.last().unwrap(), route.len()), (from, to, dist[to] + 1));
+    assert_eq!(rows[0][3], route.len().to_string());
+    assert_eq!((route[0], *route.last().unwrap()), (from, to));
+    assert!(route.len() >= 6, "a long route: {route:?}");
+    // each step is an edge of the route graph, across a connected link to a drivable face,
+    // and the route is as short as Dijkstra's
+    let mut driven = 0.0;
     for w in route.windows(2) {
         assert!(fx.drivable(w[1]) && fx.across(w[0], "connected").contains(&w[1]), "{w:?}");
+        let e = g.edges.iter().find(|e| e.from == node(w[0]) && e.to == node(w[1])).expect("an edge of the graph");
+        driven += e.length;
     }
+    assert!((driven - length).abs() < 1e-9, "{driven} m driven, {length} m the shortest");
     // a pallet cell is not on any drivable route
     let cell = fx.faces_labelled("pallet_cell")[0];
     let (_, rows) = fx.query("route", Some(&format!("(?from ?to) {{ (<{}> <{}>) }}", fx.face(from), fx.face(cell))));

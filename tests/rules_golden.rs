@@ -4,9 +4,10 @@
 //! compared as sets of triples (graphs without blank nodes). `SEMMAP_BLESS=1 cargo test --test rules_golden` rewrites
 //! the goldens. A parking garage works from a rule file written here, with no Rust change.
 
-use semmap::facts::{decomposition_facts, store_of, SM};
+use semmap::facts::{decomposition_facts, store_of};
 use semmap::grid::{MapFrame, OccupancyGrid, FREE, OCCUPIED};
 use semmap::products::DecompositionDoc;
+use semmap::vocab::SM;
 use semmap::{decompose, DecompositionParams, Line, Orientations};
 use std::collections::BTreeSet;
 

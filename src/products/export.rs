@@ -3,8 +3,9 @@
 //! map-frame metres throughout.
 
 use super::round6;
-use super::route::{local_number, wkt_points, RouteGraph, PREFIXES};
 use crate::facts::select_rows;
+use crate::route::RouteGraph;
+use crate::vocab::{local_number, wkt_points, PREFIXES};
 use oxigraph::store::Store;
 use serde_json::{json, Value};
 

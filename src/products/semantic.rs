@@ -30,7 +30,7 @@ fn index(iri: &str, base: &str, kind: &str) -> Option<usize> {
 
 /// Reads the inferred labels, cogency and connectivity of the map `base` from the store.
 pub fn read_inferred(store: &Store, d: &Decomposition, program: &Program, base: &str) -> Result<Inferred, String> {
-    let sm = crate::facts::SM;
+    let sm = crate::vocab::SM;
     let mut face_label = vec![None; d.subdivision.faces.len()];
     for (f, l) in select(store, &format!("SELECT ?x ?v WHERE {{ GRAPH ?g {{ ?x <{sm}hasLabel> ?v }} }}"))? {
         if let (Some(i), Some(k)) = (index(&f, base, "face"), program.labels.iter().position(|x| x.iri == l)) {

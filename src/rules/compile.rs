@@ -4,13 +4,9 @@
 
 use super::ast::*;
 use super::diagnostic::{Diagnostic, Span};
-use crate::facts::{GEO, SM};
 use crate::places::RoomSpec;
+use crate::vocab::{PREFIXES, SM};
 use std::collections::{BTreeMap, BTreeSet};
-
-const RDF: &str = "http://www.w3.org/1999/02/22-rdf-syntax-ns#";
-const RDFS: &str = "http://www.w3.org/2000/01/rdf-schema#";
-const XSD: &str = "http://www.w3.org/2001/XMLSchema#";
 
 /// The cogency values of Paper C, and its connectivity values.
 pub const COGENCY_VALUES: [&str; 3] = ["cogent", "storage_access", "invalid"];
@@ -62,9 +58,7 @@ pub struct Program {
 }
 
 fn prologue(ns: &str, extra: &[(String, String)]) -> String {
-    let mut s = format!(
-        "PREFIX sm: <{SM}>\nPREFIX geo: <{GEO}>\nPREFIX rdf: <{RDF}>\nPREFIX rdfs: <{RDFS}>\nPREFIX xsd: <{XSD}>\nPREFIX rules: <{ns}>\n"
-    );
+    let mut s = format!("{PREFIXES}PREFIX rules: <{ns}>\n");
     for (p, i) in extra {
         s.push_str(&format!("PREFIX {p}: <{i}>\n"));
     }
@@ -908,7 +902,7 @@ fn raw_rule(prologue: &str, text: &str, graph: &str) -> Result<String, (usize, S
         }
     }
     let printed = update.to_string();
-    let known = crate::facts::vocabulary_terms();
+    let known = crate::vocab::vocabulary_terms();
     let needle = format!("<{SM}");
     for piece in printed.split(&needle).skip(1) {
         let local: String = piece.chars().take_while(|c| *c != '>').collect();

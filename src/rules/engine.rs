@@ -51,7 +51,7 @@ pub fn run(program: &Program, store: &Store) -> Result<RunReport, EngineError> {
         .on_store(store)
         .execute()
         .map_err(|e| fail("label table", &e))?;
-    let mut provenance = String::from("PREFIX sm: <https://w3id.org/semmap#>\nPREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>\nINSERT DATA { GRAPH <");
+    let mut provenance = format!("{}INSERT DATA {{ GRAPH <", crate::vocab::PREFIXES);
     provenance.push_str(&format!("{}rules> {{\n", program.namespace));
     let mut runs = Vec::new();
     let graph_len = |g: &str| -> usize {

@@ -140,3 +140,78 @@ impl Drop for Server {
         let _ = self.child.wait();
     }
 }
+
+/// The query asking `sm:route` from face `face` (its number) to every face of the map.
+pub fn routes_from_query(face: &str) -> String {
+    format!(
+        "PREFIX sm: <https://w3id.org/semmap#>\nSELECT ?to ?route WHERE {{\n  ?from a sm:Face FILTER(STRENDS(STR(?from), \"/face/{face}\"))\n  ?to a sm:Face\n  BIND(sm:route(?from, ?to) AS ?route)\n}}\n"
+    )
+}
+
+/// Rows of `query` on `store` as `semmap query --format csv` writes them.
+pub fn csv_rows(store: &oxigraph::store::Store, query: &str) -> Vec<Vec<String>> {
+    use semmap::sparql::{evaluate, parse, GraphSelection, Limits, Output};
+    let q = parse(query, &[]).unwrap();
+    let csv = oxigraph::sparql::results::QueryResultsFormat::Csv;
+    let answer =
+        evaluate(store, &q, &GraphSelection::default(), Output::Results(csv), &[], &Limits::default()).unwrap();
+    rows_of_csv(&String::from_utf8(answer.body).unwrap())
+}
+
+/// The rows of a SPARQL CSV answer without its header (no value here holds a comma).
+pub fn rows_of_csv(text: &str) -> Vec<Vec<String>> {
+    text.lines().skip(1).map(|l| l.trim_end_matches('\r').split(',').map(str::to_string).collect()).collect()
+}
+
+/// `sm:route` and a LIF layout agree on which faces a vehicle reaches (issue #21): from three
+/// faces of the layout, `query` (rows of [`routes_from_query`]) routes to every face of the
+/// map; a route exists exactly where the layout's directed edges lead, and every route found
+/// starts and ends where asked and walks the layout's edges. Returns the routes found.
+pub fn routes_agree_with_lif(lif: &serde_json::Value, what: &str, query: impl Fn(&str) -> Vec<Vec<String>>) -> usize {
+    use std::collections::{BTreeMap, BTreeSet};
+    let layout = &lif["layouts"][0];
+    let id = |v: &serde_json::Value| v.as_str().unwrap().to_string();
+    let mut next: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for e in layout["edges"].as_array().unwrap() {
+        next.entry(id(&e["startNodeId"])).or_default().insert(id(&e["endNodeId"]));
+    }
+    let faces: Vec<String> = layout["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| id(&n["nodeId"]))
+        .filter(|n| n.starts_with("face-"))
+        .collect();
+    assert!(!faces.is_empty(), "{what}: a layout without nodes");
+    let node = |iri: &str| format!("face-{}", iri.rsplit('/').next().unwrap());
+    let mut found = 0;
+    for from in [&faces[0], &faces[faces.len() / 2], &faces[faces.len() - 1]] {
+        let mut reached = BTreeSet::from([from.clone()]);
+        let mut todo = vec![from.clone()];
+        while let Some(n) = todo.pop() {
+            for m in next.get(&n).into_iter().flatten() {
+                if reached.insert(m.clone()) {
+                    todo.push(m.clone());
+                }
+            }
+        }
+        let rows = query(&from["face-".len()..]);
+        assert!(rows.len() > faces.len(), "{what}: {} faces asked, {} in the layout", rows.len(), faces.len());
+        for r in rows {
+            let to = node(&r[0]);
+            let route: Vec<String> = r[1].split_whitespace().map(node).collect();
+            assert_eq!(!route.is_empty(), reached.contains(&to), "{what}: {from} to {to}: route {:?}", r[1]);
+            if let (Some(first), Some(last)) = (route.first(), route.last()) {
+                assert_eq!((first, last), (from, &to), "{what}");
+                for w in route.windows(2) {
+                    assert!(
+                        next.get(&w[0]).is_some_and(|n| n.contains(&w[1])),
+                        "{what}: {w:?} is no edge of the layout"
+                    );
+                }
+                found += 1;
+            }
+        }
+    }
+    found
+}

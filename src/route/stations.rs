@@ -1,312 +1,22 @@
-//! The route graph a fleet drives on, read from a semantic map's inferred triples by SPARQL
-//! (issue #7): the rule file decides which labels are drivable and which links connect, so a
-//! new rule file changes the exports without a change here.
-//!
-//! Names are those of the label table (`rdfs:label` of its terms), as Paper C writes them:
-//! faces whose label has the functionality `drivable` get a node at their centroid; links
-//! whose connectivity is `connected` between two such faces become edges both ways (one way
-//! where the rules infer `sm:oneWayFrom`), where the way between them is wide enough for a
-//! vehicle; a face whose label has the functionality `storage` gets a station, served from
-//! one `storage_access` link to a face whose label gives `storage_access` (two, from opposite
-//! sides, where one face holds the cells of both rows of a rack, and k along a front k cells
-//! long, where one face holds cells side by side): its interaction node lies inside that
-//! face, a little way from the middle of the edge they share. Where `run` measured a
-//! region's cell pitch on the grid (`sm:cellPitch`, pallet-foot height), the fronts along a
-//! rack are joined into runs and a run gets a station per pitch, however many faces the
-//! rows of feet cut its cells into. Where the map has rack models
-//! (`semmap run --landmarks`), a cell is what opens between two pillars instead: a station
-//! per opening with a storage face beside it and a storage-access face fronting it
-//! (`sm:frontsOpening`), however many faces the decomposition cut the cell into, and one
-//! station of the openings before and behind a cell.
-//! Each region keeps its main network only: fragments it does not reach (floor the rules
-//! call corridor inside a rack, say) are left out, and so are the stations they would serve.
+//! Where the cells are served from: a station per cell, along the fronts of the storage
+//! faces (cut by the measured pitch or the declared cell width), or per opening of a rack
+//! model.
 
+use super::read::{has, Faces, LinkRow, Opening};
+use super::{distance, ACCESS_DEPTH_M, MIN_PASSAGE_M};
 use crate::disjoint::Disjoint;
-use crate::facts::{select_rows, SM};
 use crate::geometry::Segment;
 use crate::rules::ast::Role;
-use oxigraph::store::Store;
+use crate::vocab::local_number;
 use std::collections::{BTreeMap, BTreeSet};
-
-/// How far into the serving face (metres) a station's interaction node lies from the shared
-/// edge, at most; never more than half way to the face's centroid.
-const ACCESS_DEPTH_M: f64 = 0.5;
-
-/// The narrowest way between two drivable faces (metres) that a vehicle passes: the flue
-/// between the two rows of a double rack is open floor the rules may call corridor, but
-/// 0.2 m wide it joins its pieces to each other and to the aisles at the rack's ends through
-/// edges no vehicle fits through, and is no shortcut.
-const MIN_PASSAGE_M: f64 = 0.5;
-
-/// A node: a drivable face's centroid, or where a storage cell is served from.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RouteNode {
-    /// `face-17`, or `access-42` for the node serving a cell across link 42.
-    pub id: String,
-    /// Map-frame metres.
-    pub position: [f64; 2],
-    /// The face the node lies in (IRI).
-    pub face: String,
-    /// That face's label.
-    pub label: String,
-    pub region: Option<usize>,
-}
-
-/// A directed edge between two nodes.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RouteEdge {
-    pub from: usize,
-    pub to: usize,
-    /// Metres.
-    pub length: f64,
-    /// The labels of the faces at its two ends (`corridor`, or `corridor/junction`).
-    pub class: String,
-    /// The link it follows (IRI), or the serving face for the edges to a station's node.
-    pub via: String,
-}
-
-/// A storage face and the node it is served from.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Station {
-    /// `station-17` for face 17, or `station-m3-7` for opening 7 of rack model 3.
-    pub id: String,
-    /// The storage face (IRI) and its label.
-    pub cell: String,
-    pub label: String,
-    /// The face's centroid, or a point just inside the cell behind a rack opening; map-frame
-    /// metres.
-    pub position: [f64; 2],
-    /// Heading from the interaction node towards the cell, radians in [−π, π].
-    pub theta: f64,
-    /// Index of the interaction node.
-    pub node: usize,
-}
-
-/// Nodes, directed edges and stations, each in a deterministic order (faces by number).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct RouteGraph {
-    pub nodes: Vec<RouteNode>,
-    pub edges: Vec<RouteEdge>,
-    pub stations: Vec<Station>,
-    /// Drivable faces left out: fragments the main network of their region does not reach.
-    pub dropped: usize,
-}
-
-pub(crate) const PREFIXES: &str = "PREFIX sm: <https://w3id.org/semmap#>\nPREFIX geo: <http://www.opengis.net/ont/geosparql#>\nPREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>\n";
-
-/// The points of a WKT literal (`<crs> POINT(1 2)`, `LINESTRING(…)`, `POLYGON((…))`, one ring).
-pub fn wkt_points(wkt: &str) -> Vec<[f64; 2]> {
-    let body = match wkt.trim_start().strip_prefix('<') {
-        Some(rest) => rest.split_once('>').map_or("", |(_, b)| b),
-        None => wkt,
-    };
-    let inner = body.trim_start_matches(|c: char| c.is_ascii_alphabetic() || c.is_whitespace());
-    inner
-        .split(',')
-        .filter_map(|p| {
-            let mut xy = p.trim_matches(|c: char| c == '(' || c == ')' || c.is_whitespace()).split_whitespace();
-            Some([xy.next()?.parse().ok()?, xy.next()?.parse().ok()?])
-        })
-        .collect()
-}
-
-/// The number at the end of an IRI (`…/face/17` → 17), for ordering and ids.
-pub fn local_number(iri: &str) -> usize {
-    iri.rsplit(['/', '#']).next().and_then(|s| s.parse().ok()).unwrap_or(usize::MAX)
-}
-
-fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
-}
-
-/// A labelled face as the route graph sees it.
-#[derive(Debug, Clone)]
-struct FaceInfo {
-    label: String,
-    /// The roles of its label's functionalities (drivable, storage, storage access).
-    roles: BTreeSet<Role>,
-    centroid: [f64; 2],
-    region: Option<usize>,
-    /// m²; 0 where the facts do not say.
-    area: f64,
-}
-
-/// Every labelled face with the roles of its label's functionalities, centroid, region and area.
-fn faces(store: &Store) -> Result<Faces, String> {
-    let rows = select_rows(
-        store,
-        &format!(
-            "{PREFIXES}SELECT ?f ?name ?wkt ?region ?fn ?area WHERE {{
-  GRAPH ?g {{ ?f sm:hasLabel ?l }}
-  GRAPH ?t {{ ?l rdfs:label ?name }}
-  ?f sm:dualNode ?n . ?n geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
-  OPTIONAL {{ ?f sm:inRegion ?r . ?r sm:regionIndex ?region }}
-  OPTIONAL {{ GRAPH ?t2 {{ ?l sm:hasFunctionality ?x . ?x sm:hasRole ?fn }} }}
-  OPTIONAL {{ ?f sm:area ?area }}
-}}"
-        ),
-        &["f", "name", "wkt", "region", "fn", "area"],
-    )?;
-    let mut out: Faces = BTreeMap::new();
-    for r in rows {
-        let centroid = *wkt_points(&r[2]).first().ok_or_else(|| format!("{}: a node without a point", r[0]))?;
-        let entry = out.entry(local_number(&r[0])).or_insert_with(|| {
-            let info = FaceInfo {
-                label: r[1].clone(),
-                roles: BTreeSet::new(),
-                centroid,
-                region: r[3].parse().ok(),
-                area: r[5].parse().unwrap_or(0.0),
-            };
-            (r[0].clone(), info)
-        });
-        if let Some(role) = Role::ALL.into_iter().find(|role| r[4].strip_prefix(SM) == Some(role.term())) {
-            entry.1.roles.insert(role);
-        }
-    }
-    Ok(out)
-}
-
-/// A link with its inferred connectivity.
-struct LinkRow {
-    iri: String,
-    faces: [usize; 2],
-    connectivity: String,
-    /// The end points of its dual edge.
-    edge: Vec<[f64; 2]>,
-    /// The face it may be driven from, when the rules made it one-way.
-    one_way_from: Option<usize>,
-}
-
-fn links(store: &Store) -> Result<Vec<LinkRow>, String> {
-    let rows = select_rows(
-        store,
-        &format!(
-            "{PREFIXES}SELECT ?l ?a ?b ?conn ?wkt ?from WHERE {{
-  ?l a sm:Link ; sm:dualEdge ?e ; sm:linksNode ?na , ?nb . FILTER(STR(?na) < STR(?nb))
-  ?na sm:dualFace ?a . ?nb sm:dualFace ?b .
-  GRAPH ?g {{ ?l sm:hasConnectivity ?c }} GRAPH ?t {{ ?c rdfs:label ?conn }}
-  ?e geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
-  OPTIONAL {{ GRAPH ?g2 {{ ?l sm:oneWayFrom ?from0 }} ?from0 sm:dualFace ?from }}
-}}"
-        ),
-        &["l", "a", "b", "conn", "wkt", "from"],
-    )?;
-    let mut out: Vec<LinkRow> = rows
-        .into_iter()
-        .map(|r| LinkRow {
-            iri: r[0].clone(),
-            faces: [local_number(&r[1]), local_number(&r[2])],
-            connectivity: r[3].clone(),
-            edge: wkt_points(&r[4]),
-            one_way_from: (!r[5].is_empty()).then(|| local_number(&r[5])),
-        })
-        .collect();
-    out.sort_by_key(|l| (local_number(&l.iri), l.iri.clone()));
-    Ok(out)
-}
-
-/// A region's cell pitch (`sm:cellPitch`, metres) and the unit direction of the racks it
-/// repeats along (`sm:cellPitchAxis`), by region index.
-fn pitches(store: &Store) -> Result<BTreeMap<usize, (f64, [f64; 2])>, String> {
-    let rows = select_rows(
-        store,
-        &format!(
-            "{PREFIXES}SELECT ?k ?p ?a WHERE {{ GRAPH ?g {{ ?r sm:cellPitch ?p ; sm:cellPitchAxis ?a }} ?r sm:regionIndex ?k }}"
-        ),
-        &["k", "p", "a"],
-    )?;
-    Ok(rows
-        .iter()
-        .filter_map(|r| {
-            let (k, p, a): (usize, f64, f64) = (r[0].parse().ok()?, r[1].parse().ok()?, r[2].parse().ok()?);
-            let (s, c) = a.to_radians().sin_cos();
-            (p > 0.0).then_some((k, (p, [c, s])))
-        })
-        .collect())
-}
-
-/// The cell width the rule file states (`sm:declaredCellWidth` of the map), if any.
-fn declared_width(store: &Store) -> Result<Option<f64>, String> {
-    let rows = select_rows(
-        store,
-        &format!("{PREFIXES}SELECT ?w WHERE {{ GRAPH ?g {{ ?m sm:declaredCellWidth ?w }} }}"),
-        &["w"],
-    )?;
-    Ok(rows.iter().filter_map(|r| r[0].parse::<f64>().ok()).find(|&w| w > 0.0))
-}
 
 /// Where a station goes: ids for it and its interaction node, the middle of the boundary it
 /// is served across, and its position.
-struct StationAt {
-    id: String,
-    access: String,
-    mid: [f64; 2],
-    position: [f64; 2],
-}
-
-/// A rack model's cell opening (`semmap run --landmarks`) and the faces beside it.
-struct Opening {
-    /// `m3-7` for `model/3/opening/7`.
-    id: String,
-    ends: [[f64; 2]; 2],
-    /// Faces beside it, and those of them that front it (reach half a metre out).
-    faces: Vec<usize>,
-    fronts: Vec<usize>,
-}
-
-fn openings(store: &Store) -> Result<Vec<Opening>, String> {
-    let rows = select_rows(
-        store,
-        &format!(
-            "{PREFIXES}SELECT ?o ?wkt ?f ?front WHERE {{
-  ?o a sm:RackOpening ; geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt . ?f sm:besideOpening ?o .
-  BIND(EXISTS {{ ?f sm:frontsOpening ?o }} AS ?front)
-}}"
-        ),
-        &["o", "wkt", "f", "front"],
-    )?;
-    let mut out: BTreeMap<(usize, usize), Opening> = BTreeMap::new();
-    for r in rows {
-        let parts: Vec<&str> = r[0].rsplit('/').collect();
-        let (Some(j), Some(k)) =
-            (parts.first().and_then(|s| s.parse().ok()), parts.get(2).and_then(|s| s.parse().ok()))
-        else {
-            return Err(format!("{}: not an opening of a rack model", r[0]));
-        };
-        let [a, b] = match wkt_points(&r[1])[..] {
-            [a, b, ..] => [a, b],
-            _ => return Err(format!("{}: an opening without two points", r[0])),
-        };
-        let o = out.entry((k, j)).or_insert_with(|| Opening {
-            id: format!("m{k}-{j}"),
-            ends: [a, b],
-            faces: Vec::new(),
-            fronts: Vec::new(),
-        });
-        o.faces.push(local_number(&r[2]));
-        if r[3] == "true" {
-            o.fronts.push(local_number(&r[2]));
-        }
-    }
-    Ok(out
-        .into_values()
-        .map(|mut o| {
-            for faces in [&mut o.faces, &mut o.fronts] {
-                faces.sort_unstable();
-                faces.dedup();
-            }
-            o
-        })
-        .collect())
-}
-
-/// Faces by number, as [`faces`] reads them.
-type Faces = BTreeMap<usize, (String, FaceInfo)>;
-
-/// Whether face `f`'s label has the functionality `function`.
-fn has(faces: &Faces, f: usize, role: Role) -> bool {
-    faces.get(&f).is_some_and(|(_, i)| i.roles.contains(&role))
+pub(super) struct StationAt {
+    pub(super) id: String,
+    pub(super) access: String,
+    pub(super) mid: [f64; 2],
+    pub(super) position: [f64; 2],
 }
 
 /// A storage face's storage-access boundary on one side: the links across it (to faces of the
@@ -672,7 +382,7 @@ fn across_sliver(edges: &[(usize, Segment)], [p, q]: Segment) -> Option<(usize, 
 /// Each station is served across the link at the middle of its stretch of front. Returns
 /// (serving face, storage face, where); `served` maps the faces of the main networks to
 /// their nodes.
-fn face_stations(
+pub(super) fn face_stations(
     faces: &Faces,
     links: &[LinkRow],
     served: &BTreeMap<usize, usize>,
@@ -936,7 +646,7 @@ fn face_stations(
 /// opening; but where an empty cell behind a cell is seen through, floor fronts the cell's
 /// back too: of a cell's openings, the one onto the larger storage-access face, its aisle,
 /// serves it. Returns (serving face, storage face, where), in the openings' order.
-fn opening_stations(
+pub(super) fn opening_stations(
     faces: &Faces,
     openings: Vec<Opening>,
     served: &BTreeMap<usize, usize>,
@@ -977,177 +687,9 @@ fn opening_stations(
     candidates.into_iter().zip(keep).filter(|(_, k)| *k).map(|((serve, cell, at, _), _)| (serve, cell, at)).collect()
 }
 
-impl RouteGraph {
-    /// Reads the route graph from a store holding a semantic map (facts in the default graph,
-    /// the rules' conclusions in named graphs).
-    pub fn from_store(store: &Store) -> Result<Self, String> {
-        let faces = faces(store)?;
-        let links = links(store)?;
-        let has = |f: usize, role: Role| has(&faces, f, role);
-        let mut g = RouteGraph::default();
-        let mut node_of: BTreeMap<usize, usize> = BTreeMap::new();
-        for (&f, (iri, info)) in &faces {
-            if info.roles.contains(&Role::Drivable) {
-                node_of.insert(f, g.nodes.len());
-                g.nodes.push(RouteNode {
-                    id: format!("face-{f}"),
-                    position: info.centroid,
-                    face: iri.clone(),
-                    label: info.label.clone(),
-                    region: info.region,
-                });
-            }
-        }
-        let class = |a: &str, b: &str| if a == b { a.to_string() } else { format!("{}/{}", a.min(b), a.max(b)) };
-        let drivable_link = |l: &LinkRow| {
-            let [a, b] = l.faces;
-            l.connectivity == "connected" && has(a, Role::Drivable) && has(b, Role::Drivable)
-        };
-        // how wide the way between two faces is: their shared edges may be several
-        let mut passage: BTreeMap<[usize; 2], f64> = BTreeMap::new();
-        for l in links.iter().filter(|l| drivable_link(l)) {
-            if let [p, q, ..] = l.edge[..] {
-                *passage.entry(l.faces).or_default() += distance(p, q);
-            }
-        }
-        for l in &links {
-            let [a, b] = l.faces;
-            if drivable_link(l) && passage.get(&l.faces).is_some_and(|&w| w >= MIN_PASSAGE_M) {
-                let (na, nb) = (node_of[&a], node_of[&b]);
-                let length = distance(g.nodes[na].position, g.nodes[nb].position);
-                let c = class(&g.nodes[na].label, &g.nodes[nb].label);
-                for (s, t, sf) in [(na, nb, a), (nb, na, b)] {
-                    if l.one_way_from.is_none_or(|x| x == sf) {
-                        g.edges.push(RouteEdge { from: s, to: t, length, class: c.clone(), via: l.iri.clone() });
-                    }
-                }
-            }
-        }
-        g.dropped = g.keep_main_networks();
-        // cells are served only from the main networks
-        let node_of: BTreeMap<usize, usize> =
-            g.nodes.iter().enumerate().map(|(k, n)| (local_number(&n.face), k)).collect();
-        let openings = openings(store)?;
-        let placed = if openings.is_empty() {
-            face_stations(&faces, &links, &node_of, &pitches(store)?, declared_width(store)?)
-        } else {
-            opening_stations(&faces, openings, &node_of)
-        };
-        for (serve, cell, at) in placed {
-            let (cell_iri, info) = &faces[&cell];
-            g.add_station(node_of[&serve], at, cell_iri, &info.label);
-        }
-        Ok(g)
-    }
-
-    /// A station at `s.position`, served from node `serve` through an interaction node a
-    /// little way into its face from `s.mid` (towards the face's centroid).
-    fn add_station(&mut self, serve: usize, s: StationAt, cell_iri: &str, label: &str) {
-        let centre = self.nodes[serve].position;
-        let reach = distance(s.mid, centre);
-        let t = if reach > 0.0 { (ACCESS_DEPTH_M / reach).min(0.5) } else { 0.0 };
-        let position = [s.mid[0] + t * (centre[0] - s.mid[0]), s.mid[1] + t * (centre[1] - s.mid[1])];
-        let access = self.nodes.len();
-        let from = &self.nodes[serve];
-        let node = RouteNode {
-            id: format!("access-{}", s.access),
-            position,
-            face: from.face.clone(),
-            label: from.label.clone(),
-            region: from.region,
-        };
-        let (class, via) = (from.label.clone(), from.face.clone());
-        self.nodes.push(node);
-        let length = distance(position, centre);
-        self.edges.push(RouteEdge { from: serve, to: access, length, class: class.clone(), via: via.clone() });
-        self.edges.push(RouteEdge { from: access, to: serve, length, class, via });
-        let heading = [s.position[0] - position[0], s.position[1] - position[1]];
-        self.stations.push(Station {
-            id: format!("station-{}", s.id),
-            cell: cell_iri.to_string(),
-            label: label.to_string(),
-            position: s.position,
-            theta: heading[1].atan2(heading[0]),
-            node: access,
-        });
-    }
-
-    /// The component of each node when edges within a region join nodes (weakly: either
-    /// direction), named by its smallest node.
-    fn region_components(&self) -> Vec<usize> {
-        let mut sets = Disjoint::new(self.nodes.len());
-        for e in &self.edges {
-            if self.nodes[e.from].region == self.nodes[e.to].region {
-                sets.join(e.from, e.to);
-            }
-        }
-        (0..self.nodes.len()).map(|i| sets.root(i)).collect()
-    }
-
-    /// How many parts that do not reach each other the graph of each region has (region
-    /// `None`: nodes of faces in no region).
-    pub fn components_per_region(&self) -> BTreeMap<Option<usize>, usize> {
-        let mut parts: BTreeMap<Option<usize>, BTreeSet<usize>> = BTreeMap::new();
-        for (i, c) in self.region_components().into_iter().enumerate() {
-            parts.entry(self.nodes[i].region).or_default().insert(c);
-        }
-        parts.into_iter().map(|(k, v)| (k, v.len())).collect()
-    }
-
-    /// Keeps each region's main network — its largest part, the first on a tie — and drops
-    /// the fragments no vehicle on it can reach (a patch of floor the rules call corridor in
-    /// the middle of a rack, say), with their stations. Returns the nodes dropped.
-    fn keep_main_networks(&mut self) -> usize {
-        let comp = self.region_components();
-        let mut size: BTreeMap<usize, usize> = BTreeMap::new();
-        for &c in &comp {
-            *size.entry(c).or_default() += 1;
-        }
-        let mut main: BTreeMap<Option<usize>, usize> = BTreeMap::new();
-        for (i, &c) in comp.iter().enumerate() {
-            let best = main.entry(self.nodes[i].region).or_insert(c);
-            if size[&c] > size[best] || (size[&c] == size[best] && c < *best) {
-                *best = c;
-            }
-        }
-        let keep: Vec<bool> = comp.iter().enumerate().map(|(i, c)| main[&self.nodes[i].region] == *c).collect();
-        let mut index = vec![usize::MAX; self.nodes.len()];
-        let mut k = 0;
-        for (i, &kept) in keep.iter().enumerate() {
-            if kept {
-                index[i] = k;
-                k += 1;
-            }
-        }
-        let dropped = self.nodes.len() - k;
-        let mut i = 0;
-        self.nodes.retain(|_| {
-            i += 1;
-            keep[i - 1]
-        });
-        self.edges.retain(|e| keep[e.from] && keep[e.to]);
-        for e in &mut self.edges {
-            (e.from, e.to) = (index[e.from], index[e.to]);
-        }
-        self.stations.retain(|s| keep[s.node]);
-        for s in &mut self.stations {
-            s.node = index[s.node];
-        }
-        dropped
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn wkt_points_read_points_lines_and_polygons() {
-        assert_eq!(wkt_points("<https://x/crs> POINT(1.5 -2)"), vec![[1.5, -2.0]]);
-        assert_eq!(wkt_points("LINESTRING(0 0, 3 4)"), vec![[0.0, 0.0], [3.0, 4.0]]);
-        assert_eq!(wkt_points("<c> POLYGON((0 0, 1 0, 1 1, 0 0))").len(), 4);
-        assert!(wkt_points("<c> POINT EMPTY").is_empty());
-    }
 
     #[test]
     fn cell_width_is_the_length_most_fronts_are_multiples_of() {
@@ -1162,11 +704,6 @@ mod tests {
         assert_eq!(cell_width(&fronts), None);
     }
 
-    #[test]
-    fn local_numbers_order_faces_by_number() {
-        assert_eq!(local_number("https://w3id.org/semmap/map/w/face/17"), 17);
-        assert!(local_number("https://x/face/9") < local_number("https://x/face/10"));
-    }
     /// A front of one link along `[p, q]`, facing `normal`.
     fn front(p: [f64; 2], q: [f64; 2], normal: [f64; 2]) -> Front {
         Front { normal, links: vec![(0, 0, [p, q])] }

@@ -1,0 +1,338 @@
+//! The route graph a fleet drives on, read from a semantic map's inferred triples by SPARQL
+//! (issue #7): the rule file decides which labels are drivable and which links connect, so a
+//! new rule file changes the exports without a change here.
+//!
+//! Names are those of the label table (`rdfs:label` of its terms), as Paper C writes them:
+//! faces whose label has the functionality `drivable` get a node at their centroid; links
+//! whose connectivity is `connected` between two such faces become edges both ways (one way
+//! where the rules infer `sm:oneWayFrom`), where the way between them is wide enough for a
+//! vehicle; a face whose label has the functionality `storage` gets a station, served from
+//! one `storage_access` link to a face whose label gives `storage_access` (two, from opposite
+//! sides, where one face holds the cells of both rows of a rack, and k along a front k cells
+//! long, where one face holds cells side by side): its interaction node lies inside that
+//! face, a little way from the middle of the edge they share. Where `run` measured a
+//! region's cell pitch on the grid (`sm:cellPitch`, pallet-foot height), the fronts along a
+//! rack are joined into runs and a run gets a station per pitch, however many faces the
+//! rows of feet cut its cells into. Where the map has rack models
+//! (`semmap run --landmarks`), a cell is what opens between two pillars instead: a station
+//! per opening with a storage face beside it and a storage-access face fronting it
+//! (`sm:frontsOpening`), however many faces the decomposition cut the cell into, and one
+//! station of the openings before and behind a cell.
+//! Each region keeps its main network only: fragments it does not reach (floor the rules
+//! call corridor inside a rack, say) are left out, and so are the stations they would serve.
+
+mod read;
+mod stations;
+
+use crate::disjoint::Disjoint;
+use crate::rules::ast::Role;
+use crate::vocab::local_number;
+use oxigraph::store::Store;
+use read::{declared_width, faces, has, links, openings, pitches, Faces, LinkRow};
+use stations::{face_stations, opening_stations, StationAt};
+use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
+
+/// How far into the serving face (metres) a station's interaction node lies from the shared
+/// edge, at most; never more than half way to the face's centroid.
+const ACCESS_DEPTH_M: f64 = 0.5;
+
+/// The narrowest way between two drivable faces (metres) that a vehicle passes: the flue
+/// between the two rows of a double rack is open floor the rules may call corridor, but
+/// 0.2 m wide it joins its pieces to each other and to the aisles at the rack's ends through
+/// edges no vehicle fits through, and is no shortcut.
+const MIN_PASSAGE_M: f64 = 0.5;
+
+/// A node: a drivable face's centroid, or where a storage cell is served from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RouteNode {
+    /// `face-17`, or `access-42` for the node serving a cell across link 42.
+    pub id: String,
+    /// Map-frame metres.
+    pub position: [f64; 2],
+    /// The face the node lies in (IRI).
+    pub face: String,
+    /// That face's label.
+    pub label: String,
+    pub region: Option<usize>,
+}
+
+/// A directed edge between two nodes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RouteEdge {
+    pub from: usize,
+    pub to: usize,
+    /// Metres.
+    pub length: f64,
+    /// The labels of the faces at its two ends (`corridor`, or `corridor/junction`).
+    pub class: String,
+    /// The link it follows (IRI), or the serving face for the edges to a station's node.
+    pub via: String,
+}
+
+/// A storage face and the node it is served from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Station {
+    /// `station-17` for face 17, or `station-m3-7` for opening 7 of rack model 3.
+    pub id: String,
+    /// The storage face (IRI) and its label.
+    pub cell: String,
+    pub label: String,
+    /// The face's centroid, or a point just inside the cell behind a rack opening; map-frame
+    /// metres.
+    pub position: [f64; 2],
+    /// Heading from the interaction node towards the cell, radians in [−π, π].
+    pub theta: f64,
+    /// Index of the interaction node.
+    pub node: usize,
+}
+
+/// Nodes, directed edges and stations, each in a deterministic order (faces by number).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RouteGraph {
+    pub nodes: Vec<RouteNode>,
+    pub edges: Vec<RouteEdge>,
+    pub stations: Vec<Station>,
+    /// Drivable faces left out: fragments the main network of their region does not reach.
+    pub dropped: usize,
+}
+
+fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// A route search stopped before it ended (a query's time ran out).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Cancelled;
+
+/// A node to settle and how far it lies, nearest first, then by index.
+#[derive(Debug, PartialEq)]
+struct Open(f64, usize);
+
+impl Eq for Open {}
+
+impl Ord for Open {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
+    }
+}
+
+impl PartialOrd for Open {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl RouteGraph {
+    /// Reads the route graph from a store holding a semantic map (facts in the default graph,
+    /// the rules' conclusions in named graphs).
+    pub fn from_store(store: &Store) -> Result<Self, String> {
+        let faces = faces(store)?;
+        let links = links(store)?;
+        let mut g = Self::network_of(&faces, &links);
+        // cells are served only from the main networks
+        let node_of: BTreeMap<usize, usize> =
+            g.nodes.iter().enumerate().map(|(k, n)| (local_number(&n.face), k)).collect();
+        let openings = openings(store)?;
+        let placed = if openings.is_empty() {
+            face_stations(&faces, &links, &node_of, &pitches(store)?, declared_width(store)?)
+        } else {
+            opening_stations(&faces, openings, &node_of)
+        };
+        for (serve, cell, at) in placed {
+            let (cell_iri, info) = &faces[&cell];
+            g.add_station(node_of[&serve], at, cell_iri, &info.label);
+        }
+        Ok(g)
+    }
+
+    /// The drivable network alone, without stations: the nodes and edges of the main
+    /// networks, as [`RouteGraph::from_store`] gives them to the exports. What `sm:route`
+    /// searches, so that the endpoint and the exports agree on which routes exist.
+    pub fn network(store: &Store) -> Result<Self, String> {
+        Ok(Self::network_of(&faces(store)?, &links(store)?))
+    }
+
+    /// Nodes at the drivable faces, edges along their connected links where the way is wide
+    /// enough (one way where the rules say), each region's main network kept.
+    fn network_of(faces: &Faces, links: &[LinkRow]) -> Self {
+        let has = |f: usize, role: Role| has(faces, f, role);
+        let mut g = RouteGraph::default();
+        let mut node_of: BTreeMap<usize, usize> = BTreeMap::new();
+        for (&f, (iri, info)) in faces {
+            if info.roles.contains(&Role::Drivable) {
+                node_of.insert(f, g.nodes.len());
+                g.nodes.push(RouteNode {
+                    id: format!("face-{f}"),
+                    position: info.centroid,
+                    face: iri.clone(),
+                    label: info.label.clone(),
+                    region: info.region,
+                });
+            }
+        }
+        let class = |a: &str, b: &str| if a == b { a.to_string() } else { format!("{}/{}", a.min(b), a.max(b)) };
+        let drivable_link = |l: &LinkRow| {
+            let [a, b] = l.faces;
+            l.connectivity == "connected" && has(a, Role::Drivable) && has(b, Role::Drivable)
+        };
+        // how wide the way between two faces is: their shared edges may be several
+        let mut passage: BTreeMap<[usize; 2], f64> = BTreeMap::new();
+        for l in links.iter().filter(|l| drivable_link(l)) {
+            if let [p, q, ..] = l.edge[..] {
+                *passage.entry(l.faces).or_default() += distance(p, q);
+            }
+        }
+        for l in links {
+            let [a, b] = l.faces;
+            if drivable_link(l) && passage.get(&l.faces).is_some_and(|&w| w >= MIN_PASSAGE_M) {
+                let (na, nb) = (node_of[&a], node_of[&b]);
+                let length = distance(g.nodes[na].position, g.nodes[nb].position);
+                let c = class(&g.nodes[na].label, &g.nodes[nb].label);
+                for (s, t, sf) in [(na, nb, a), (nb, na, b)] {
+                    if l.one_way_from.is_none_or(|x| x == sf) {
+                        g.edges.push(RouteEdge { from: s, to: t, length, class: c.clone(), via: l.iri.clone() });
+                    }
+                }
+            }
+        }
+        g.dropped = g.keep_main_networks();
+        g
+    }
+
+    /// The shortest route by length over the directed edges from the node of face `from` to
+    /// that of face `to` (IRIs): the nodes it passes, in order; empty where there is none (a
+    /// face that is not a node of the main networks has none). Ties go to the route settled
+    /// first, nodes in index order. Stops with [`Cancelled`] once `cancelled` says so.
+    pub fn route(&self, from: &str, to: &str, cancelled: impl Fn() -> bool) -> Result<Vec<usize>, Cancelled> {
+        let node = |face: &str| self.nodes.iter().position(|n| n.face == face && n.id.starts_with("face-"));
+        let (Some(from), Some(to)) = (node(from), node(to)) else { return Ok(Vec::new()) };
+        let mut out: Vec<Vec<&RouteEdge>> = vec![Vec::new(); self.nodes.len()];
+        for e in &self.edges {
+            out[e.from].push(e);
+        }
+        let mut dist = vec![f64::INFINITY; self.nodes.len()];
+        let mut previous = vec![usize::MAX; self.nodes.len()];
+        dist[from] = 0.0;
+        let mut open = BinaryHeap::from([Open(0.0, from)]);
+        while let Some(Open(d, n)) = open.pop() {
+            if cancelled() {
+                return Err(Cancelled);
+            }
+            if n == to {
+                let mut path = vec![to];
+                while let Some(&p) = path.last().map(|&n| &previous[n]).filter(|&&p| p != usize::MAX) {
+                    path.push(p);
+                }
+                path.reverse();
+                return Ok(path);
+            }
+            if d > dist[n] {
+                continue;
+            }
+            for e in &out[n] {
+                let next = d + e.length;
+                if next < dist[e.to] {
+                    (dist[e.to], previous[e.to]) = (next, n);
+                    open.push(Open(next, e.to));
+                }
+            }
+        }
+        Ok(Vec::new())
+    }
+
+    /// A station at `s.position`, served from node `serve` through an interaction node a
+    /// little way into its face from `s.mid` (towards the face's centroid).
+    fn add_station(&mut self, serve: usize, s: StationAt, cell_iri: &str, label: &str) {
+        let centre = self.nodes[serve].position;
+        let reach = distance(s.mid, centre);
+        let t = if reach > 0.0 { (ACCESS_DEPTH_M / reach).min(0.5) } else { 0.0 };
+        let position = [s.mid[0] + t * (centre[0] - s.mid[0]), s.mid[1] + t * (centre[1] - s.mid[1])];
+        let access = self.nodes.len();
+        let from = &self.nodes[serve];
+        let node = RouteNode {
+            id: format!("access-{}", s.access),
+            position,
+            face: from.face.clone(),
+            label: from.label.clone(),
+            region: from.region,
+        };
+        let (class, via) = (from.label.clone(), from.face.clone());
+        self.nodes.push(node);
+        let length = distance(position, centre);
+        self.edges.push(RouteEdge { from: serve, to: access, length, class: class.clone(), via: via.clone() });
+        self.edges.push(RouteEdge { from: access, to: serve, length, class, via });
+        let heading = [s.position[0] - position[0], s.position[1] - position[1]];
+        self.stations.push(Station {
+            id: format!("station-{}", s.id),
+            cell: cell_iri.to_string(),
+            label: label.to_string(),
+            position: s.position,
+            theta: heading[1].atan2(heading[0]),
+            node: access,
+        });
+    }
+
+    /// The component of each node when edges within a region join nodes (weakly: either
+    /// direction), named by its smallest node.
+    fn region_components(&self) -> Vec<usize> {
+        let mut sets = Disjoint::new(self.nodes.len());
+        for e in &self.edges {
+            if self.nodes[e.from].region == self.nodes[e.to].region {
+                sets.join(e.from, e.to);
+            }
+        }
+        (0..self.nodes.len()).map(|i| sets.root(i)).collect()
+    }
+
+    /// How many parts that do not reach each other the graph of each region has (region
+    /// `None`: nodes of faces in no region).
+    pub fn components_per_region(&self) -> BTreeMap<Option<usize>, usize> {
+        let mut parts: BTreeMap<Option<usize>, BTreeSet<usize>> = BTreeMap::new();
+        for (i, c) in self.region_components().into_iter().enumerate() {
+            parts.entry(self.nodes[i].region).or_default().insert(c);
+        }
+        parts.into_iter().map(|(k, v)| (k, v.len())).collect()
+    }
+
+    /// Keeps each region's main network — its largest part, the first on a tie — and drops
+    /// the fragments no vehicle on it can reach (a patch of floor the rules call corridor in
+    /// the middle of a rack, say), with their stations. Returns the nodes dropped.
+    fn keep_main_networks(&mut self) -> usize {
+        let comp = self.region_components();
+        let mut size: BTreeMap<usize, usize> = BTreeMap::new();
+        for &c in &comp {
+            *size.entry(c).or_default() += 1;
+        }
+        let mut main: BTreeMap<Option<usize>, usize> = BTreeMap::new();
+        for (i, &c) in comp.iter().enumerate() {
+            let best = main.entry(self.nodes[i].region).or_insert(c);
+            if size[&c] > size[best] || (size[&c] == size[best] && c < *best) {
+                *best = c;
+            }
+        }
+        let keep: Vec<bool> = comp.iter().enumerate().map(|(i, c)| main[&self.nodes[i].region] == *c).collect();
+        let mut index = vec![usize::MAX; self.nodes.len()];
+        let mut k = 0;
+        for (i, &kept) in keep.iter().enumerate() {
+            if kept {
+                index[i] = k;
+                k += 1;
+            }
+        }
+        let dropped = self.nodes.len() - k;
+        let mut i = 0;
+        self.nodes.retain(|_| {
+            i += 1;
+            keep[i - 1]
+        });
+        self.edges.retain(|e| keep[e.from] && keep[e.to]);
+        for e in &mut self.edges {
+            (e.from, e.to) = (index[e.from], index[e.to]);
+        }
+        self.stations.retain(|s| keep[s.node]);
+        for s in &mut self.stations {
+            s.node = index[s.node];
+        }
+        dropped
+    }
+}

@@ -1,0 +1,190 @@
+//! What the route graph reads of a semantic map: the labelled faces with their roles, the
+//! links with their inferred connectivity, the regions' cell pitches, the declared cell width
+//! and the rack models' openings.
+
+use crate::facts::select_rows;
+use crate::rules::ast::Role;
+use crate::vocab::{local_number, wkt_points, PREFIXES, SM};
+use oxigraph::store::Store;
+use std::collections::{BTreeMap, BTreeSet};
+
+/// A labelled face as the route graph sees it.
+#[derive(Debug, Clone)]
+pub(super) struct FaceInfo {
+    pub(super) label: String,
+    /// The roles of its label's functionalities (drivable, storage, storage access).
+    pub(super) roles: BTreeSet<Role>,
+    pub(super) centroid: [f64; 2],
+    pub(super) region: Option<usize>,
+    /// m²; 0 where the facts do not say.
+    pub(super) area: f64,
+}
+
+/// Every labelled face with the roles of its label's functionalities, centroid, region and area.
+pub(super) fn faces(store: &Store) -> Result<Faces, String> {
+    let rows = select_rows(
+        store,
+        &format!(
+            "{PREFIXES}SELECT ?f ?name ?wkt ?region ?fn ?area WHERE {{
+  GRAPH ?g {{ ?f sm:hasLabel ?l }}
+  GRAPH ?t {{ ?l rdfs:label ?name }}
+  ?f sm:dualNode ?n . ?n geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
+  OPTIONAL {{ ?f sm:inRegion ?r . ?r sm:regionIndex ?region }}
+  OPTIONAL {{ GRAPH ?t2 {{ ?l sm:hasFunctionality ?x . ?x sm:hasRole ?fn }} }}
+  OPTIONAL {{ ?f sm:area ?area }}
+}}"
+        ),
+        &["f", "name", "wkt", "region", "fn", "area"],
+    )?;
+    let mut out: Faces = BTreeMap::new();
+    for r in rows {
+        let centroid = *wkt_points(&r[2]).first().ok_or_else(|| format!("{}: a node without a point", r[0]))?;
+        let entry = out.entry(local_number(&r[0])).or_insert_with(|| {
+            let info = FaceInfo {
+                label: r[1].clone(),
+                roles: BTreeSet::new(),
+                centroid,
+                region: r[3].parse().ok(),
+                area: r[5].parse().unwrap_or(0.0),
+            };
+            (r[0].clone(), info)
+        });
+        if let Some(role) = Role::ALL.into_iter().find(|role| r[4].strip_prefix(SM) == Some(role.term())) {
+            entry.1.roles.insert(role);
+        }
+    }
+    Ok(out)
+}
+
+/// A link with its inferred connectivity.
+pub(super) struct LinkRow {
+    pub(super) iri: String,
+    pub(super) faces: [usize; 2],
+    pub(super) connectivity: String,
+    /// The end points of its dual edge.
+    pub(super) edge: Vec<[f64; 2]>,
+    /// The face it may be driven from, when the rules made it one-way.
+    pub(super) one_way_from: Option<usize>,
+}
+
+pub(super) fn links(store: &Store) -> Result<Vec<LinkRow>, String> {
+    let rows = select_rows(
+        store,
+        &format!(
+            "{PREFIXES}SELECT ?l ?a ?b ?conn ?wkt ?from WHERE {{
+  ?l a sm:Link ; sm:dualEdge ?e ; sm:linksNode ?na , ?nb . FILTER(STR(?na) < STR(?nb))
+  ?na sm:dualFace ?a . ?nb sm:dualFace ?b .
+  GRAPH ?g {{ ?l sm:hasConnectivity ?c }} GRAPH ?t {{ ?c rdfs:label ?conn }}
+  ?e geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
+  OPTIONAL {{ GRAPH ?g2 {{ ?l sm:oneWayFrom ?from0 }} ?from0 sm:dualFace ?from }}
+}}"
+        ),
+        &["l", "a", "b", "conn", "wkt", "from"],
+    )?;
+    let mut out: Vec<LinkRow> = rows
+        .into_iter()
+        .map(|r| LinkRow {
+            iri: r[0].clone(),
+            faces: [local_number(&r[1]), local_number(&r[2])],
+            connectivity: r[3].clone(),
+            edge: wkt_points(&r[4]),
+            one_way_from: (!r[5].is_empty()).then(|| local_number(&r[5])),
+        })
+        .collect();
+    out.sort_by_key(|l| (local_number(&l.iri), l.iri.clone()));
+    Ok(out)
+}
+
+/// A region's cell pitch (`sm:cellPitch`, metres) and the unit direction of the racks it
+/// repeats along (`sm:cellPitchAxis`), by region index.
+pub(super) fn pitches(store: &Store) -> Result<BTreeMap<usize, (f64, [f64; 2])>, String> {
+    let rows = select_rows(
+        store,
+        &format!(
+            "{PREFIXES}SELECT ?k ?p ?a WHERE {{ GRAPH ?g {{ ?r sm:cellPitch ?p ; sm:cellPitchAxis ?a }} ?r sm:regionIndex ?k }}"
+        ),
+        &["k", "p", "a"],
+    )?;
+    Ok(rows
+        .iter()
+        .filter_map(|r| {
+            let (k, p, a): (usize, f64, f64) = (r[0].parse().ok()?, r[1].parse().ok()?, r[2].parse().ok()?);
+            let (s, c) = a.to_radians().sin_cos();
+            (p > 0.0).then_some((k, (p, [c, s])))
+        })
+        .collect())
+}
+
+/// The cell width the rule file states (`sm:declaredCellWidth` of the map), if any.
+pub(super) fn declared_width(store: &Store) -> Result<Option<f64>, String> {
+    let rows = select_rows(
+        store,
+        &format!("{PREFIXES}SELECT ?w WHERE {{ GRAPH ?g {{ ?m sm:declaredCellWidth ?w }} }}"),
+        &["w"],
+    )?;
+    Ok(rows.iter().filter_map(|r| r[0].parse::<f64>().ok()).find(|&w| w > 0.0))
+}
+
+/// A rack model's cell opening (`semmap run --landmarks`) and the faces beside it.
+pub(super) struct Opening {
+    /// `m3-7` for `model/3/opening/7`.
+    pub(super) id: String,
+    pub(super) ends: [[f64; 2]; 2],
+    /// Faces beside it, and those of them that front it (reach half a metre out).
+    pub(super) faces: Vec<usize>,
+    pub(super) fronts: Vec<usize>,
+}
+
+pub(super) fn openings(store: &Store) -> Result<Vec<Opening>, String> {
+    let rows = select_rows(
+        store,
+        &format!(
+            "{PREFIXES}SELECT ?o ?wkt ?f ?front WHERE {{
+  ?o a sm:RackOpening ; geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt . ?f sm:besideOpening ?o .
+  BIND(EXISTS {{ ?f sm:frontsOpening ?o }} AS ?front)
+}}"
+        ),
+        &["o", "wkt", "f", "front"],
+    )?;
+    let mut out: BTreeMap<(usize, usize), Opening> = BTreeMap::new();
+    for r in rows {
+        let parts: Vec<&str> = r[0].rsplit('/').collect();
+        let (Some(j), Some(k)) =
+            (parts.first().and_then(|s| s.parse().ok()), parts.get(2).and_then(|s| s.parse().ok()))
+        else {
+            return Err(format!("{}: not an opening of a rack model", r[0]));
+        };
+        let [a, b] = match wkt_points(&r[1])[..] {
+            [a, b, ..] => [a, b],
+            _ => return Err(format!("{}: an opening without two points", r[0])),
+        };
+        let o = out.entry((k, j)).or_insert_with(|| Opening {
+            id: format!("m{k}-{j}"),
+            ends: [a, b],
+            faces: Vec::new(),
+            fronts: Vec::new(),
+        });
+        o.faces.push(local_number(&r[2]));
+        if r[3] == "true" {
+            o.fronts.push(local_number(&r[2]));
+        }
+    }
+    Ok(out
+        .into_values()
+        .map(|mut o| {
+            for faces in [&mut o.faces, &mut o.fronts] {
+                faces.sort_unstable();
+                faces.dedup();
+            }
+            o
+        })
+        .collect())
+}
+
+/// Faces by number, as [`faces`] reads them.
+pub(super) type Faces = BTreeMap<usize, (String, FaceInfo)>;
+
+/// Whether face `f`'s label has the functionality `function`.
+pub(super) fn has(faces: &Faces, f: usize, role: Role) -> bool {
+    faces.get(&f).is_some_and(|(_, i)| i.roles.contains(&role))
+}
