@@ -30,7 +30,7 @@ fn main() {
     )
     .expect("categories");
     let base = "https://example.org/bench/";
-    let quads = map_facts(&semmap::products::DecompositionDoc::of(&d, &s, &params), &places, base);
+    let quads = map_facts(&semmap::document::DecompositionDoc::of(&d, &s, &params), &places, base);
     println!(
         "map {} x {} px, {} faces, {} edges, {} facts; {} rules",
         map.grid.width(),

@@ -85,7 +85,7 @@ pub fn suite(data: &[u8]) {
 /// The decomposition JSON reader and the facts made of what it accepts (`semmap facts`).
 pub fn decomposition(data: &[u8]) {
     if let Ok(text) = std::str::from_utf8(data) {
-        if let Ok(doc) = semmap::products::DecompositionDoc::from_json(text) {
+        if let Ok(doc) = semmap::document::DecompositionDoc::from_json(text) {
             let _ = semmap::facts::document_facts(&doc, "https://example.org/m/");
         }
     }

@@ -9,7 +9,7 @@
 use crate::decomposition::Decomposition;
 use crate::geometry::{convex_spans, inside_convex, polygon_edges, Span};
 use crate::grid::MapFrame;
-use crate::pipeline::RegionStructure;
+use crate::structure::RegionStructure;
 use crate::synth::{label, GroundTruth};
 use serde::Serialize;
 
@@ -250,9 +250,9 @@ const BASE: &str = "https://example.org/eval/";
 pub fn evaluate(
     map: &crate::synth::SynthMap,
     program: &crate::rules::Program,
-    params: &crate::Params,
+    params: &crate::params::Params,
 ) -> anyhow::Result<(Score, Vec<Option<f64>>)> {
-    let sm = crate::semantic_map(&map.grid, params, program, BASE)?;
+    let sm = crate::pipeline::semantic_map(&map.grid, params, program, BASE)?;
     let route = crate::route::RouteGraph::from_store(&sm.store).map_err(|e| anyhow::anyhow!(e))?;
     Ok(score_semantic_map(map, program, &sm, &route))
 }
@@ -427,9 +427,9 @@ pub fn evaluate_marked(
     grid: &crate::grid::OccupancyGrid,
     marked: &MarkedMap,
     program: &crate::rules::Program,
-    params: &crate::Params,
+    params: &crate::params::Params,
 ) -> anyhow::Result<MarkedScore> {
-    let sm = crate::semantic_map(grid, params, program, BASE)?;
+    let sm = crate::pipeline::semantic_map(grid, params, program, BASE)?;
     let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
     Ok(score_marked(&sm.decomposition, &sm.labels.face_label, &names, &Roles::of(program), marked))
 }

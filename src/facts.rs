@@ -4,9 +4,8 @@
 //! N-Triples or N-Quads.
 
 use crate::decomposition::Place;
-use crate::pipeline::Categorised;
-use crate::places::{FaceCategories, PlaceCategories};
-use crate::products::{round6, DecompositionDoc, EdgeCarrier, FaceDoc};
+use crate::document::{round6, DecompositionDoc, EdgeCarrier, FaceDoc};
+use crate::places::{Categorised, FaceCategories, PlaceCategories};
 use crate::vocab::{geo, prefixes, sm, MAP_NAMESPACE};
 use oxigraph::io::{RdfFormat, RdfSerializer};
 use oxigraph::model::vocab::{rdf, xsd};

@@ -13,12 +13,14 @@
 
 pub mod decomposition;
 mod disjoint;
+pub mod document;
 pub mod evaluation;
 pub mod explain;
 pub mod facts;
 pub mod files;
 pub mod geometry;
 pub mod grid;
+pub mod guard;
 pub mod landmarks;
 pub mod output;
 pub mod params;
@@ -40,7 +42,7 @@ pub use decomposition::{decompose, Decomposition, DecompositionParams, Place};
 pub use grid::{load_map, GridError, LoadOptions, MapFrame, OccupancyGrid};
 pub use params::Params;
 pub use pipeline::{
-    decompose_and_categorise, decompose_map, decompose_map_with, semantic_map, Categorised, PipelineError,
-    RegionStructure, SemanticMap, Structure, Timings,
+    decompose_and_categorise, decompose_map, decompose_map_with, semantic_map, PipelineError, SemanticMap, Timings,
 };
-pub use structure::{Line, Orientations};
+pub use places::Categorised;
+pub use structure::{Line, Orientations, RegionStructure, Structure};

@@ -4,8 +4,9 @@
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
+use semmap::document::DecompositionDoc;
 use semmap::output::{write_atomically, OutputDir};
-use semmap::products::{render_decomposition, DecompositionDoc};
+use semmap::products::render_decomposition;
 use semmap::structure::Level;
 use semmap::synth::{self, LidarParams, ScannerHeight, Survey};
 use semmap::{facts, load_map, rules, LoadOptions, Params};
@@ -1152,7 +1153,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
             let faces: Vec<usize> =
                 (0..dec.subdivision.faces.len()).filter(|&f| inferred.face_label[f] == Some(k)).collect();
             let area: f64 = faces.iter().map(|&f| dec.face_stats[f].pixels as f64 * cell).sum();
-            (l.name.clone(), serde_json::json!({ "faces": faces.len(), "area_m2": semmap::products::round6(area) }))
+            (l.name.clone(), serde_json::json!({ "faces": faces.len(), "area_m2": semmap::document::round6(area) }))
         })
         .collect();
     let summary = serde_json::json!({
@@ -1175,10 +1176,10 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     });
     out.write("summary.json", serde_json::to_string_pretty(&summary)? + "\n")?;
     let mut timing_json: serde_json::Map<String, serde_json::Value> =
-        timings.0.iter().map(|(n, s)| (n.clone(), serde_json::json!(semmap::products::round6(*s)))).collect();
+        timings.0.iter().map(|(n, s)| (n.clone(), serde_json::json!(semmap::document::round6(*s)))).collect();
     timing_json.insert(
         "rule_runs".into(),
-        serde_json::json!(report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "seconds": semmap::products::round6(r.seconds), "iterations": r.iterations })).collect::<Vec<_>>()),
+        serde_json::json!(report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "seconds": semmap::document::round6(r.seconds), "iterations": r.iterations })).collect::<Vec<_>>()),
     );
     out.write("timings.json", serde_json::to_string_pretty(&timing_json)? + "\n")?;
     let rule_files: Vec<(String, String)> = program
@@ -1259,7 +1260,7 @@ fn category_summary(p: &semmap::Categorised) -> Vec<serde_json::Value> {
             let mut m: serde_json::Map<String, serde_json::Value> = facts::CATEGORY_STATISTICS
                 .iter()
                 .zip(values)
-                .map(|((name, _), v)| (name.to_string(), serde_json::json!(semmap::products::round6(v))))
+                .map(|((name, _), v)| (name.to_string(), serde_json::json!(semmap::document::round6(v))))
                 .collect();
             m.insert("index".into(), k.into());
             m.insert("samples".into(), p.categories.sizes[k].into());

@@ -3,12 +3,12 @@
 use crate::decomposition::{clip_bounds, decompose_regions, Decomposition};
 use crate::grid::{close_loads, LoadClosing, OccupancyGrid};
 use crate::params::Params;
-use crate::places::{annotate, categorise, CategoryError, FaceCategories, PlaceCategories};
-use crate::structure::line_angle;
+use crate::places::{annotate, categorise, Categorised, CategoryError};
 use crate::structure::{
     detect_lines, dominant_orientations, edge_field, orientation_field, partition, select_lines, texture, EdgeField,
     EdgePoint, Line, Orientations, Partition,
 };
+use crate::structure::{line_angle, RegionStructure, Structure};
 use serde::Serialize;
 use std::borrow::Cow;
 use std::time::Instant;
@@ -25,33 +25,6 @@ impl Timings {
         self.0.push((name.to_string(), t.elapsed().as_secs_f64()));
         out
     }
-}
-
-/// What the structure stage found: orientations, every line candidate, the selected lines.
-#[derive(Debug, Clone)]
-pub struct Structure {
-    /// The orientations of the whole map.
-    pub orientations: Orientations,
-    pub candidates: Vec<Line>,
-    pub lines: Vec<Line>,
-    /// The regions (Paper C II-D), each with its own orientations; one covering the map when
-    /// segmentation finds a single texture or is off.
-    pub regions: Vec<RegionStructure>,
-}
-
-impl Structure {
-    /// The orientations of the map, then of every region (radians, grid frame; repeats kept).
-    pub fn all_angles(&self) -> Vec<f64> {
-        let regions = self.regions.iter().flat_map(|r| r.orientations.angles.iter().copied());
-        self.orientations.angles.iter().copied().chain(regions).collect()
-    }
-}
-
-/// One region: its rectangle (grid frame) and dominant orientations.
-#[derive(Debug, Clone)]
-pub struct RegionStructure {
-    pub rect: [f64; 4],
-    pub orientations: Orientations,
 }
 
 /// The edge points inside a rectangle.
@@ -235,13 +208,6 @@ pub fn decompose_map_with(
     (Structure { orientations, candidates, lines, regions }, dec, t)
 }
 
-/// Place categories of a map and their votes in the decomposition's faces.
-#[derive(Debug, Clone)]
-pub struct Categorised {
-    pub categories: PlaceCategories,
-    pub faces: FaceCategories,
-}
-
 /// [`decompose_map_with`] and the place categories of `grid` (raycast features, k-means with
 /// k from `k`, else the parameters), made at once since neither needs the other, then the
 /// faces' votes; the stages' times follow `before`'s, the categories' after the
@@ -279,7 +245,7 @@ pub struct SemanticMap {
     pub decomposition: Decomposition,
     pub places: Categorised,
     /// The decomposition as `decomposition.json` and the facts describe it.
-    pub doc: crate::products::DecompositionDoc,
+    pub doc: crate::document::DecompositionDoc,
     /// The rack models whose lines joined the decomposition.
     pub models: Vec<crate::landmarks::RackModel>,
     /// The facts in the order they were emitted.
@@ -287,7 +253,7 @@ pub struct SemanticMap {
     pub store: oxigraph::store::Store,
     pub report: crate::rules::RunReport,
     /// The labels, cogency and connectivity the rules inferred, read back from the store.
-    pub labels: crate::products::Inferred,
+    pub labels: crate::rules::Inferred,
     pub timings: Timings,
     /// What closing the loads seen by their feet measured, where the rule file asks for it.
     pub loads: Option<LoadClosing>,
@@ -319,7 +285,7 @@ pub enum PipelineError {
 
 /// What [`reason`] leaves.
 pub struct Reasoned {
-    pub doc: crate::products::DecompositionDoc,
+    pub doc: crate::document::DecompositionDoc,
     /// The facts in the order they were emitted.
     pub facts: Vec<oxigraph::model::Quad>,
     /// The facts with the rules' conclusions and the cell pitches.
@@ -355,7 +321,7 @@ pub fn reason(
             segmentation = Some(found.map(|f| (f, t.elapsed().as_secs_f64())));
         });
         let (doc, facts, store) = t.time("facts", &mut |_| {}, || {
-            let doc = crate::products::DecompositionDoc::of(dec, structure, params);
+            let doc = crate::document::DecompositionDoc::of(dec, structure, params);
             let mut facts = crate::facts::map_facts(&doc, places, base);
             let depth_max = program.params.get("rack_depth_max").copied();
             facts.extend(crate::facts::rack_model_facts(models, &doc.faces, depth_max, base));
@@ -478,7 +444,7 @@ pub fn run(
     let Reasoned { doc, facts, store, report, segmentation } =
         reason(grid, &structure, &decomposition, &places, &models, params, program, base, &mut timings)?;
     let labels = timings
-        .time("labels", observer, || crate::products::read_inferred(&store, &decomposition, program, base))
+        .time("labels", observer, || crate::rules::read_inferred(&store, &decomposition, program, base))
         .map_err(PipelineError::Labels)?;
     let rooms = label_rooms(&store, segmentation, &decomposition, &labels.face_label, program, base, &mut timings)?;
     Ok(SemanticMap {

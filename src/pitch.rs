@@ -16,9 +16,9 @@
 //! graph reads them by SPARQL like every other fact it uses.
 
 use crate::decomposition::Decomposition;
+use crate::document::DecompositionDoc;
 use crate::facts::{double, select_rows};
 use crate::grid::{is_occupied, OccupancyGrid};
-use crate::products::DecompositionDoc;
 use crate::vocab::{local_number, sm, PREFIXES};
 use oxigraph::model::{GraphName, NamedNode, Quad};
 use oxigraph::store::Store;

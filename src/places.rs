@@ -9,3 +9,10 @@ mod rooms;
 pub use categories::{annotate, categorise, CategoryError, FaceCategories, PlaceCategories, PlaceParams};
 pub use raycast::{features, sample_origins, Features, Origin, RaycastParams, FEATURE_NAMES};
 pub use rooms::{components, segment as segment_rooms, Door, RoomParams, RoomShape, RoomSpec, Segmentation};
+
+/// Place categories of a map and their votes in the decomposition's faces.
+#[derive(Debug, Clone)]
+pub struct Categorised {
+    pub categories: PlaceCategories,
+    pub faces: FaceCategories,
+}

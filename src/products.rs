@@ -1,8 +1,7 @@
-//! What leaves the pipeline: the decomposition as JSON, labels rasters, pictures, and the
-//! exports for fleets and GIS (LIF, nav2 route graph, GeoJSON).
+//! What leaves the pipeline for people and other programs: labels rasters and JSON, pictures,
+//! the report, and the exports for fleets and GIS (LIF, nav2 route graph, GeoJSON).
 
 mod canvas;
-mod decomposition_json;
 mod decomposition_png;
 mod export;
 mod landmarks_svg;
@@ -10,13 +9,8 @@ mod report;
 mod semantic;
 
 pub use canvas::{Canvas, Rgba};
-pub use decomposition_json::{
-    rect_polygon, round6, DecompositionDoc, EdgeCarrier, EdgeDoc, FaceDoc, LineDoc, LinkDoc, RegionDoc,
-};
 pub use decomposition_png::render_decomposition;
 pub use export::{geojson, iso8601_utc, lif, nav2_route, LifOptions};
 pub use landmarks_svg::landmarks_svg;
 pub use report::{escape_html, legend_html, report_html, ReportInput};
-pub use semantic::{
-    labels_json, labels_raster, read_inferred, render_categories, render_rooms, render_semantic, semantic_svg, Inferred,
-};
+pub use semantic::{labels_json, labels_raster, render_categories, render_rooms, render_semantic, semantic_svg};

@@ -192,7 +192,7 @@ pub fn raster_u16(rooms: &Rooms) -> Vec<u16> {
 pub fn json(rooms: &Rooms, program: &Program, dec: &Decomposition, base: &str) -> serde_json::Value {
     let to_world = |p: [f64; 2]| {
         let w = dec.frame.to_world(p);
-        [crate::products::round6(w[0]), crate::products::round6(w[1])]
+        [crate::document::round6(w[0]), crate::document::round6(w[1])]
     };
     let list: Vec<serde_json::Value> = rooms
         .rooms
@@ -204,7 +204,7 @@ pub fn json(rooms: &Rooms, program: &Program, dec: &Decomposition, base: &str) -
                 "iri": format!("{base}room/{k}"),
                 "label": r.label.map(|l| program.labels[l].name.as_str()),
                 "hallway": r.kind == RoomKind::Hallway,
-                "area_m2": crate::products::round6(r.shape.area_m2),
+                "area_m2": crate::document::round6(r.shape.area_m2),
                 "centroid": to_world(r.shape.centroid),
                 "faces": r.faces,
                 "doors": rooms.doors.iter().enumerate().filter(|(_, d)| d.rooms.contains(&k)).map(|(i, _)| i).collect::<Vec<_>>(),
@@ -219,7 +219,7 @@ pub fn json(rooms: &Rooms, program: &Program, dec: &Decomposition, base: &str) -
             serde_json::json!({
                 "iri": format!("{base}door/{d}"),
                 "rooms": door.rooms,
-                "width_m": crate::products::round6(door.width_m),
+                "width_m": crate::document::round6(door.width_m),
                 "ends": door.ends.map(to_world),
             })
         })

@@ -7,11 +7,13 @@ pub mod ast;
 mod compile;
 mod diagnostic;
 mod engine;
+mod inferred;
 mod parser;
 
 pub use compile::{compile, CompiledRule, LabelInfo, Program, COGENCY_VALUES, CONNECTIVITY_VALUES};
 pub use diagnostic::{Diagnostic, Diagnostics, Source, Span};
 pub use engine::{run, EngineError, RuleRun, RunReport};
+pub use inferred::{read_inferred, Inferred};
 pub use parser::{parse_file, parse_str};
 
 use std::path::Path;

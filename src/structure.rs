@@ -50,3 +50,30 @@ impl Line {
         n[0] * p[0] + n[1] * p[1] - self.rho
     }
 }
+
+/// What the structure stage found: orientations, every line candidate, the selected lines.
+#[derive(Debug, Clone)]
+pub struct Structure {
+    /// The orientations of the whole map.
+    pub orientations: Orientations,
+    pub candidates: Vec<Line>,
+    pub lines: Vec<Line>,
+    /// The regions (Paper C II-D), each with its own orientations; one covering the map when
+    /// segmentation finds a single texture or is off.
+    pub regions: Vec<RegionStructure>,
+}
+
+impl Structure {
+    /// The orientations of the map, then of every region (radians, grid frame; repeats kept).
+    pub fn all_angles(&self) -> Vec<f64> {
+        let regions = self.regions.iter().flat_map(|r| r.orientations.angles.iter().copied());
+        self.orientations.angles.iter().copied().chain(regions).collect()
+    }
+}
+
+/// One region: its rectangle (grid frame) and dominant orientations.
+#[derive(Debug, Clone)]
+pub struct RegionStructure {
+    pub rect: [f64; 4],
+    pub orientations: Orientations,
+}

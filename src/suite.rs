@@ -153,8 +153,8 @@ fn toml_message(text: &str, e: &toml::de::Error) -> String {
 /// The store a case's map gives after its rules, and the prefixes for its snippets.
 fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(String, String)>), String> {
     let params = match &case.params {
-        Some(p) => crate::Params::from_toml_file(&dir.join(p)).map_err(|e| e.to_string())?,
-        None => crate::Params::default(),
+        Some(p) => crate::params::Params::from_toml_file(&dir.join(p)).map_err(|e| e.to_string())?,
+        None => crate::params::Params::default(),
     };
     if let Some(facts) = &case.facts {
         let data = sparql::load(&dir.join(facts)).map_err(|e| e.to_string())?;
@@ -163,7 +163,7 @@ fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(Stri
     }
     if let Some(json) = &case.decomposition {
         let path = dir.join(json);
-        let doc = crate::products::DecompositionDoc::read(&path)?;
+        let doc = crate::document::DecompositionDoc::read(&path)?;
         let base = default_base(&path);
         let store = crate::facts::store_of(&crate::facts::document_facts(&doc, &base)).map_err(|e| e.to_string())?;
         crate::rules::run(program, &store).map_err(|e| e.to_string())?;
@@ -172,7 +172,7 @@ fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(Stri
     let (grid, base) = match (&case.map, &case.synth) {
         (Some(m), _) => {
             let m = dir.join(m);
-            (crate::load_map(&m, None).map_err(|e| e.to_string())?, default_base(&m))
+            (crate::grid::load_map(&m, None).map_err(|e| e.to_string())?, default_base(&m))
         }
         (_, Some(s)) => {
             let map = synthesise(s)?;
@@ -180,7 +180,7 @@ fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(Stri
         }
         _ => unreachable!("one source is given"),
     };
-    let sm = crate::semantic_map(&grid, &params, program, &base).map_err(|e| e.to_string())?;
+    let sm = crate::pipeline::semantic_map(&grid, &params, program, &base).map_err(|e| e.to_string())?;
     Ok((sm.store, crate::vocab::prefixes(&base)))
 }
 

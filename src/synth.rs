@@ -38,6 +38,12 @@ pub mod label {
     pub const NAMES: [&str; 7] = ["none", "corridor", "junction", "pallet_cell", "office", "structure", "unexplored"];
 }
 
+/// Cell values of the world raster a scene paints and the lidar's beams cross: what lies
+/// outside the building, open floor, and the solid that stops a beam.
+const OUTSIDE: u8 = 0;
+const OPEN: u8 = 1;
+const SOLID: u8 = 2;
+
 pub use crate::geometry::Segment;
 /// A polygon in map metres, counter-clockwise.
 pub type Polygon = Vec<[f64; 2]>;

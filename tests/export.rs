@@ -7,7 +7,8 @@
 
 mod common;
 
-use semmap::products::{self, DecompositionDoc, LifOptions};
+use semmap::document::DecompositionDoc;
+use semmap::products::{self, LifOptions};
 use semmap::route::RouteGraph;
 use semmap::synth::{self, ScannerHeight, WarehouseParams};
 use serde_json::Value;

@@ -7,8 +7,8 @@ mod common;
 use oxigraph::io::{RdfFormat, RdfParser};
 use oxigraph::model::Term;
 use oxigraph::sparql::{QueryResults, SparqlEvaluator};
+use semmap::document::DecompositionDoc;
 use semmap::facts::{decomposition_facts, store_of};
-use semmap::products::DecompositionDoc;
 use semmap::synth::Survey;
 use semmap::vocab::SM;
 use std::collections::BTreeSet;
@@ -130,7 +130,7 @@ fn a_decomposition_read_back_from_its_json_gives_the_same_facts() {
     assert_eq!(back, doc);
     let base = "https://example.org/w63/";
     assert_eq!(semmap::facts::document_facts(&back, base), semmap::facts::document_facts(&doc, base));
-    assert!(doc.regions.len() == 2 && doc.edges.iter().any(|e| e.carrier == semmap::products::EdgeCarrier::RegionCut));
+    assert!(doc.regions.len() == 2 && doc.edges.iter().any(|e| e.carrier == semmap::document::EdgeCarrier::RegionCut));
     // what the facts say agrees with the decomposition they were made of
     assert_eq!(doc.faces.len(), d.subdivision.faces.len());
     for (f, face) in doc.faces.iter().enumerate() {

@@ -6,8 +6,8 @@ mod common;
 
 use common::Server;
 use semmap::facts::default_base;
-use semmap::products::Inferred;
 use semmap::route::RouteGraph;
+use semmap::rules::Inferred;
 use semmap::{load_map, semantic_map, Decomposition, Params};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};

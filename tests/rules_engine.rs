@@ -2,9 +2,9 @@
 //! 400-face corridor in one pass (a property path over a temporary graph of steps, not one
 //! round per face), with the same result as the round-by-round fixpoint.
 
+use semmap::document::DecompositionDoc;
 use semmap::facts::{decomposition_facts, store_of};
 use semmap::grid::{MapFrame, OccupancyGrid, FREE, OCCUPIED};
-use semmap::products::DecompositionDoc;
 use semmap::{decompose, DecompositionParams, Line, Orientations};
 
 fn chain(n: usize) -> (OccupancyGrid, Vec<Line>) {
@@ -36,7 +36,7 @@ fn labelled(rules: &str, n: usize) -> (usize, Vec<semmap::rules::RuleRun>) {
     let store = store_of(&decomposition_facts(&doc, base)).unwrap();
     let program = semmap::rules::load_str("chain.rules", rules).unwrap();
     let report = semmap::rules::run(&program, &store).unwrap();
-    let inf = semmap::products::read_inferred(&store, &d, &program, base).unwrap();
+    let inf = semmap::rules::read_inferred(&store, &d, &program, base).unwrap();
     let reached = inf.face_label.iter().filter(|l| l.is_some_and(|k| program.labels[k].name == "reached")).count();
     (reached, report.rules)
 }
@@ -94,7 +94,7 @@ fn has_reads_a_fact_about_the_face() {
     );
     let program = semmap::rules::load_str("has.rules", &rules).unwrap();
     semmap::rules::run(&program, &store).unwrap();
-    let inf = semmap::products::read_inferred(&store, &d, &program, base).unwrap();
+    let inf = semmap::rules::read_inferred(&store, &d, &program, base).unwrap();
     let named = |k: Option<usize>| k.map(|k| program.labels[k].name.as_str());
     let open: Vec<usize> = doc.faces.iter().filter(|f| f.open).map(|f| f.id).collect();
     assert!(open.len() >= 5);
@@ -127,7 +127,7 @@ fn width_length_and_exterior_read_their_facts() {
     );
     let program = semmap::rules::load_str("width.rules", &rules).unwrap();
     semmap::rules::run(&program, &store).unwrap();
-    let inf = semmap::products::read_inferred(&store, &d, &program, base).unwrap();
+    let inf = semmap::rules::read_inferred(&store, &d, &program, base).unwrap();
     let mut longs = 0;
     for (f, (w, l)) in widths.iter().zip(&lengths).enumerate() {
         let want = if doc.faces[f].exterior > 0.5 {

@@ -4,9 +4,9 @@
 //! compared as sets of triples (graphs without blank nodes). `SEMMAP_BLESS=1 cargo test --test rules_golden` rewrites
 //! the goldens. A parking garage works from a rule file written here, with no Rust change.
 
+use semmap::document::DecompositionDoc;
 use semmap::facts::{decomposition_facts, store_of};
 use semmap::grid::{MapFrame, OccupancyGrid, FREE, OCCUPIED};
-use semmap::products::DecompositionDoc;
 use semmap::vocab::SM;
 use semmap::{decompose, DecompositionParams, Line, Orientations};
 use std::collections::BTreeSet;
@@ -222,7 +222,7 @@ connectivity {
     let program = semmap::rules::load_str("garage.rules", text).unwrap();
     let (store, d, report) = run_program("x_junction", &program);
     assert!(report.inferred > 0);
-    let inf = semmap::products::read_inferred(&store, &d, &program, BASE).unwrap();
+    let inf = semmap::rules::read_inferred(&store, &d, &program, BASE).unwrap();
     let name = |f: usize| inf.face_label[f].map(|k| program.labels[k].name.clone()).unwrap_or_default();
     assert_eq!(name(face_at("x_junction", [30.0, 30.0])), "ramp");
     assert_eq!(name(face_at("x_junction", [30.0, 5.0])), "lane");
@@ -250,7 +250,7 @@ classify {
 "##;
     let program = semmap::rules::load_str("count.rules", text).unwrap();
     let (store, d, _) = run_program("x_junction", &program);
-    let inf = semmap::products::read_inferred(&store, &d, &program, BASE).unwrap();
+    let inf = semmap::rules::read_inferred(&store, &d, &program, BASE).unwrap();
     let name = |f: usize| inf.face_label[f].map(|k| program.labels[k].name.clone()).unwrap_or_default();
     assert_eq!(name(face_at("x_junction", [30.0, 30.0])), "hub", "four open neighbours");
     assert_eq!(name(face_at("x_junction", [30.0, 5.0])), "arm", "one open neighbour, the hub");
@@ -269,7 +269,7 @@ fn no_neighbour_is_a_label() {
     };
     let labels = |p: &semmap::rules::Program| {
         let (store, d, _) = run_program("x_junction", p);
-        let inf = semmap::products::read_inferred(&store, &d, p, BASE).unwrap();
+        let inf = semmap::rules::read_inferred(&store, &d, p, BASE).unwrap();
         inf.face_label.iter().map(|k| k.map(|k| p.labels[k].name.clone())).collect::<Vec<_>>()
     };
     let minus = labels(&program("lone when no neighbour is hub"));

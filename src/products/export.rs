@@ -2,7 +2,7 @@
 //! fleet managers, a nav2 Route Server graph, and GeoJSON features for GIS. Coordinates are
 //! map-frame metres throughout.
 
-use super::round6;
+use crate::document::round6;
 use crate::facts::select_rows;
 use crate::route::RouteGraph;
 use crate::vocab::{local_number, wkt_points, PREFIXES};

@@ -13,7 +13,7 @@ fn colour(k: usize) -> String {
 
 /// The landmark map and its models as SVG, in map metres (y up), with a legend.
 pub fn landmarks_svg(lms: &[Landmark], models: &[RackModel]) -> String {
-    let r6 = super::round6;
+    let r6 = crate::document::round6;
     let pts = lms.iter().map(|l| [l.x, l.y]).chain(models.iter().flat_map(RackModel::points));
     let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
     for p in pts {

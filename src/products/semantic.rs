@@ -1,59 +1,11 @@
-//! What `semmap run` derives from the inferred triples: each face's label (read back by
-//! SPARQL, so that a rule file alone decides it), the labels raster, and the semantic-map
-//! picture in the rule file's colours.
+//! What `semmap run` draws of the inferred triples (each face's label as the rules read back,
+//! [`crate::rules::read_inferred`]): the labels raster, and the semantic-map picture in the
+//! rule file's colours.
 
 use super::canvas::{Canvas, Rgba};
 use crate::decomposition::Decomposition;
 use crate::grid::OccupancyGrid;
-use crate::rules::Program;
-use oxigraph::store::Store;
-
-/// Inferred facts read back from the store, per face, edge and link.
-#[derive(Debug, Clone)]
-pub struct Inferred {
-    /// Index into the program's labels of each face's label.
-    pub face_label: Vec<Option<usize>>,
-    /// Cogency value name (`cogent`, `storage_access`, `invalid`) of each edge.
-    pub edge_cogency: Vec<Option<String>>,
-    /// Connectivity value name of each link.
-    pub link_connectivity: Vec<Option<String>>,
-}
-
-fn select(store: &Store, q: &str) -> Result<Vec<(String, String)>, String> {
-    Ok(crate::facts::select_rows(store, q, &["x", "v"])?.into_iter().map(|mut r| (r.remove(0), r.remove(0))).collect())
-}
-
-/// The index `n` of an IRI `<base><kind>/<n>`.
-fn index(iri: &str, base: &str, kind: &str) -> Option<usize> {
-    iri.strip_prefix(base)?.strip_prefix(kind)?.strip_prefix('/')?.parse().ok()
-}
-
-/// Reads the inferred labels, cogency and connectivity of the map `base` from the store.
-pub fn read_inferred(store: &Store, d: &Decomposition, program: &Program, base: &str) -> Result<Inferred, String> {
-    let sm = crate::vocab::SM;
-    let mut face_label = vec![None; d.subdivision.faces.len()];
-    for (f, l) in select(store, &format!("SELECT ?x ?v WHERE {{ GRAPH ?g {{ ?x <{sm}hasLabel> ?v }} }}"))? {
-        if let (Some(i), Some(k)) = (index(&f, base, "face"), program.labels.iter().position(|x| x.iri == l)) {
-            if i < face_label.len() {
-                face_label[i] = Some(k);
-            }
-        }
-    }
-    let value = |iri: &str| iri.strip_prefix(&program.namespace).map(str::to_string);
-    let mut edge_cogency = vec![None; d.subdivision.edges.len()];
-    for (e, v) in select(store, &format!("SELECT ?x ?v WHERE {{ GRAPH ?g {{ ?x <{sm}hasCogency> ?v }} }}"))? {
-        if let Some(i) = index(&e, base, "edge").filter(|&i| i < edge_cogency.len()) {
-            edge_cogency[i] = value(&v);
-        }
-    }
-    let mut link_connectivity = vec![None; d.link_edge.len()];
-    for (l, v) in select(store, &format!("SELECT ?x ?v WHERE {{ GRAPH ?g {{ ?x <{sm}hasConnectivity> ?v }} }}"))? {
-        if let Some(i) = index(&l, base, "link").filter(|&i| i < link_connectivity.len()) {
-            link_connectivity[i] = value(&v);
-        }
-    }
-    Ok(Inferred { face_label, edge_cogency, link_connectivity })
-}
+use crate::rules::{Inferred, Program};
 
 /// The labels raster (row-major, the map's size): label k of the table is pixel value k + 1,
 /// 0 where no face or no label.
@@ -149,7 +101,7 @@ const CATEGORY_COLOURS: [[u8; 3]; 12] = [
 
 /// The place categories (Paper C Fig. 6a): every sampled free pixel's category painted over
 /// the map, a legend with each category's mean beam length and faces.
-pub fn render_categories(grid: &OccupancyGrid, p: &crate::Categorised, target: f64) -> Vec<u8> {
+pub fn render_categories(grid: &OccupancyGrid, p: &crate::places::Categorised, target: f64) -> Vec<u8> {
     let mut c = Canvas::with_map(grid, target);
     let cats = &p.categories;
     let s = cats.stride;
@@ -192,7 +144,7 @@ pub fn semantic_svg(d: &Decomposition, program: &Program, inf: &Inferred) -> Str
     .map(w);
     let (x0, x1) = corners.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
     let (y0, y1) = corners.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
-    let r6 = super::round6;
+    let r6 = crate::document::round6;
     let mut o = String::new();
     let legend_w = 0.4 * (x1 - x0);
     let _ = writeln!(

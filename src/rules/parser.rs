@@ -391,7 +391,7 @@ fn parse_source(
                 let body = it.next().expect("body");
                 let s = body.as_span();
                 let span = Span::new(&source, s.start() + 3, s.end() - 3);
-                if let Err(e) = crate::sparql::check_complexity(span.text()) {
+                if let Err(e) = crate::guard::check_complexity(span.text()) {
                     cx.diags.push(Diagnostic::new(&span, format!("the SPARQL rule: {e}")));
                 }
                 out.sparql.push(SparqlRule { name, text: body.as_str()[3..body.as_str().len() - 3].to_string(), span });

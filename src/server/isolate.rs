@@ -119,7 +119,7 @@ impl Pool {
         std::thread::Builder::new()
             .name("semmap-query-workers".into())
             // a worker runs on a copy of this thread's stack: room for the deepest query
-            // `sparql::check_complexity` lets through
+            // `guard::check_complexity` lets through
             .stack_size(64 << 20)
             .spawn(move || {
                 for reply in rx {

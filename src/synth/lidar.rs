@@ -3,7 +3,7 @@
 //! noise). A cell hit often enough relative to how often it is passed is occupied, a passed
 //! cell free, a never-seen cell unknown — an occupancy grid as SLAM builds one.
 
-use super::scene::SOLID;
+use super::SOLID;
 use crate::grid::{MapFrame, FREE, OCCUPIED, UNKNOWN};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};

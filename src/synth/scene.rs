@@ -1,7 +1,7 @@
 //! Scenes in metres and their rendering into rasters.
 
 use super::lidar::{survey_lidar, LidarParams};
-use super::{label, Polygon};
+use super::{label, Polygon, OPEN, OUTSIDE, SOLID};
 use crate::geometry::{convex_spans, polygon_edges};
 use crate::grid::{MapFrame, OccupancyGrid, FREE, OCCUPIED, UNKNOWN};
 
@@ -13,11 +13,6 @@ pub enum Survey {
     /// A simulated lidar driving the scene's path.
     Lidar(LidarParams),
 }
-
-/// World cell values.
-pub(crate) const OUTSIDE: u8 = 0;
-pub(crate) const OPEN: u8 = 1;
-pub(crate) const SOLID: u8 = 2;
 
 /// Everything a synthetic map is made of, in map metres. Polygons are convex.
 #[derive(Debug, Clone, Default)]

@@ -3,8 +3,7 @@
 
 use crate::decomposition::{Carrier, Decomposition, Place};
 use crate::params::Params;
-use crate::pipeline::{RegionStructure, Structure};
-use crate::structure::Orientations;
+use crate::structure::{Orientations, RegionStructure, Structure};
 use serde::{Deserialize, Serialize};
 
 /// Rounds to six decimals so that outputs stay short and stable.

@@ -1,0 +1,127 @@
+//! The crate's modules stand in layers, and a module uses only modules of the layers below
+//! its own (issue #21): grid → structure → decomposition → places → facts → rules → route →
+//! products and sparql → pipeline and server → evaluation and suite. A `crate::` path in a
+//! module's code to a module of its own layer or one above fails here, and so does a module
+//! the table does not place.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+/// Bottom up. `lib.rs` and `main.rs` stand above them all.
+const LAYERS: &[&[&str]] = &[
+    // kernels: one geometry, files, output directories, disjoint sets, the vocabulary
+    &["disjoint", "files", "geometry", "output", "vocab"],
+    // maps in; limits on SPARQL text
+    &["grid", "guard"],
+    // orientations and lines; landmark (pillar) maps
+    &["structure", "landmarks"],
+    // the cell decomposition; synthetic maps with truth
+    &["decomposition", "synth"],
+    // place categories and room segmentation
+    &["places"],
+    &["params"],
+    // decomposition.json
+    &["document"],
+    // RDF facts
+    &["facts"],
+    // the rule language and its inferences; explanations of a term
+    &["rules", "explain"],
+    // what is measured or read from the inferred triples: cell pitch, rooms, the route graph
+    &["pitch", "rooms", "route"],
+    // pictures and exports; SPARQL queries
+    &["products", "sparql"],
+    // the stages chained; the endpoint
+    &["pipeline", "server"],
+    // scores against truth; regression suites
+    &["evaluation", "suite"],
+];
+
+fn layer(module: &str) -> Option<usize> {
+    LAYERS.iter().position(|l| l.contains(&module))
+}
+
+/// Every `.rs` file under `dir`.
+fn sources(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            sources(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+/// The top-level modules a file's code names by `crate::` paths, comments left out (a doc
+/// link is no dependency).
+fn used(text: &str) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    for line in text.lines() {
+        let code = line.split("//").next().unwrap_or("");
+        for (i, _) in code.match_indices("crate::") {
+            if i > 0 && code[..i].ends_with(|c: char| c.is_alphanumeric() || c == '_' || c == '$') {
+                continue;
+            }
+            let rest = &code[i + "crate::".len()..];
+            let name: String = rest.chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
+            if !name.is_empty() {
+                out.insert(name);
+            }
+        }
+        // `use crate::{a::x, b::y}`
+        if let Some(group) = code.split("crate::{").nth(1) {
+            for part in group.split(',') {
+                let name: String =
+                    part.trim().chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
+                if !name.is_empty() {
+                    out.insert(name);
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn modules_use_only_the_layers_below_their_own() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    // every module of lib.rs has its layer
+    let lib = std::fs::read_to_string(src.join("lib.rs")).unwrap();
+    let declared: BTreeSet<&str> = lib
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("pub mod ").or_else(|| l.trim().strip_prefix("mod ")))
+        .map(|l| l.trim_end_matches(';'))
+        .collect();
+    let placed: BTreeSet<&str> = LAYERS.iter().flat_map(|l| l.iter().copied()).collect();
+    assert_eq!(declared, placed, "lib.rs's modules and the layers of this test");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    files.sort();
+    let mut wrong = Vec::new();
+    for file in files {
+        let rel = file.strip_prefix(&src).unwrap();
+        let top = rel.iter().next().unwrap().to_string_lossy().trim_end_matches(".rs").to_string();
+        if top == "lib" || top == "main" {
+            continue;
+        }
+        let own = layer(&top).unwrap_or_else(|| panic!("{}: module {top} has no layer", rel.display()));
+        for m in used(&std::fs::read_to_string(&file).unwrap()) {
+            if m == top {
+                continue;
+            }
+            match layer(&m) {
+                Some(l) if l < own => {}
+                Some(_) => wrong.push(format!("{}: {top} uses {m}, of its own layer or one above", rel.display())),
+                None => wrong.push(format!("{}: {top} uses crate::{m}, not a module of a layer below", rel.display())),
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn the_check_sees_a_use_that_runs_back_up() {
+    let text = "use crate::grid::OccupancyGrid;\n// crate::pipeline in a comment\nfn f() { crate::route::RouteGraph::default(); }\nuse crate::{facts::sm, vocab::SM};\n";
+    let got: Vec<String> = used(text).into_iter().collect();
+    assert_eq!(got, ["facts", "grid", "route", "vocab"]);
+}
