@@ -11,6 +11,7 @@
 //! `sm:route` searches the same route graph). [`synth`] makes warehouses and offices with
 //! ground truth; [`pipeline`] chains the stages; [`params`] holds every parameter.
 
+pub mod app;
 pub mod decomposition;
 mod disjoint;
 pub mod document;

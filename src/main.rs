@@ -9,7 +9,7 @@ use semmap::output::{write_atomically, OutputDir};
 use semmap::products::render_decomposition;
 use semmap::structure::Level;
 use semmap::synth::{self, LidarParams, ScannerHeight, Survey};
-use semmap::{facts, load_map, rules, LoadOptions, Params};
+use semmap::{app, facts, load_map, rules, LoadOptions, Params};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -1043,17 +1043,6 @@ fn rules_cmd(action: &RulesAction) -> Result<(), Failure> {
 }
 
 /// The files of a run made from the semantic map, ready to write.
-struct Pictures {
-    labels: Vec<u8>,
-    semantic: Vec<u8>,
-    svg: String,
-    decomposition: String,
-    /// the map alone, for the report
-    map: Vec<u8>,
-    /// rooms-map.png, rooms.png and rooms.json's content
-    rooms: Option<(Vec<u8>, Vec<u8>, serde_json::Value)>,
-}
-
 fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failure> {
     semmap::output::check_target(&a.out).map_err(output_failure)?;
     let program = match builtin {
@@ -1065,123 +1054,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
     let params = map_params(&a.input)?;
     let landmarks = a.landmarks.as_deref().map(semmap::landmarks::read).transpose().bad_input()?;
     let map = load_input(&a.input)?;
-    let sm = staged(|observer| semmap::pipeline::run(&map, landmarks.as_deref(), &params, &program, &base, observer));
-    let semmap::SemanticMap {
-        decomposition: dec,
-        places,
-        doc,
-        facts: quads,
-        store,
-        report,
-        labels: inferred,
-        mut timings,
-        loads,
-        rooms,
-        ..
-    } = sm.map_err(|e| Failure { code: 1, error: e.into() })?;
-    let t = std::time::Instant::now();
-    let out = OutputDir::create(&a.out).map_err(output_failure)?;
-    let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];
-    graphs.extend(program.rules.iter().map(|r| r.graph.clone()));
-    graphs.push(semmap::pitch::graph(&program));
-    graphs.push(semmap::rooms::graph(&program));
-    let fact_count = quads.len();
-    // the RDF and the pictures need nothing of each other: they are made in parallel
-    let (trig, pictures) = rayon::join(
-        || -> anyhow::Result<Vec<u8>> {
-            let all = facts::ordered_quads(quads, &store, &graphs)?;
-            let mut prefixes = semmap::vocab::prefixes(&base);
-            prefixes.push(("rules".into(), program.namespace.clone()));
-            Ok(facts::serialize_with(&all, oxigraph::io::RdfFormat::TriG, &prefixes)?)
-        },
-        || -> anyhow::Result<Pictures> {
-            let raster = semmap::products::labels_raster(&dec, &inferred.face_label);
-            let img = image::GrayImage::from_raw(map.width() as u32, map.height() as u32, raster).expect("raster size");
-            let mut labels = Vec::new();
-            img.write_to(&mut std::io::Cursor::new(&mut labels), image::ImageFormat::Png)?;
-            let semantic = match a.view {
-                View::Labels => semmap::products::render_semantic(&map, &dec, &program, &inferred, 1600.0),
-                View::Categories => semmap::products::render_categories(&map, &places, 1600.0),
-            };
-            let rooms = match &rooms {
-                Some(r) => {
-                    let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
-                        r.width as u32,
-                        r.height as u32,
-                        semmap::rooms::raster_u16(r),
-                    )
-                    .expect("raster size");
-                    let mut raster = Vec::new();
-                    img.write_to(&mut std::io::Cursor::new(&mut raster), image::ImageFormat::Png)?;
-                    let picture = semmap::products::render_rooms(&map, r, &program, 1600.0);
-                    Some((picture, raster, semmap::rooms::json(r, &program, &dec, &base)))
-                }
-                None => None,
-            };
-            Ok(Pictures {
-                labels,
-                semantic,
-                svg: semmap::products::semantic_svg(&dec, &program, &inferred),
-                decomposition: doc.to_json(),
-                map: semmap::products::Canvas::with_map(&map, 1600.0).png(),
-                rooms,
-            })
-        },
-    );
-    drop(store);
-    let (trig, pictures) = (trig?, pictures?);
-    out.write("semantic-map.trig", trig)?;
-    out.write("labels.png", &pictures.labels)?;
-    let legend = semmap::products::labels_json(&program);
-    out.write("labels.json", serde_json::to_string_pretty(&legend)? + "\n")?;
-    out.write("semantic-map.png", &pictures.semantic)?;
-    out.write("semantic-map.svg", &pictures.svg)?;
-    out.write("decomposition.json", &pictures.decomposition)?;
-    if let Some((picture, raster, json)) = &pictures.rooms {
-        out.write("rooms-map.png", picture)?;
-        out.write("rooms.png", raster)?;
-        out.write("rooms.json", serde_json::to_string_pretty(json)? + "\n")?;
-    }
-    timings.0.push(("products".into(), t.elapsed().as_secs_f64()));
-    print_timings(&timings);
-    let cell = map.frame().cell_area();
-    let counts: serde_json::Map<String, serde_json::Value> = program
-        .labels
-        .iter()
-        .enumerate()
-        .map(|(k, l)| {
-            let faces: Vec<usize> =
-                (0..dec.subdivision.faces.len()).filter(|&f| inferred.face_label[f] == Some(k)).collect();
-            let area: f64 = faces.iter().map(|&f| dec.face_stats[f].pixels as f64 * cell).sum();
-            (l.name.clone(), serde_json::json!({ "faces": faces.len(), "area_m2": semmap::document::round6(area) }))
-        })
-        .collect();
-    let summary = serde_json::json!({
-        "map": a.input.map.display().to_string(),
-        "base": base,
-        "rules": { "file": program.files.first(), "files": program.files, "namespace": program.namespace },
-        "labels": counts,
-        "categories": category_summary(&places),
-        "regions": region_summary(&doc, &program, &inferred.face_label),
-        "loads": loads,
-        "facts": fact_count,
-        "inferred": report.inferred,
-        "rooms": rooms.as_ref().map(|r| serde_json::json!({
-            "rooms": r.rooms.len(),
-            "hallways": r.rooms.iter().filter(|x| x.kind == rules::ast::RoomKind::Hallway).count(),
-            "doors": r.doors.len(),
-        })),
-        "rule_runs": report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "origin": r.origin, "graph": r.graph, "triples": r.triples, "iterations": r.iterations })).collect::<Vec<_>>(),
-        "parameters": params,
-    });
-    out.write("summary.json", serde_json::to_string_pretty(&summary)? + "\n")?;
-    let mut timing_json: serde_json::Map<String, serde_json::Value> =
-        timings.0.iter().map(|(n, s)| (n.clone(), serde_json::json!(semmap::document::round6(*s)))).collect();
-    timing_json.insert(
-        "rule_runs".into(),
-        serde_json::json!(report.rules.iter().map(|r| serde_json::json!({ "rule": r.title, "seconds": semmap::document::round6(r.seconds), "iterations": r.iterations })).collect::<Vec<_>>()),
-    );
-    out.write("timings.json", serde_json::to_string_pretty(&timing_json)? + "\n")?;
+    // the report shows each rule file; the demo's is built in
     let rule_files: Vec<(String, String)> = program
         .files
         .iter()
@@ -1193,81 +1066,26 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
             (f.clone(), text)
         })
         .collect();
-    let rule_runs: Vec<(String, f64)> = report.rules.iter().map(|r| (r.title.clone(), r.seconds)).collect();
-    let page = semmap::products::report_html(&semmap::products::ReportInput {
-        map_png: &pictures.map,
-        semantic_png: &pictures.semantic,
-        labels: &legend,
-        summary: &summary,
-        timings: &timings.0,
-        rule_runs: &rule_runs,
-        parameters: &params.to_toml(),
-        rule_files: &rule_files,
-        rooms: pictures.rooms.as_ref().map(|(png, _, json)| (png.as_slice(), json)),
-    });
-    out.write("report.html", page)?;
-    let dir = out.commit().map_err(output_failure)?;
-    let parts: Vec<String> = program
-        .labels
-        .iter()
-        .enumerate()
-        .map(|(k, l)| format!("{} {}", inferred.face_label.iter().filter(|x| **x == Some(k)).count(), l.name))
-        .collect();
-    println!(
-        "{}: {} facts, {} inferred ({:.2}s); faces: {} -> {}",
-        a.input.map.display(),
-        fact_count,
-        report.inferred,
-        report.seconds,
-        parts.join(", "),
-        dir.display()
-    );
-    Ok(dir)
-}
-
-/// Each region's rectangle, orientations and faces per label, for summary.json.
-fn region_summary(doc: &DecompositionDoc, program: &rules::Program, label: &[Option<usize>]) -> Vec<serde_json::Value> {
-    doc.regions
-        .iter()
-        .map(|r| {
-            let faces: Vec<usize> = (0..doc.faces.len()).filter(|&f| doc.faces[f].region == r.id).collect();
-            let labels: serde_json::Map<String, serde_json::Value> = program
-                .labels
-                .iter()
-                .enumerate()
-                .map(|(k, l)| (l.name.clone(), faces.iter().filter(|&&f| label[f] == Some(k)).count().into()))
-                .collect();
-            serde_json::json!({
-                "index": r.id,
-                "polygon": r.polygon,
-                "orientations_deg": r.orientations_deg,
-                "faces": faces.len(),
-                "labels": labels,
-            })
-        })
-        .collect()
-}
-
-/// Each place category's statistics (the same values as its facts) for summary.json.
-fn category_summary(p: &semmap::Categorised) -> Vec<serde_json::Value> {
-    let total = p.categories.category.len().max(1) as f64;
-    (0..p.categories.count())
-        .map(|k| {
-            let values = p.categories.means[k]
-                .iter()
-                .copied()
-                .chain([p.faces.occupancy[k], p.categories.sizes[k] as f64 / total]);
-            let mut m: serde_json::Map<String, serde_json::Value> = facts::CATEGORY_STATISTICS
-                .iter()
-                .zip(values)
-                .map(|((name, _), v)| (name.to_string(), serde_json::json!(semmap::document::round6(v))))
-                .collect();
-            m.insert("index".into(), k.into());
-            m.insert("samples".into(), p.categories.sizes[k].into());
-            m.insert("faces".into(), p.faces.faces[k].into());
-            serde_json::Value::Object(m)
-        })
-        .collect()
+    let run = app::Run {
+        map_name: a.input.map.display().to_string(),
+        grid: &map,
+        landmarks: landmarks.as_deref(),
+        params: &params,
+        program: &program,
+        base: &base,
+        view: match a.view {
+            View::Labels => app::View::Labels,
+            View::Categories => app::View::Categories,
+        },
+        rule_files,
+    };
+    let written = staged(|observer| app::run(&run, &a.out, observer)).map_err(|e| match e {
+        app::RunError::Output(e) => output_failure(e),
+        e => Failure { code: 1, error: e.into() },
+    })?;
+    print_timings(&written.timings);
+    println!("{}", written.line);
+    Ok(written.dir)
 }
 
 fn demo(out: &Path) -> Result<(), Failure> {

@@ -32,8 +32,8 @@ const LAYERS: &[&[&str]] = &[
     &["products", "sparql"],
     // the stages chained; the endpoint
     &["pipeline", "server"],
-    // scores against truth; regression suites
-    &["evaluation", "suite"],
+    // scores against truth; regression suites; `semmap run` as a library call
+    &["evaluation", "suite", "app"],
 ];
 
 fn layer(module: &str) -> Option<usize> {
@@ -71,8 +71,7 @@ fn used(text: &str) -> BTreeSet<String> {
         // `use crate::{a::x, b::y}`
         if let Some(group) = code.split("crate::{").nth(1) {
             for part in group.split(',') {
-                let name: String =
-                    part.trim().chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
+                let name: String = part.trim().chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
                 if !name.is_empty() {
                     out.insert(name);
                 }
