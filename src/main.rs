@@ -8,7 +8,7 @@ use semmap::document::DecompositionDoc;
 use semmap::output::{write_atomically, OutputDir};
 use semmap::products::render_decomposition;
 use semmap::structure::Level;
-use semmap::synth::{self, LidarParams, ScannerHeight, Survey};
+use semmap::synth::{self, ScannerHeight};
 use semmap::{app, facts, load_map, rules, LoadOptions, Params};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -419,96 +419,42 @@ fn main() -> ExitCode {
 }
 
 /// The survey `drawn` (or the default lidar) with the command line's choices applied.
-fn survey(a: &SynthArgs, drawn: Survey) -> Result<Survey, Failure> {
-    if !(a.scan_step.unwrap_or(1.0) > 0.0 && a.range_noise.unwrap_or(0.0) >= 0.0) {
-        return Err(Failure {
-            code: 2,
-            error: anyhow::anyhow!("--scan-step must be positive and --range-noise not negative"),
-        });
-    }
-    let lidar = |base: LidarParams| {
-        Survey::Lidar(LidarParams {
-            step_m: a.scan_step.unwrap_or(base.step_m),
-            range_noise_m: a.range_noise.unwrap_or(base.range_noise_m),
-            ..base
-        })
-    };
-    Ok(match (a.sensor, drawn) {
-        (Some(SensorArg::Ideal), _) => Survey::Ideal,
-        (_, Survey::Lidar(base)) => lidar(base),
-        (Some(SensorArg::Lidar), Survey::Ideal) => lidar(LidarParams::default()),
-        (None, Survey::Ideal) if a.scan_step.is_some() || a.range_noise.is_some() => lidar(LidarParams::default()),
-        (None, Survey::Ideal) => Survey::Ideal,
-    })
-}
-
 fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
+    let request = synth::Request {
+        kind: match a.kind {
+            Kind::Warehouse => synth::Kind::Warehouse,
+            Kind::Office => synth::Kind::Office,
+            Kind::Polygon => synth::Kind::Polygon,
+        },
+        seed: a.seed,
+        preset: match a.preset {
+            Preset::Family => synth::Preset::Family,
+            Preset::Classic => synth::Preset::Classic,
+        },
+        width: a.width,
+        length: a.length,
+        resolution: a.resolution,
+        rotation: a.rotation,
+        second_hall: a.second_hall,
+        scanner: a.scanner,
+        sensor: a.sensor.map(|s| match s {
+            SensorArg::Lidar => synth::Sensor::Lidar,
+            SensorArg::Ideal => synth::Sensor::Ideal,
+        }),
+        scan_step: a.scan_step,
+        range_noise: a.range_noise,
+        cells_per_block: a.cells_per_block,
+        sides: a.sides,
+    };
+    let spinner = spinner("synthesising");
+    let map = request.draw().bad_input();
+    spinner.finish_and_clear();
+    let map = map?;
     let check = |ok: bool, what: &str| {
         if ok {
             Ok(())
         } else {
             Err(Failure { code: 2, error: anyhow::anyhow!("{what}") })
-        }
-    };
-    check(a.resolution > 0.0 && a.resolution.is_finite(), "--resolution must be positive")?;
-    for v in [a.width, a.length].into_iter().flatten() {
-        check(v > 2.0 && v <= 400.0, "--width and --length must be between 2 and 400 metres")?;
-    }
-    let check_pixels = |pixels: f64| {
-        check(pixels <= 4e8, "the map would exceed 400 million pixels: use a coarser --resolution or a smaller size")
-    };
-    let lidar = Survey::Lidar(LidarParams::default());
-    let rotation = a.rotation.unwrap_or(0.0);
-    let map = match a.kind {
-        Kind::Warehouse => {
-            let d = match a.preset {
-                Preset::Family => synth::WarehouseParams::family(a.seed),
-                Preset::Classic => synth::WarehouseParams::default(),
-            };
-            let p = synth::WarehouseParams {
-                width_m: a.width.unwrap_or(d.width_m),
-                length_m: a.length.unwrap_or(d.length_m),
-                resolution: a.resolution,
-                rotation_deg: a.rotation.unwrap_or(d.rotation_deg),
-                second_hall_deg: a.second_hall.or(d.second_hall_deg),
-                scanner: a.scanner.unwrap_or(d.scanner),
-                cells_per_block: a.cells_per_block.unwrap_or(d.cells_per_block).max(1),
-                survey: survey(a, d.survey.clone())?,
-                ..d
-            };
-            let halls = if p.second_hall_deg.is_some() { 2.0 } else { 1.0 };
-            check_pixels(halls * (p.width_m + 3.0) * (p.length_m + 3.0) * 2.0 / (a.resolution * a.resolution))?;
-            let spinner = spinner("synthesising");
-            let map = synth::warehouse(&p, a.seed);
-            spinner.finish_and_clear();
-            map
-        }
-        Kind::Office => {
-            let d = synth::OfficeParams::default();
-            let p = synth::OfficeParams {
-                width_m: a.width.unwrap_or(d.width_m),
-                length_m: a.length.unwrap_or(d.length_m),
-                resolution: a.resolution,
-                rotation_deg: rotation,
-                survey: survey(a, lidar)?,
-                ..d
-            };
-            check_pixels((p.width_m + 3.0) * (p.length_m + 3.0) / (a.resolution * a.resolution))?;
-            synth::office(&p, a.seed)
-        }
-        Kind::Polygon => {
-            check(a.sides >= 3 && a.sides <= 64, "--sides must be between 3 and 64")?;
-            let d = synth::PolygonParams::default();
-            let p = synth::PolygonParams {
-                sides: a.sides,
-                radius_m: a.width.map_or(d.radius_m, |w| w / 2.0),
-                resolution: a.resolution,
-                rotation_deg: rotation,
-                survey: survey(a, lidar)?,
-                ..d
-            };
-            check_pixels((2.0 * p.radius_m + 3.0).powi(2) / (a.resolution * a.resolution))?;
-            synth::polygon_building(&p, a.seed)
         }
     };
     let observations = if a.pillars {

@@ -90,7 +90,7 @@ struct Select {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SynthSpec {
-    kind: String,
+    kind: crate::synth::Kind,
     #[serde(default = "one")]
     seed: u64,
     width: Option<f64>,
@@ -176,7 +176,7 @@ fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(Stri
         }
         (_, Some(s)) => {
             let map = synthesise(s)?;
-            (map.grid, format!("{}{}-{}/", crate::vocab::MAP_NAMESPACE, s.kind, s.seed))
+            (map.grid, format!("{}{}-{}/", crate::vocab::MAP_NAMESPACE, s.kind.name(), s.seed))
         }
         _ => unreachable!("one source is given"),
     };
@@ -185,37 +185,10 @@ fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(Stri
 }
 
 fn synthesise(s: &SynthSpec) -> Result<crate::synth::SynthMap, String> {
-    use crate::synth::{office, warehouse, OfficeParams, WarehouseParams};
-    for v in [s.width, s.length].into_iter().flatten() {
-        if !(v > 2.0 && v <= 400.0) {
-            return Err("synth: width and length must be between 2 and 400 metres".into());
-        }
-    }
-    match s.kind.as_str() {
-        "warehouse" => {
-            let d = WarehouseParams::default();
-            let p = WarehouseParams {
-                width_m: s.width.unwrap_or(d.width_m),
-                length_m: s.length.unwrap_or(d.length_m),
-                rotation_deg: s.rotation,
-                second_hall_deg: s.second_hall,
-                scanner: s.scanner.unwrap_or(d.scanner),
-                ..d
-            };
-            Ok(warehouse(&p, s.seed))
-        }
-        "office" => {
-            let d = OfficeParams::default();
-            let p = OfficeParams {
-                width_m: s.width.unwrap_or(d.width_m),
-                length_m: s.length.unwrap_or(d.length_m),
-                rotation_deg: s.rotation,
-                ..d
-            };
-            Ok(office(&p, s.seed))
-        }
-        k => Err(format!("synth: unknown kind {k:?} (warehouse or office)")),
-    }
+    let mut r = crate::synth::Request::new(s.kind, s.seed);
+    (r.width, r.length, r.rotation, r.second_hall, r.scanner) =
+        (s.width, s.length, Some(s.rotation), s.second_hall, s.scanner);
+    r.draw().map_err(|e| format!("synth: {e}"))
 }
 
 fn run_case(

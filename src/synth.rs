@@ -10,6 +10,7 @@ mod lidar;
 mod office;
 mod pillars;
 mod polygon;
+mod request;
 mod scene;
 mod warehouse;
 
@@ -17,6 +18,7 @@ pub use lidar::LidarParams;
 pub use office::{office, OfficeParams};
 pub use pillars::{observe_pillars, PillarSurvey};
 pub use polygon::{polygon_building, PolygonParams};
+pub use request::{Kind, Preset, Request, RequestError, Sensor};
 pub use scene::{Scene, Survey};
 pub use warehouse::{warehouse, FootPattern, Pallet, ScannerHeight, WarehouseParams};
 
