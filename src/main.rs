@@ -446,24 +446,24 @@ fn synth_cmd(a: &SynthArgs) -> Result<(), Failure> {
         cells_per_block: a.cells_per_block,
         sides: a.sides,
     };
+    synthesise(&request, a.pillars, &a.out)
+}
+
+/// Draws the map of `request` and writes it to `out`, with bearings to its pillars if asked.
+fn synthesise(request: &synth::Request, pillars: bool, out: &Path) -> Result<(), Failure> {
     let spinner = spinner("synthesising");
     let map = request.draw().bad_input();
     spinner.finish_and_clear();
     let map = map?;
-    let check = |ok: bool, what: &str| {
-        if ok {
-            Ok(())
-        } else {
-            Err(Failure { code: 2, error: anyhow::anyhow!("{what}") })
+    let observations = if pillars {
+        if map.pillars.is_empty() {
+            return Err(Failure { code: 2, error: anyhow::anyhow!("--pillars: only warehouses have pillars") });
         }
-    };
-    let observations = if a.pillars {
-        check(!map.pillars.is_empty(), "--pillars: only warehouses have pillars")?;
-        synth::observe_pillars(&map, &synth::PillarSurvey::default(), a.seed)
+        synth::observe_pillars(&map, &synth::PillarSurvey::default(), request.seed)
     } else {
         Vec::new()
     };
-    let dir = synth::write(&map, &observations, &a.out).map_err(output_failure)?;
+    let dir = synth::write(&map, &observations, out).map_err(output_failure)?;
     println!(
         "wrote {} ({} x {} px at {} m/px)",
         dir.join("map.yaml").display(),
@@ -1036,24 +1036,7 @@ fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failur
 
 fn demo(out: &Path) -> Result<(), Failure> {
     let map_dir = out.join("map");
-    synth_cmd(&SynthArgs {
-        kind: Kind::Warehouse,
-        seed: 7,
-        out: map_dir.clone(),
-        preset: Preset::Classic,
-        width: None,
-        length: None,
-        resolution: 0.05,
-        rotation: None,
-        second_hall: None,
-        scanner: None,
-        sensor: None,
-        scan_step: None,
-        range_noise: None,
-        cells_per_block: None,
-        sides: 5,
-        pillars: false,
-    })?;
+    synthesise(&synth::Request::new(synth::Kind::Warehouse, 7), false, &map_dir)?;
     let input =
         || MapArgs { map: map_dir.join("map.yaml"), params: None, resolution: None, orientations: None, level: None };
     let dir = decompose_cmd(&DecomposeArgs { input: input(), out: out.join("decomposition") })?;

@@ -211,3 +211,22 @@ fn every_public_map_decomposes() {
     }
     assert_eq!(n, 6);
 }
+
+/// `semmap demo` from any folder: a classic warehouse, its decomposition and its semantic map
+/// with the built-in rule file, the report showing that file's text.
+#[test]
+fn the_demo_runs_from_an_empty_folder() {
+    let t = tempfile::tempdir().unwrap();
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_semmap")).args(["demo", "--out", "d"]).current_dir(t.path()).output().unwrap();
+    let said = ok(&out);
+    assert!(said.contains("demo: open"), "{said}");
+    for f in ["map/map.yaml", "decomposition/decomposition.png", "semantic/semantic-map.png", "semantic/summary.json"] {
+        assert!(t.path().join("d").join(f).is_file(), "{f}");
+    }
+    let report = std::fs::read_to_string(t.path().join("d/semantic/report.html")).unwrap();
+    assert!(report.contains("pallet_cell"), "the rule file's text in the report");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(t.path().join("d/semantic/summary.json")).unwrap()).unwrap();
+    assert!(summary["labels"]["pallet_cell"]["faces"].as_u64().unwrap() > 100, "{}", summary["labels"]);
+}
