@@ -253,7 +253,7 @@ pub fn evaluate(
     params: &crate::params::Params,
 ) -> anyhow::Result<(Score, Vec<Option<f64>>)> {
     let sm = crate::pipeline::semantic_map(&map.grid, params, program, BASE)?;
-    let route = crate::route::RouteGraph::from_store(&sm.store).map_err(|e| anyhow::anyhow!(e))?;
+    let route = crate::route::RouteGraph::from_store(&sm.store)?;
     Ok(score_semantic_map(map, program, &sm, &route))
 }
 

@@ -3,7 +3,7 @@
 //! facts that rule could match: the element's own attributes and, for cogency and
 //! connectivity, the labels or cogency on the other side of the duality.
 
-use crate::facts::select_rows as rows;
+use crate::facts::{select_rows as rows, StoreError};
 use crate::vocab::SM;
 use oxigraph::store::Store;
 use std::fmt::Write as _;
@@ -16,9 +16,20 @@ pub fn resolve(term: &str, base: &str) -> String {
     format!("{base}{}", term.replacen(':', "/", 1))
 }
 
+/// Why a term cannot be explained.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ExplainError {
+    /// No fact has it as subject.
+    #[error("<{0}> is not in the semantic map")]
+    NotInMap(String),
+    #[error(transparent)]
+    Store(#[from] StoreError),
+}
+
 /// A readable explanation of everything inferred about `iri`; IRIs under `base` are shown
 /// relative to it, vocabulary terms with `sm:`, rule-file terms by their local name.
-pub fn explain(store: &Store, iri: &str, base: &str) -> Result<String, String> {
+pub fn explain(store: &Store, iri: &str, base: &str) -> Result<String, ExplainError> {
     let mut out = String::new();
     let facts = rows(
         store,
@@ -26,7 +37,7 @@ pub fn explain(store: &Store, iri: &str, base: &str) -> Result<String, String> {
         &["p", "o"],
     )?;
     if facts.is_empty() {
-        return Err(format!("<{iri}> is not in the semantic map"));
+        return Err(ExplainError::NotInMap(iri.to_string()));
     }
     let short = |s: &str| {
         let t = s.trim_matches(['<', '>']);

@@ -531,21 +531,39 @@ pub fn ordered_quads(
     Ok(out)
 }
 
+/// Reading a semantic map back from its store (or adding what is measured after the rules)
+/// went wrong.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StoreError {
+    /// A query semmap wrote does not parse, or is not a SELECT: a bug.
+    #[error("a query of semmap's own is wrong: {0}")]
+    Query(String),
+    #[error("evaluating a query: {0}")]
+    Evaluation(#[from] oxigraph::sparql::QueryEvaluationError),
+    #[error("the store: {0}")]
+    Storage(#[from] oxigraph::store::StorageError),
+    /// A term is not as the vocabulary says (a node without a point, say).
+    #[error("{0}")]
+    Shape(String),
+}
+
 /// Runs a SELECT and returns, per solution, each of `vars` as text: an IRI without angle
 /// brackets, a literal's lexical value, "" when unbound. For the tools that read inferred
 /// triples back (`semmap run`'s products, `semmap explain`).
-pub fn select_rows(store: &Store, query: &str, vars: &[&str]) -> Result<Vec<Vec<String>>, String> {
+pub fn select_rows(store: &Store, query: &str, vars: &[&str]) -> Result<Vec<Vec<String>>, StoreError> {
     use oxigraph::sparql::{QueryResults, SparqlEvaluator};
     let res = SparqlEvaluator::new()
         .parse_query(query)
-        .map_err(|e| e.to_string())?
+        .map_err(|e| StoreError::Query(format!("{e}: {query}")))?
         .on_store(store)
-        .execute()
-        .map_err(|e| e.to_string())?;
-    let QueryResults::Solutions(solutions) = res else { return Err("not a SELECT query".into()) };
+        .execute()?;
+    let QueryResults::Solutions(solutions) = res else {
+        return Err(StoreError::Query(format!("not a SELECT: {query}")));
+    };
     let mut out = Vec::new();
     for s in solutions {
-        let s = s.map_err(|e| e.to_string())?;
+        let s = s?;
         out.push(
             vars.iter()
                 .map(|v| match s.get(*v) {

@@ -651,8 +651,10 @@ fn explain_cmd(dir: &Path, term: &str) -> Result<(), Failure> {
         .load_from_reader(oxigraph::io::RdfParser::from_format(oxigraph::io::RdfFormat::TriG), bytes.as_slice())
         .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: {e}", trig.display()) })?;
     let iri = semmap::explain::resolve(term, &base);
-    let text =
-        semmap::explain::explain(&store, &iri, &base).map_err(|e| Failure { code: 2, error: anyhow::anyhow!(e) })?;
+    let text = semmap::explain::explain(&store, &iri, &base).map_err(|e| match e {
+        semmap::explain::ExplainError::NotInMap(_) => Failure { code: 2, error: e.into() },
+        e => Failure { code: 1, error: e.into() },
+    })?;
     print!("{text}");
     Ok(())
 }
@@ -717,15 +719,14 @@ fn export_cmd(a: &ExportArgs) -> Result<(), Failure> {
         _ => String::new(),
     };
     let data = load_dataset(&a.data)?;
-    let internal = |e: String| Failure { code: 1, error: anyhow::anyhow!(e) };
     let (doc, what) = match a.format {
         ExportFormat::Geojson => {
-            let doc = p::geojson(&data.store).map_err(internal)?;
+            let doc = p::geojson(&data.store)?;
             let n = doc["features"].as_array().map_or(0, Vec::len);
             (doc, format!("{n} features"))
         }
         format => {
-            let graph = RouteGraph::from_store(&data.store).map_err(internal)?;
+            let graph = RouteGraph::from_store(&data.store)?;
             if graph.nodes.is_empty() {
                 return Err(bad_input(format!(
                     "{}: no face has a label with a drivable functionality (`drivable`, or one declared `function NAME role drivable;`): is this the output of `semmap run`?",

@@ -272,9 +272,9 @@ pub enum PipelineError {
     #[error(transparent)]
     Rules(#[from] crate::rules::EngineError),
     #[error("measuring the cell pitch: {0}")]
-    Pitch(String),
+    Pitch(#[source] crate::facts::StoreError),
     #[error("reading the inferred labels: {0}")]
-    Labels(String),
+    Labels(#[source] crate::facts::StoreError),
     #[error(
         "the map has {0} obstacles no larger than the rule file's pillar_size_max, more than the {max} \
          landmarks a map may have: is it noise, or is the bound too large?",

@@ -17,7 +17,7 @@
 
 use crate::decomposition::Decomposition;
 use crate::document::DecompositionDoc;
-use crate::facts::{double, select_rows};
+use crate::facts::{double, select_rows, StoreError};
 use crate::grid::{is_occupied, OccupancyGrid};
 use crate::vocab::{local_number, sm, PREFIXES};
 use oxigraph::model::{GraphName, NamedNode, Quad};
@@ -287,8 +287,8 @@ pub fn insert_cell_pitches(
     doc: &DecompositionDoc,
     base: &str,
     program: &crate::rules::Program,
-) -> Result<Vec<Quad>, String> {
-    let g = GraphName::NamedNode(NamedNode::new(graph(program)).map_err(|e| e.to_string())?);
+) -> Result<Vec<Quad>, StoreError> {
+    let g = GraphName::NamedNode(NamedNode::new(graph(program)).map_err(|e| StoreError::Shape(e.to_string()))?);
     // a cell width the rule file states (a site whose racks the map draws as solid blocks
     // shows no cells to measure)
     let declared = program
@@ -297,7 +297,7 @@ pub fn insert_cell_pitches(
         .filter(|&&w| w > 0.0)
         .map(|&w| Quad::new(NamedNode::new_unchecked(base), sm("declaredCellWidth"), double(w), g.clone()));
     if let Some(q) = &declared {
-        store.insert(q).map_err(|e| e.to_string())?;
+        store.insert(q)?;
     }
     let Some(range) = PitchRange::of(program) else { return Ok(declared.into_iter().collect()) };
     let rows = select_rows(
@@ -319,7 +319,7 @@ pub fn insert_cell_pitches(
         })
         .collect();
     for q in &quads {
-        store.insert(q).map_err(|e| e.to_string())?;
+        store.insert(q)?;
     }
     Ok(declared.into_iter().chain(quads).collect())
 }

@@ -25,6 +25,7 @@ mod read;
 mod stations;
 
 use crate::disjoint::Disjoint;
+use crate::facts::StoreError;
 use crate::rules::ast::Role;
 use crate::vocab::local_number;
 use oxigraph::store::Store;
@@ -125,7 +126,7 @@ impl PartialOrd for Open {
 impl RouteGraph {
     /// Reads the route graph from a store holding a semantic map (facts in the default graph,
     /// the rules' conclusions in named graphs).
-    pub fn from_store(store: &Store) -> Result<Self, String> {
+    pub fn from_store(store: &Store) -> Result<Self, StoreError> {
         let faces = faces(store)?;
         let links = links(store)?;
         let mut g = Self::network_of(&faces, &links);
@@ -148,7 +149,7 @@ impl RouteGraph {
     /// The drivable network alone, without stations: the nodes and edges of the main
     /// networks, as [`RouteGraph::from_store`] gives them to the exports. What `sm:route`
     /// searches, so that the endpoint and the exports agree on which routes exist.
-    pub fn network(store: &Store) -> Result<Self, String> {
+    pub fn network(store: &Store) -> Result<Self, StoreError> {
         Ok(Self::network_of(&faces(store)?, &links(store)?))
     }
 

@@ -3,7 +3,7 @@
 //! map-frame metres throughout.
 
 use crate::document::round6;
-use crate::facts::select_rows;
+use crate::facts::{select_rows, StoreError};
 use crate::route::RouteGraph;
 use crate::vocab::{local_number, wkt_points, PREFIXES};
 use oxigraph::store::Store;
@@ -149,7 +149,7 @@ pub fn nav2_route(g: &RouteGraph) -> Value {
 /// Faces as polygons (label, its colour, category, region, occupancy, area), walls — the
 /// edges the rules found cogent — as lines, rooms as polygons (label, hallway, area) and
 /// doors as lines (width, the rooms they join), read from the store by SPARQL.
-pub fn geojson(store: &Store) -> Result<Value, String> {
+pub fn geojson(store: &Store) -> Result<Value, StoreError> {
     let mut faces = select_rows(
         store,
         &format!(

@@ -2,7 +2,7 @@
 //! links with their inferred connectivity, the regions' cell pitches, the declared cell width
 //! and the rack models' openings.
 
-use crate::facts::select_rows;
+use crate::facts::{select_rows, StoreError};
 use crate::rules::ast::Role;
 use crate::vocab::{local_number, wkt_points, PREFIXES, SM};
 use oxigraph::store::Store;
@@ -21,7 +21,7 @@ pub(super) struct FaceInfo {
 }
 
 /// Every labelled face with the roles of its label's functionalities, centroid, region and area.
-pub(super) fn faces(store: &Store) -> Result<Faces, String> {
+pub(super) fn faces(store: &Store) -> Result<Faces, StoreError> {
     let rows = select_rows(
         store,
         &format!(
@@ -38,7 +38,8 @@ pub(super) fn faces(store: &Store) -> Result<Faces, String> {
     )?;
     let mut out: Faces = BTreeMap::new();
     for r in rows {
-        let centroid = *wkt_points(&r[2]).first().ok_or_else(|| format!("{}: a node without a point", r[0]))?;
+        let centroid =
+            *wkt_points(&r[2]).first().ok_or_else(|| StoreError::Shape(format!("{}: a node without a point", r[0])))?;
         let entry = out.entry(local_number(&r[0])).or_insert_with(|| {
             let info = FaceInfo {
                 label: r[1].clone(),
@@ -67,7 +68,7 @@ pub(super) struct LinkRow {
     pub(super) one_way_from: Option<usize>,
 }
 
-pub(super) fn links(store: &Store) -> Result<Vec<LinkRow>, String> {
+pub(super) fn links(store: &Store) -> Result<Vec<LinkRow>, StoreError> {
     let rows = select_rows(
         store,
         &format!(
@@ -97,7 +98,7 @@ pub(super) fn links(store: &Store) -> Result<Vec<LinkRow>, String> {
 
 /// A region's cell pitch (`sm:cellPitch`, metres) and the unit direction of the racks it
 /// repeats along (`sm:cellPitchAxis`), by region index.
-pub(super) fn pitches(store: &Store) -> Result<BTreeMap<usize, (f64, [f64; 2])>, String> {
+pub(super) fn pitches(store: &Store) -> Result<BTreeMap<usize, (f64, [f64; 2])>, StoreError> {
     let rows = select_rows(
         store,
         &format!(
@@ -116,7 +117,7 @@ pub(super) fn pitches(store: &Store) -> Result<BTreeMap<usize, (f64, [f64; 2])>,
 }
 
 /// The cell width the rule file states (`sm:declaredCellWidth` of the map), if any.
-pub(super) fn declared_width(store: &Store) -> Result<Option<f64>, String> {
+pub(super) fn declared_width(store: &Store) -> Result<Option<f64>, StoreError> {
     let rows = select_rows(
         store,
         &format!("{PREFIXES}SELECT ?w WHERE {{ GRAPH ?g {{ ?m sm:declaredCellWidth ?w }} }}"),
@@ -135,7 +136,7 @@ pub(super) struct Opening {
     pub(super) fronts: Vec<usize>,
 }
 
-pub(super) fn openings(store: &Store) -> Result<Vec<Opening>, String> {
+pub(super) fn openings(store: &Store) -> Result<Vec<Opening>, StoreError> {
     let rows = select_rows(
         store,
         &format!(
@@ -152,11 +153,11 @@ pub(super) fn openings(store: &Store) -> Result<Vec<Opening>, String> {
         let (Some(j), Some(k)) =
             (parts.first().and_then(|s| s.parse().ok()), parts.get(2).and_then(|s| s.parse().ok()))
         else {
-            return Err(format!("{}: not an opening of a rack model", r[0]));
+            return Err(StoreError::Shape(format!("{}: not an opening of a rack model", r[0])));
         };
         let [a, b] = match wkt_points(&r[1])[..] {
             [a, b, ..] => [a, b],
-            _ => return Err(format!("{}: an opening without two points", r[0])),
+            _ => return Err(StoreError::Shape(format!("{}: an opening without two points", r[0]))),
         };
         let o = out.entry((k, j)).or_insert_with(|| Opening {
             id: format!("m{k}-{j}"),

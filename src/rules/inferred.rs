@@ -3,6 +3,7 @@
 
 use super::Program;
 use crate::decomposition::Decomposition;
+use crate::facts::StoreError;
 use oxigraph::store::Store;
 
 /// Inferred facts read back from the store, per face, edge and link.
@@ -16,7 +17,7 @@ pub struct Inferred {
     pub link_connectivity: Vec<Option<String>>,
 }
 
-fn select(store: &Store, q: &str) -> Result<Vec<(String, String)>, String> {
+fn select(store: &Store, q: &str) -> Result<Vec<(String, String)>, StoreError> {
     Ok(crate::facts::select_rows(store, q, &["x", "v"])?.into_iter().map(|mut r| (r.remove(0), r.remove(0))).collect())
 }
 
@@ -26,7 +27,7 @@ fn index(iri: &str, base: &str, kind: &str) -> Option<usize> {
 }
 
 /// Reads the inferred labels, cogency and connectivity of the map `base` from the store.
-pub fn read_inferred(store: &Store, d: &Decomposition, program: &Program, base: &str) -> Result<Inferred, String> {
+pub fn read_inferred(store: &Store, d: &Decomposition, program: &Program, base: &str) -> Result<Inferred, StoreError> {
     let sm = crate::vocab::SM;
     let mut face_label = vec![None; d.subdivision.faces.len()];
     for (f, l) in select(store, &format!("SELECT ?x ?v WHERE {{ GRAPH ?g {{ ?x <{sm}hasLabel> ?v }} }}"))? {
