@@ -100,11 +100,14 @@ struct WorkerRequest {
 /// What a worker does with a request: [`answer`] on its copy of the store.
 fn worker_handler(dataset: &Dataset) -> Box<isolate::Handler> {
     let (store, prefixes) = (dataset.store.clone(), dataset.prefixes.clone());
+    // a worker's copy of the store never changes (an update retires it), so its route graph
+    // is built once for all its queries
+    let routes = sparql::RouteCache::default();
     Box::new(move |bytes: &[u8]| {
         let bad = |e: serde_json::Error| SparqlError::Evaluation(format!("a malformed request to a worker: {e}"));
         let r: WorkerRequest = serde_json::from_slice(bytes).map_err(bad)?;
         let graphs = GraphSelection { default_graphs: r.default_graphs, named_graphs: r.named_graphs };
-        let limits = Limits { max_rows: r.max_rows, ..Limits::default() };
+        let limits = Limits { max_rows: r.max_rows, routes: routes.clone(), ..Limits::default() };
         answer(&store, &prefixes, &r.text, &graphs, &r.accept, &limits)
     })
 }
@@ -408,7 +411,7 @@ pub async fn run_query(state: &Arc<AppState>, text: String, graphs: GraphSelecti
         }
         None => {
             with_timeout(state, move |s, cancel| {
-                let limits = Limits { max_rows: s.config.max_rows, cancel };
+                let limits = Limits { max_rows: s.config.max_rows, cancel, ..Limits::default() };
                 answer(&s.dataset.store, &s.dataset.prefixes, &text, &graphs, &accept, &limits)
             })
             .await?

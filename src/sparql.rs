@@ -16,7 +16,7 @@ use oxigraph::sparql::results::{QueryResultsFormat, QueryResultsSerializer};
 use oxigraph::sparql::{CancellationToken, QueryEvaluationError, QueryResults, SparqlEvaluator};
 use oxigraph::store::Store;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 /// What can go wrong between a file or a query and its answer.
 #[derive(Debug, thiserror::Error)]
@@ -217,20 +217,29 @@ pub struct Answer {
     pub truncated: bool,
 }
 
-/// Limits on one evaluation.
+/// Limits on one evaluation, and what it may keep from the evaluations before it.
 #[derive(Clone)]
 pub struct Limits {
     /// At most this many solutions or triples are written; the answer says when it stopped.
     pub max_rows: usize,
     /// Cancelled from another thread when the query's time runs out.
     pub cancel: CancellationToken,
+    /// The route graph `sm:route` searches.
+    pub routes: RouteCache,
 }
 
 impl Default for Limits {
     fn default() -> Self {
-        Self { max_rows: usize::MAX, cancel: CancellationToken::new() }
+        Self { max_rows: usize::MAX, cancel: CancellationToken::new(), routes: RouteCache::default() }
     }
 }
+
+/// The route graph `sm:route` searches, built from the store at the function's first call
+/// (0.7 s on a map of 13 000 faces and 1.2 M facts). A fresh one (the default) serves one
+/// evaluation; one shared by evaluations on a store that does not change (a server's worker,
+/// whose copy is retired after an update) is built once for all of them.
+#[derive(Clone, Default)]
+pub struct RouteCache(Arc<OnceLock<Option<RouteGraph>>>);
 
 fn named(iri: &str) -> Result<NamedNode, SparqlError> {
     NamedNode::new(iri).map_err(|e| SparqlError::Syntax(format!("graph IRI <{iri}>: {e}")))
@@ -265,9 +274,7 @@ pub fn evaluate(
         }
         _ => {}
     }
-    let (routes, cancel) = (store.clone(), limits.cancel.clone());
-    // built on the first call only, and once per query: the store does not change under it
-    let network: OnceLock<Option<RouteGraph>> = OnceLock::new();
+    let (routes, cancel, network) = (store.clone(), limits.cancel.clone(), limits.routes.0.clone());
     let mut prepared = SparqlEvaluator::new()
         .with_cancellation_token(limits.cancel.clone())
         .with_custom_function(crate::vocab::sm("route"), move |args| match args {

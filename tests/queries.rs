@@ -311,3 +311,43 @@ fn curl_gets_the_same_answers_over_http() {
         }
     }
 }
+
+/// The endpoint's sm:route after an update: a worker keeps its route graph across queries,
+/// and an update that cuts every link retires it, so the route the next query gets is the
+/// new map's (none), in worker processes and on the server's threads alike.
+#[test]
+fn routes_follow_an_update_of_the_map() {
+    let fx = fixture();
+    let junction = fx.faces_labelled("junction")[0];
+    let corridor = fx.faces_labelled("corridor").into_iter().find(|&c| fx.across(junction, "connected").contains(&c));
+    let corridor = corridor.expect("a corridor beside the junction");
+    let query =
+        query_text("route", Some(&format!("(?from ?to) {{ (<{}> <{}>) }}", fx.face(junction), fx.face(corridor))));
+    let form: String = query
+        .bytes()
+        .map(|b| match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' | b'~' => (b as char).to_string(),
+            _ => format!("%{b:02X}"),
+        })
+        .collect();
+    let token = fx.run.parent().unwrap().join("token");
+    std::fs::write(&token, "route-token-of-this-test\n").unwrap();
+    for extra in [&[][..], &["--no-isolate"][..]] {
+        let args = [&["--quiet", "--allow-update", "--token-file", token.to_str().unwrap()][..], extra].concat();
+        let server = Server::start(&fx.run, &args);
+        let route = || {
+            let (s, _, body) = server.get(&format!("/query?query={form}"), "text/csv");
+            assert_eq!(s, 200, "{body}");
+            body.lines().nth(1).unwrap().split(',').nth(2).unwrap().to_string()
+        };
+        let before = route();
+        assert_eq!(before.split(' ').count(), 2, "{extra:?}: {before}");
+        assert_eq!(route(), before, "{extra:?}: the same route from the kept graph");
+        let cut = "DELETE WHERE { GRAPH ?g { ?l <https://w3id.org/semmap#hasConnectivity> ?c } }";
+        let auth =
+            [("Content-Type", "application/sparql-update"), ("Authorization", "Bearer route-token-of-this-test")];
+        let (s, _, body) = server.send("POST", "/update", &auth, cut.as_bytes());
+        assert_eq!(s, 204, "{body}");
+        assert_eq!(route(), "", "{extra:?}: no route once every link is cut");
+    }
+}
