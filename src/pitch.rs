@@ -276,10 +276,23 @@ pub fn graph(program: &crate::rules::Program) -> String {
     format!("{}cell-pitch", program.namespace)
 }
 
+/// The rule file's parameters that the route graph reads from the map (it is made from the
+/// store alone, by `semmap export` as by `semmap run`), and the property of the map each
+/// becomes: a cell width for a site whose racks the map draws as solid blocks, which shows no
+/// cells to measure; the narrowest way a vehicle passes; the narrowest front that holds a
+/// cell; the least depth of a cell.
+pub const DECLARED: [(&str, &str); 4] = [
+    ("cell_width", "declaredCellWidth"),
+    ("passage_min", "declaredPassageMin"),
+    ("opening_min", "declaredOpeningMin"),
+    ("cell_depth_min", "declaredCellDepthMin"),
+];
+
 /// Measures the regions' cell pitches (in the range `program` gives, if any) of a labelled map
 /// in `store` and adds them to it as `region/K sm:cellPitch P ; sm:cellPitchAxis A` in the
-/// graph [`graph`] names, after the map's `sm:declaredCellWidth` where the rule file states
-/// `param cell_width`; returns the quads added, in that order.
+/// graph [`graph`] names, after the map's [`DECLARED`] measures the rule file states (a cell
+/// width only when positive, the others when not negative); returns the quads added, in that
+/// order.
 pub fn insert_cell_pitches(
     store: &Store,
     grid: &OccupancyGrid,
@@ -289,17 +302,18 @@ pub fn insert_cell_pitches(
     program: &crate::rules::Program,
 ) -> Result<Vec<Quad>, StoreError> {
     let g = GraphName::NamedNode(NamedNode::new(graph(program)).map_err(|e| StoreError::Shape(e.to_string()))?);
-    // a cell width the rule file states (a site whose racks the map draws as solid blocks
-    // shows no cells to measure)
-    let declared = program
-        .params
-        .get("cell_width")
-        .filter(|&&w| w > 0.0)
-        .map(|&w| Quad::new(NamedNode::new_unchecked(base), sm("declaredCellWidth"), double(w), g.clone()));
-    if let Some(q) = &declared {
+    let declared: Vec<Quad> = DECLARED
+        .iter()
+        .filter_map(|&(param, property)| {
+            let v = *program.params.get(param)?;
+            let stated = if param == "cell_width" { v > 0.0 } else { v >= 0.0 };
+            stated.then(|| Quad::new(NamedNode::new_unchecked(base), sm(property), double(v), g.clone()))
+        })
+        .collect();
+    for q in &declared {
         store.insert(q)?;
     }
-    let Some(range) = PitchRange::of(program) else { return Ok(declared.into_iter().collect()) };
+    let Some(range) = PitchRange::of(program) else { return Ok(declared) };
     let rows = select_rows(
         store,
         &format!(

@@ -29,19 +29,13 @@ use crate::facts::StoreError;
 use crate::rules::ast::Role;
 use crate::vocab::local_number;
 use oxigraph::store::Store;
-use read::{declared_width, faces, has, links, openings, pitches, Faces, LinkRow};
+use read::{declared, faces, has, links, openings, pitches, Declared, Faces, LinkRow};
 use stations::{face_stations, opening_stations, StationAt};
 use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
 
 /// How far into the serving face (metres) a station's interaction node lies from the shared
 /// edge, at most; never more than half way to the face's centroid.
 const ACCESS_DEPTH_M: f64 = 0.5;
-
-/// The narrowest way between two drivable faces (metres) that a vehicle passes: the flue
-/// between the two rows of a double rack is open floor the rules may call corridor, but
-/// 0.2 m wide it joins its pieces to each other and to the aisles at the rack's ends through
-/// edges no vehicle fits through, and is no shortcut.
-const MIN_PASSAGE_M: f64 = 0.5;
 
 /// A node: a drivable face's centroid, or where a storage cell is served from.
 #[derive(Debug, Clone, PartialEq)]
@@ -129,13 +123,14 @@ impl RouteGraph {
     pub fn from_store(store: &Store) -> Result<Self, StoreError> {
         let faces = faces(store)?;
         let links = links(store)?;
-        let mut g = Self::network_of(&faces, &links);
+        let declared = declared(store)?;
+        let mut g = Self::network_of(&faces, &links, &declared);
         // cells are served only from the main networks
         let node_of: BTreeMap<usize, usize> =
             g.nodes.iter().enumerate().map(|(k, n)| (local_number(&n.face), k)).collect();
         let openings = openings(store)?;
         let placed = if openings.is_empty() {
-            face_stations(&faces, &links, &node_of, &pitches(store)?, declared_width(store)?)
+            face_stations(&faces, &links, &node_of, &pitches(store)?, &declared)
         } else {
             opening_stations(&faces, openings, &node_of)
         };
@@ -150,12 +145,14 @@ impl RouteGraph {
     /// networks, as [`RouteGraph::from_store`] gives them to the exports. What `sm:route`
     /// searches, so that the endpoint and the exports agree on which routes exist.
     pub fn network(store: &Store) -> Result<Self, StoreError> {
-        Ok(Self::network_of(&faces(store)?, &links(store)?))
+        Ok(Self::network_of(&faces(store)?, &links(store)?, &declared(store)?))
     }
 
-    /// Nodes at the drivable faces, edges along their connected links where the way is wide
-    /// enough (one way where the rules say), each region's main network kept.
-    fn network_of(faces: &Faces, links: &[LinkRow]) -> Self {
+    /// Nodes at the drivable faces, edges along their connected links where the way is as wide
+    /// as the rule file's least passage (a rack's flue, 0.2 m wide, joins its pieces to each
+    /// other and to the aisles at the rack's ends through edges no vehicle fits through), one
+    /// way where the rules say; each region's main network kept.
+    fn network_of(faces: &Faces, links: &[LinkRow], declared: &Declared) -> Self {
         let has = |f: usize, role: Role| has(faces, f, role);
         let mut g = RouteGraph::default();
         let mut node_of: BTreeMap<usize, usize> = BTreeMap::new();
@@ -185,7 +182,7 @@ impl RouteGraph {
         }
         for l in links {
             let [a, b] = l.faces;
-            if drivable_link(l) && passage.get(&l.faces).is_some_and(|&w| w >= MIN_PASSAGE_M) {
+            if drivable_link(l) && passage.get(&l.faces).is_some_and(|&w| w >= declared.passage_min) {
                 let (na, nb) = (node_of[&a], node_of[&b]);
                 let length = distance(g.nodes[na].position, g.nodes[nb].position);
                 let c = class(&g.nodes[na].label, &g.nodes[nb].label);

@@ -433,3 +433,31 @@ fn an_offices_geojson_holds_its_rooms_and_doors() {
     });
     assert!(routes >= 10, "{routes} routes");
 }
+
+/// The narrowest way a vehicle passes is the rule file's (`param passage_min`), not the
+/// program's: with none, the route graph drives every connected way, the flues of the racks
+/// too; with one wider than the aisles, hardly any.
+#[test]
+fn the_rule_files_least_passage_decides_which_ways_are_driven() {
+    let rules = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules")).unwrap();
+    assert!(rules.contains("param passage_min = 0.5\n"));
+    let map = synth::warehouse(&WarehouseParams::default(), 1);
+    let edges = |passage: &str| {
+        let text = rules.replace("param passage_min = 0.5\n", &format!("param passage_min = {passage}\n"));
+        let program = semmap::rules::load_str("warehouse.rules", &text).unwrap();
+        let sm =
+            semmap::semantic_map(&map.grid, &semmap::Params::default(), &program, "https://example.org/w1/").unwrap();
+        // the drivable network alone: the stations' access nodes follow the rows of cells,
+        // which the least passage joins too
+        let g = RouteGraph::network(&sm.store).unwrap();
+        g.edges.iter().map(|e| (g.nodes[e.from].id.clone(), g.nodes[e.to].id.clone())).collect::<BTreeSet<_>>()
+    };
+    let (none, stated, wide) = (edges("0"), edges("0.5"), edges("5"));
+    assert!(
+        stated.is_subset(&none) && none.len() > stated.len(),
+        "{} ways without a least passage, {}",
+        none.len(),
+        stated.len()
+    );
+    assert!(wide.len() * 4 < stated.len(), "{} ways wider than 5 m of {}", wide.len(), stated.len());
+}

@@ -116,14 +116,36 @@ pub(super) fn pitches(store: &Store) -> Result<BTreeMap<usize, (f64, [f64; 2])>,
         .collect())
 }
 
-/// The cell width the rule file states (`sm:declaredCellWidth` of the map), if any.
-pub(super) fn declared_width(store: &Store) -> Result<Option<f64>, StoreError> {
+/// The measures the rule file declares for the route graph ([`crate::pitch::DECLARED`]): a
+/// cell width, if any; a least passage, opening and cell depth, none (0) where it states none.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Declared {
+    pub(super) cell_width: Option<f64>,
+    pub(super) passage_min: f64,
+    pub(super) opening_min: f64,
+    pub(super) cell_depth_min: f64,
+}
+
+pub(super) fn declared(store: &Store) -> Result<Declared, StoreError> {
     let rows = select_rows(
         store,
-        &format!("{PREFIXES}SELECT ?w WHERE {{ GRAPH ?g {{ ?m sm:declaredCellWidth ?w }} }}"),
-        &["w"],
+        &format!(
+            "{PREFIXES}SELECT ?p ?v WHERE {{ GRAPH ?g {{ ?m ?p ?v }} FILTER(STRSTARTS(STR(?p), STR(sm:declared))) }}"
+        ),
+        &["p", "v"],
     )?;
-    Ok(rows.iter().filter_map(|r| r[0].parse::<f64>().ok()).find(|&w| w > 0.0))
+    let get = |property: &str| {
+        let mut values: Vec<f64> =
+            rows.iter().filter(|r| r[0].strip_prefix(SM) == Some(property)).filter_map(|r| r[1].parse().ok()).collect();
+        values.sort_by(f64::total_cmp);
+        values.first().copied()
+    };
+    Ok(Declared {
+        cell_width: get("declaredCellWidth").filter(|&w| w > 0.0),
+        passage_min: get("declaredPassageMin").unwrap_or(0.0),
+        opening_min: get("declaredOpeningMin").unwrap_or(0.0),
+        cell_depth_min: get("declaredCellDepthMin").unwrap_or(0.0),
+    })
 }
 
 /// A rack model's cell opening (`semmap run --landmarks`) and the faces beside it.

@@ -2,8 +2,8 @@
 //! faces (cut by the measured pitch or the declared cell width), or per opening of a rack
 //! model.
 
-use super::read::{has, Faces, LinkRow, Opening};
-use super::{distance, ACCESS_DEPTH_M, MIN_PASSAGE_M};
+use super::read::{has, Declared, Faces, LinkRow, Opening};
+use super::{distance, ACCESS_DEPTH_M};
 use crate::disjoint::Disjoint;
 use crate::geometry::Segment;
 use crate::rules::ast::Role;
@@ -68,22 +68,16 @@ fn along(origin: [f64; 2], dir: [f64; 2], p: [f64; 2]) -> f64 {
     (p[0] - origin[0]) * dir[0] + (p[1] - origin[1]) * dir[1]
 }
 
-/// A front narrower than this (metres) opens too narrowly for a pallet to pass.
-const MIN_OPENING_M: f64 = 0.4;
-
-/// The shallowest a pallet cell is (metres): a Euro pallet's short side.
-const MIN_CELL_DEPTH_M: f64 = 0.8;
-
 /// Two outward normals of a convex face's edges this close (cosine) lie on one side.
 const SAME_SIDE_COS: f64 = 0.995;
 
 /// The width of the cells along the fronts of a region's storage faces: the largest of the
-/// fronts' lengths (at least [`MIN_CELL_DEPTH_M`]) that at least four in five of them are
+/// fronts' lengths (at least `depth_min`, the least depth of a cell) that at least four in five of them are
 /// whole multiples of, within 15 %; none where fewer than eight fronts are that long or no
 /// length fits. Where the scanner saw no gap between two stored pallets one face holds both
 /// cells, and its front is twice as long as the others.
-fn cell_width(fronts: &[f64]) -> Option<f64> {
-    let long: Vec<f64> = fronts.iter().copied().filter(|&l| l >= MIN_CELL_DEPTH_M).collect();
+fn cell_width(fronts: &[f64], depth_min: f64) -> Option<f64> {
+    let long: Vec<f64> = fronts.iter().copied().filter(|&l| l >= depth_min).collect();
     if long.len() < 8 {
         return None;
     }
@@ -298,11 +292,12 @@ fn runs<'a>(fronts: Vec<RunFront<'a>>) -> Vec<Run<'a>> {
     out
 }
 
-/// Joins runs into rows: those facing one way whose lines lie within [`MIN_PASSAGE_M`] of
+/// Joins runs into rows: those facing one way whose lines lie within `passage_min` (the
+/// narrowest way a vehicle passes) of
 /// each other and whose spans meet within [`RUN_GAP_M`]. A rack's front steps back and forth
 /// where pallets stand back from it, behind a sliver of floor; the cells along it are one row
 /// all the same. Rows in the order of their first front.
-fn rows(runs: Vec<Run<'_>>) -> Vec<Run<'_>> {
+fn rows(runs: Vec<Run<'_>>, passage_min: f64) -> Vec<Run<'_>> {
     // each run's normal, line (distance from the origin) and span along it from its foot
     let lines: Vec<([f64; 2], f64, f64, f64)> = runs
         .iter()
@@ -318,7 +313,7 @@ fn rows(runs: Vec<Run<'_>>) -> Vec<Run<'_>> {
     let mut sets = Disjoint::new(runs.len());
     for (k, &i) in by_line.iter().enumerate() {
         let (n, rho, s0, s1) = lines[i];
-        for &j in by_line[k + 1..].iter().take_while(|&&j| lines[j].1 - rho <= MIN_PASSAGE_M) {
+        for &j in by_line[k + 1..].iter().take_while(|&&j| lines[j].1 - rho <= passage_min) {
             let (m, _, u0, u1) = lines[j];
             if n[0] * m[0] + n[1] * m[1] > SAME_SIDE_COS && s0.max(u0) - s1.min(u1) <= RUN_GAP_M {
                 sets.join(i, j);
@@ -339,10 +334,10 @@ fn rows(runs: Vec<Run<'_>>) -> Vec<Run<'_>> {
 
 /// Where a cell's edge `[p, q]` fronts a sliver of floor that no vehicle reaches (cut finer
 /// than a vehicle's passage, by rows of pallet feet before a cell, say), and across the
-/// sliver, within [`MIN_PASSAGE_M`], the sliver has an edge on a served face (of `edges`:
+/// sliver, within `passage_min`, the sliver has an edge on a served face (of `edges`:
 /// (served face, edge)): the served face, and the stretch of that edge across from `[p, q]`;
 /// of several, the longest stretch.
-fn across_sliver(edges: &[(usize, Segment)], [p, q]: Segment) -> Option<(usize, Segment)> {
+fn across_sliver(edges: &[(usize, Segment)], [p, q]: Segment, passage_min: f64) -> Option<(usize, Segment)> {
     let length = distance(p, q);
     let dir = [(q[0] - p[0]) / length, (q[1] - p[1]) / length];
     edges
@@ -351,7 +346,7 @@ fn across_sliver(edges: &[(usize, Segment)], [p, q]: Segment) -> Option<(usize, 
             let l = distance(u, v);
             let e = [(v[0] - u[0]) / l, (v[1] - u[1]) / l];
             let off = ((p[0] - u[0]) * e[1] - (p[1] - u[1]) * e[0]).abs();
-            if !(l > 0.0 && (dir[0] * e[0] + dir[1] * e[1]).abs() >= SAME_SIDE_COS && off <= MIN_PASSAGE_M) {
+            if !(l > 0.0 && (dir[0] * e[0] + dir[1] * e[1]).abs() >= SAME_SIDE_COS && off <= passage_min) {
                 return None;
             }
             let (a, b) = (along(u, e, p), along(u, e, q));
@@ -368,7 +363,7 @@ fn across_sliver(edges: &[(usize, Segment)], [p, q]: Segment) -> Option<(usize, 
 /// and two cells deep — a double rack that no line split along its flue, or two empty cells
 /// back to back seen as one — holds a cell behind each front, half way to its centroid. A
 /// front that is k cells of its region long ([`cell_width`]) holds k cells side by side. A
-/// front narrower than [`MIN_OPENING_M`] with the face's centroid more than a cell deep
+/// front narrower than the declared opening with the face's centroid more than a cell deep
 /// behind it — the end of a rack's flue — holds none.
 /// Where the region's cell pitch was measured on the grid (`sm:cellPitch`, see
 /// [`crate::pitch`]), the cells are what the pitch cuts a run of fronts into, however many
@@ -378,7 +373,8 @@ fn across_sliver(edges: &[(usize, Segment)], [p, q]: Segment) -> Option<(usize, 
 /// in the region, a run k pitches long holds k cells. A face fronting a sliver of floor no
 /// vehicle reaches is served across the sliver ([`across_sliver`]). In a region without a
 /// pitch a front k cells long holds k stations, the cell width being the rule file's
-/// (`declared`) or else the one the fronts' lengths say ([`cell_width`]).
+/// (`declared`) or else the one the fronts' lengths say ([`cell_width`]). The least opening,
+/// cell depth and passage are the rule file's (`declared`), none where it states none.
 /// Each station is served across the link at the middle of its stretch of front. Returns
 /// (serving face, storage face, where); `served` maps the faces of the main networks to
 /// their nodes.
@@ -387,7 +383,7 @@ pub(super) fn face_stations(
     links: &[LinkRow],
     served: &BTreeMap<usize, usize>,
     pitches: &BTreeMap<usize, (f64, [f64; 2])>,
-    declared: Option<f64>,
+    declared: &Declared,
 ) -> Vec<(usize, usize, StationAt)> {
     // the pitch and racks' direction of a face's region, where measured
     let measured = |cell: usize| faces[&cell].1.region.and_then(|r| pitches.get(&r));
@@ -410,7 +406,7 @@ pub(super) fn face_stations(
             [p, q, ..] => [*p, *q],
             _ => continue,
         };
-        let beyond = |s: usize| slivers.get(&s).and_then(|edges| across_sliver(edges, [p, q]));
+        let beyond = |s: usize| slivers.get(&s).and_then(|edges| across_sliver(edges, [p, q], declared.passage_min));
         let (cell, from_face, [p, q]) = if has(faces, a, Role::Storage) && gives(b) {
             (a, b, [p, q])
         } else if has(faces, b, Role::Storage) && gives(a) {
@@ -451,7 +447,7 @@ pub(super) fn face_stations(
     let with_pitch = fronts.iter().filter(|(c, _)| pitch(**c).is_some());
     let all: Vec<(usize, usize, &Front)> =
         with_pitch.flat_map(|(&c, sides)| sides.iter().enumerate().map(move |(side, f)| (side, c, f))).collect();
-    for r in rows(runs(all)) {
+    for r in rows(runs(all), declared.passage_min) {
         let (_, _, t0, t1) = r.span();
         for &(side, c, _) in &r.fronts {
             run_length.insert((c, side), t1 - t0);
@@ -475,13 +471,13 @@ pub(super) fn face_stations(
         // too narrow for a pallet and far from its middle; the cells along it have their own
         // fronts
         let behind = |p: [f64; 2]| along(main.longest().1, main.normal, p).abs();
-        if main.length() < MIN_OPENING_M && behind(faces[&cell].1.centroid) > MIN_CELL_DEPTH_M {
+        if main.length() < declared.opening_min && behind(faces[&cell].1.centroid) > declared.cell_depth_min {
             continue;
         }
         let opposite = sides
             .iter()
             .filter(|f| f.normal[0] * main.normal[0] + f.normal[1] * main.normal[1] < -SAME_SIDE_COS)
-            .filter(|f| behind(f.longest().1) >= 2.0 * MIN_CELL_DEPTH_M)
+            .filter(|f| behind(f.longest().1) >= 2.0 * declared.cell_depth_min)
             .max_by(better);
         chosen.push((cell, std::iter::once(main).chain(opposite).collect()));
     }
@@ -491,13 +487,13 @@ pub(super) fn face_stations(
         per_region.entry(faces[cell].1.region).or_default().push(t1 - t0);
     }
     let widths: BTreeMap<Option<usize>, Option<f64>> =
-        per_region.into_iter().map(|(r, lengths)| (r, cell_width(&lengths))).collect();
+        per_region.into_iter().map(|(r, lengths)| (r, cell_width(&lengths, declared.cell_depth_min))).collect();
     // runs of the chosen fronts where the region has a pitch; elsewhere each front is its own
     let both: BTreeSet<usize> = chosen.iter().filter(|(_, fs)| fs.len() > 1).map(|(c, _)| *c).collect();
     let ordered = chosen.iter().flat_map(|(c, fs)| fs.iter().map(move |f| (*c, *f)));
     let (joined, single): (Vec<_>, Vec<_>) =
         ordered.enumerate().map(|(order, (c, f))| (order, c, f)).partition(|(_, c, _)| pitch(*c).is_some());
-    let mut all_runs = rows(runs(joined));
+    let mut all_runs = rows(runs(joined), declared.passage_min);
     all_runs.extend(single.into_iter().map(|item| Run { fronts: vec![item] }));
     all_runs.sort_by_key(|r| r.fronts[0].0);
     let tracks: Vec<Option<Track>> = all_runs
@@ -512,7 +508,7 @@ pub(super) fn face_stations(
     for ((run, track), phase) in all_runs.iter().zip(&tracks).zip(phases) {
         let first = run.fronts[0].1;
         // the grid's pitch, else the rule file's width, else the fronts' lengths
-        let width = pitch(first).or(declared).or(widths[&faces[&first].1.region]);
+        let width = pitch(first).or(declared.cell_width).or(widths[&faces[&first].1.region]);
         let (dir, origin, t0, t1) = run.span();
         let at = |t: f64| [origin[0] + t * dir[0], origin[1] + t * dir[1]];
         // (where along the run, where its cell's middle is, how much of the cell it fronts)
@@ -608,7 +604,9 @@ pub(super) fn face_stations(
                 let (u, v) = (d[0] * b.dir[0] + d[1] * b.dir[1], e[1] * b.dir[0] - e[0] * b.dir[1]);
                 let facing = a.normal[0] * b.normal[0] + a.normal[1] * b.normal[1];
                 facing > -SAME_SIDE_COS
-                    && b.pitch.is_some_and(|p| u.abs() < (p + MIN_CELL_DEPTH_M) / 2.0 && v.abs() < MIN_CELL_DEPTH_M)
+                    && b.pitch.is_some_and(|p| {
+                        u.abs() < (p + declared.cell_depth_min) / 2.0 && v.abs() < declared.cell_depth_min
+                    })
             };
             if kept.iter().any(same_cell) {
                 keep[i] = false;
@@ -695,13 +693,13 @@ mod tests {
     fn cell_width_is_the_length_most_fronts_are_multiples_of() {
         // single cells, cells two to a face, and slivers at the rack ends
         let mut fronts = vec![2.7, 2.68, 2.71, 2.69, 2.7, 2.72, 5.4, 5.38, 5.41, 5.4, 0.3, 0.2];
-        assert_eq!(cell_width(&fronts), Some(2.72));
+        assert_eq!(cell_width(&fronts, 0.8), Some(2.72));
         // a hall of faces two cells long throughout: no smaller length to go by
-        assert_eq!(cell_width(&[5.4; 10]), Some(5.4));
+        assert_eq!(cell_width(&[5.4; 10], 0.8), Some(5.4));
         // too few fronts, or lengths without a common width
-        assert_eq!(cell_width(&fronts[..7]), None);
+        assert_eq!(cell_width(&fronts[..7], 0.8), None);
         fronts = vec![1.0, 1.7, 2.9, 3.6, 4.1, 4.9, 6.3, 7.4, 8.8, 9.5];
-        assert_eq!(cell_width(&fronts), None);
+        assert_eq!(cell_width(&fronts, 0.8), None);
     }
 
     /// A front of one link along `[p, q]`, facing `normal`.
@@ -749,11 +747,11 @@ mod tests {
         // a cell's edge at x = 9.2 behind a sliver 0.35 m wide, whose edge on the aisle, at
         // x = 9.55, runs along two cells
         let edges = [(7, [[9.55, -15.0], [9.55, -9.6]]), (8, [[9.2, -15.2], [9.55, -15.2]])];
-        let (g, [p, q]) = across_sliver(&edges, [[9.2, -14.6], [9.2, -13.1]]).unwrap();
+        let (g, [p, q]) = across_sliver(&edges, [[9.2, -14.6], [9.2, -13.1]], 0.5).unwrap();
         assert_eq!(g, 7);
         assert!(distance(p, [9.55, -14.6]) < 1e-9 && distance(q, [9.55, -13.1]) < 1e-9, "{p:?} {q:?}");
         // a sliver too wide to be one, or an edge beyond the aisle's
-        assert!(across_sliver(&edges, [[8.9, -14.6], [8.9, -13.1]]).is_none());
-        assert!(across_sliver(&edges, [[9.2, -9.5], [9.2, -8.0]]).is_none());
+        assert!(across_sliver(&edges, [[8.9, -14.6], [8.9, -13.1]], 0.5).is_none());
+        assert!(across_sliver(&edges, [[9.2, -9.5], [9.2, -8.0]], 0.5).is_none());
     }
 }
