@@ -97,68 +97,14 @@ fn png(img: impl Into<image::DynamicImage>) -> Result<Vec<u8>, image::ImageError
     Ok(bytes)
 }
 
-fn write(run: &Run<'_>, sm: SemanticMap, out: &Path) -> Result<Written, RunError> {
-    let (program, map, base) = (run.program, run.grid, run.base);
-    let SemanticMap {
-        decomposition: dec,
-        places,
-        doc,
-        facts: quads,
-        store,
-        report,
-        labels: inferred,
-        mut timings,
-        loads,
-        rooms,
-        ..
-    } = sm;
+fn write(run: &Run<'_>, mut sm: SemanticMap, out: &Path) -> Result<Written, RunError> {
+    let program = run.program;
     let t = Instant::now();
     let out = OutputDir::create(out)?;
-    let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];
-    graphs.extend(program.rules.iter().map(|r| r.graph.clone()));
-    graphs.push(crate::pitch::graph(program));
-    graphs.push(crate::rooms::graph(program));
+    let quads = std::mem::take(&mut sm.facts);
     let fact_count = quads.len();
     // the RDF and the pictures need nothing of each other: they are made in parallel
-    let (trig, pictures) = rayon::join(
-        || -> Result<Vec<u8>, RunError> {
-            let all = crate::facts::ordered_quads(quads, &store, &graphs)?;
-            let mut prefixes = crate::vocab::prefixes(base);
-            prefixes.push(("rules".into(), program.namespace.clone()));
-            Ok(crate::facts::serialize_with(&all, oxigraph::io::RdfFormat::TriG, &prefixes)?)
-        },
-        || -> Result<Pictures, RunError> {
-            let raster = products::labels_raster(&dec, &inferred.face_label);
-            let labels = png(image::GrayImage::from_raw(map.width() as u32, map.height() as u32, raster)
-                .expect("the raster has the map's size"))?;
-            let semantic = match run.view {
-                View::Labels => products::render_semantic(map, &dec, program, &inferred, 1600.0),
-                View::Categories => products::render_categories(map, &places, 1600.0),
-            };
-            let rooms = match &rooms {
-                Some(r) => {
-                    let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
-                        r.width as u32,
-                        r.height as u32,
-                        crate::rooms::raster_u16(r),
-                    )
-                    .expect("the raster has the map's size");
-                    let picture = products::render_rooms(map, r, program, 1600.0);
-                    Some((picture, png(img)?, crate::rooms::json(r, program, &dec, base)))
-                }
-                None => None,
-            };
-            Ok(Pictures {
-                labels,
-                semantic,
-                svg: products::semantic_svg(&dec, program, &inferred),
-                decomposition: doc.to_json(),
-                map: products::Canvas::with_map(map, 1600.0).png(),
-                rooms,
-            })
-        },
-    );
-    drop(store);
+    let (trig, pictures) = rayon::join(|| trig(run, quads, &sm.store), || pictures(run, &sm));
     let (trig, pictures) = (trig?, pictures?);
     out.write("semantic-map.trig", trig)?;
     out.write("labels.png", &pictures.labels)?;
@@ -172,21 +118,9 @@ fn write(run: &Run<'_>, sm: SemanticMap, out: &Path) -> Result<Written, RunError
         out.write("rooms.png", raster)?;
         out.write("rooms.json", serde_json::to_string_pretty(json)? + "\n")?;
     }
+    let (report, inferred, mut timings) = (&sm.report, &sm.labels, sm.timings.clone());
     timings.0.push(("products".into(), t.elapsed().as_secs_f64()));
-    let summary = json!({
-        "map": run.map_name,
-        "base": base,
-        "rules": { "file": program.files.first(), "files": program.files, "namespace": program.namespace },
-        "labels": label_summary(map, &dec, program, &inferred.face_label),
-        "categories": category_summary(&places),
-        "regions": region_summary(&doc, program, &inferred.face_label),
-        "loads": loads,
-        "facts": fact_count,
-        "inferred": report.inferred,
-        "rooms": rooms.as_ref().map(room_summary),
-        "rule_runs": report.rules.iter().map(|r| json!({ "rule": r.title, "origin": r.origin, "graph": r.graph, "triples": r.triples, "iterations": r.iterations })).collect::<Vec<_>>(),
-        "parameters": run.params,
-    });
+    let summary = summary(run, &sm, fact_count);
     out.write("summary.json", serde_json::to_string_pretty(&summary)? + "\n")?;
     let mut timing_json: Map<String, Value> = timings.0.iter().map(|(n, s)| (n.clone(), json!(round6(*s)))).collect();
     timing_json.insert(
@@ -228,6 +162,73 @@ fn write(run: &Run<'_>, sm: SemanticMap, out: &Path) -> Result<Written, RunError
         dir.display()
     );
     Ok(Written { dir, timings, line })
+}
+
+/// The TriG of the run: the facts as emitted, then the rule file's named graphs in order.
+fn trig(run: &Run<'_>, quads: Vec<oxigraph::model::Quad>, store: &oxigraph::store::Store) -> Result<Vec<u8>, RunError> {
+    let program = run.program;
+    let mut graphs = vec![program.table_graph.clone(), format!("{}rules", program.namespace)];
+    graphs.extend(program.rules.iter().map(|r| r.graph.clone()));
+    graphs.push(crate::pitch::graph(program));
+    graphs.push(crate::rooms::graph(program));
+    let all = crate::facts::ordered_quads(quads, store, &graphs)?;
+    let mut prefixes = crate::vocab::prefixes(run.base);
+    prefixes.push(("rules".into(), program.namespace.clone()));
+    Ok(crate::facts::serialize_with(&all, oxigraph::io::RdfFormat::TriG, &prefixes)?)
+}
+
+/// The run's pictures and rasters, and the rooms' JSON.
+fn pictures(run: &Run<'_>, sm: &SemanticMap) -> Result<Pictures, RunError> {
+    let (program, map) = (run.program, run.grid);
+    let (dec, inferred) = (&sm.decomposition, &sm.labels);
+    let raster = products::labels_raster(dec, &inferred.face_label);
+    let labels = png(image::GrayImage::from_raw(map.width() as u32, map.height() as u32, raster)
+        .expect("the raster has the map's size"))?;
+    let semantic = match run.view {
+        View::Labels => products::render_semantic(map, dec, program, inferred, 1600.0),
+        View::Categories => products::render_categories(map, &sm.places, 1600.0),
+    };
+    let rooms = match &sm.rooms {
+        Some(r) => {
+            let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
+                r.width as u32,
+                r.height as u32,
+                crate::rooms::raster_u16(r),
+            )
+            .expect("the raster has the map's size");
+            let picture = products::render_rooms(map, r, program, 1600.0);
+            Some((picture, png(img)?, crate::rooms::json(r, program, dec, run.base)))
+        }
+        None => None,
+    };
+    Ok(Pictures {
+        labels,
+        semantic,
+        svg: products::semantic_svg(dec, program, inferred),
+        decomposition: sm.doc.to_json(),
+        map: products::Canvas::with_map(map, 1600.0).png(),
+        rooms,
+    })
+}
+
+/// `summary.json`: what the run read, found and inferred, and with which parameters.
+fn summary(run: &Run<'_>, sm: &SemanticMap, fact_count: usize) -> Value {
+    let (program, map, base) = (run.program, run.grid, run.base);
+    let (label, report) = (&sm.labels.face_label, &sm.report);
+    json!({
+        "map": run.map_name,
+        "base": base,
+        "rules": { "file": program.files.first(), "files": program.files, "namespace": program.namespace },
+        "labels": label_summary(map, &sm.decomposition, program, label),
+        "categories": category_summary(&sm.places),
+        "regions": region_summary(&sm.doc, program, label),
+        "loads": sm.loads,
+        "facts": fact_count,
+        "inferred": report.inferred,
+        "rooms": sm.rooms.as_ref().map(room_summary),
+        "rule_runs": report.rules.iter().map(|r| json!({ "rule": r.title, "origin": r.origin, "graph": r.graph, "triples": r.triples, "iterations": r.iterations })).collect::<Vec<_>>(),
+        "parameters": run.params,
+    })
 }
 
 /// Faces and area per label, for summary.json.
