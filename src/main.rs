@@ -991,6 +991,8 @@ fn rules_cmd(action: &RulesAction) -> Result<(), Failure> {
 
 /// The files of a run made from the semantic map, ready to write.
 fn run_cmd(a: &RunArgs, builtin: Option<(&str, &str)>) -> Result<PathBuf, Failure> {
+    // a refused folder is said before the map is loaded (app::run checks again, for its
+    // other callers)
     semmap::output::check_target(&a.out).map_err(output_failure)?;
     let program = match builtin {
         Some((name, text)) => rules::load_str(name, text),

@@ -276,21 +276,9 @@ pub fn graph(program: &crate::rules::Program) -> String {
     format!("{}cell-pitch", program.namespace)
 }
 
-/// The rule file's parameters that the route graph reads from the map (it is made from the
-/// store alone, by `semmap export` as by `semmap run`), and the property of the map each
-/// becomes: a cell width for a site whose racks the map draws as solid blocks, which shows no
-/// cells to measure; the narrowest way a vehicle passes; the narrowest front that holds a
-/// cell; the least depth of a cell.
-pub const DECLARED: [(&str, &str); 4] = [
-    ("cell_width", "declaredCellWidth"),
-    ("passage_min", "declaredPassageMin"),
-    ("opening_min", "declaredOpeningMin"),
-    ("cell_depth_min", "declaredCellDepthMin"),
-];
-
 /// Measures the regions' cell pitches (in the range `program` gives, if any) of a labelled map
 /// in `store` and adds them to it as `region/K sm:cellPitch P ; sm:cellPitchAxis A` in the
-/// graph [`graph`] names, after the map's [`DECLARED`] measures the rule file states (a cell
+/// graph [`graph`] names, after the map's [`DECLARED`](crate::vocab::DECLARED) measures the rule file states (a cell
 /// width only when positive, the others when not negative); returns the quads added, in that
 /// order.
 pub fn insert_cell_pitches(
@@ -302,7 +290,7 @@ pub fn insert_cell_pitches(
     program: &crate::rules::Program,
 ) -> Result<Vec<Quad>, StoreError> {
     let g = GraphName::NamedNode(NamedNode::new(graph(program)).map_err(|e| StoreError::Shape(e.to_string()))?);
-    let declared: Vec<Quad> = DECLARED
+    let declared: Vec<Quad> = crate::vocab::DECLARED
         .iter()
         .filter_map(|&(param, property)| {
             let v = *program.params.get(param)?;

@@ -22,6 +22,7 @@
 //! call corridor inside a rack, say) are left out, and so are the stations they would serve.
 
 mod read;
+mod search;
 mod stations;
 
 use crate::disjoint::Disjoint;
@@ -30,8 +31,9 @@ use crate::rules::ast::Role;
 use crate::vocab::local_number;
 use oxigraph::store::Store;
 use read::{declared, faces, has, links, openings, pitches, Declared, Faces, LinkRow};
+pub use search::{Cancelled, Router};
 use stations::{face_stations, opening_stations, StationAt};
-use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
+use std::collections::{BTreeMap, BTreeSet};
 
 /// How far into the serving face (metres) a station's interaction node lies from the shared
 /// edge, at most; never more than half way to the face's centroid.
@@ -93,28 +95,6 @@ pub struct RouteGraph {
 
 fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
-}
-
-/// A route search stopped before it ended (a query's time ran out).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Cancelled;
-
-/// A node to settle and how far it lies, nearest first, then by index.
-#[derive(Debug, PartialEq)]
-struct Open(f64, usize);
-
-impl Eq for Open {}
-
-impl Ord for Open {
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
-    }
-}
-
-impl PartialOrd for Open {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
 }
 
 impl RouteGraph {
@@ -195,47 +175,6 @@ impl RouteGraph {
         }
         g.dropped = g.keep_main_networks();
         g
-    }
-
-    /// The shortest route by length over the directed edges from the node of face `from` to
-    /// that of face `to` (IRIs): the nodes it passes, in order; empty where there is none (a
-    /// face that is not a node of the main networks has none). Ties go to the route settled
-    /// first, nodes in index order. Stops with [`Cancelled`] once `cancelled` says so.
-    pub fn route(&self, from: &str, to: &str, cancelled: impl Fn() -> bool) -> Result<Vec<usize>, Cancelled> {
-        let node = |face: &str| self.nodes.iter().position(|n| n.face == face && n.id.starts_with("face-"));
-        let (Some(from), Some(to)) = (node(from), node(to)) else { return Ok(Vec::new()) };
-        let mut out: Vec<Vec<&RouteEdge>> = vec![Vec::new(); self.nodes.len()];
-        for e in &self.edges {
-            out[e.from].push(e);
-        }
-        let mut dist = vec![f64::INFINITY; self.nodes.len()];
-        let mut previous = vec![usize::MAX; self.nodes.len()];
-        dist[from] = 0.0;
-        let mut open = BinaryHeap::from([Open(0.0, from)]);
-        while let Some(Open(d, n)) = open.pop() {
-            if cancelled() {
-                return Err(Cancelled);
-            }
-            if n == to {
-                let mut path = vec![to];
-                while let Some(&p) = path.last().map(|&n| &previous[n]).filter(|&&p| p != usize::MAX) {
-                    path.push(p);
-                }
-                path.reverse();
-                return Ok(path);
-            }
-            if d > dist[n] {
-                continue;
-            }
-            for e in &out[n] {
-                let next = d + e.length;
-                if next < dist[e.to] {
-                    (dist[e.to], previous[e.to]) = (next, n);
-                    open.push(Open(next, e.to));
-                }
-            }
-        }
-        Ok(Vec::new())
     }
 
     /// A station at `s.position`, served from node `serve` through an interaction node a

@@ -9,7 +9,7 @@
 
 use crate::facts::format_for;
 use crate::guard::{check_complexity, TooComplex};
-use crate::route::RouteGraph;
+use crate::route::{RouteGraph, Router};
 use oxigraph::io::{RdfFormat, RdfParser, RdfSerializer};
 use oxigraph::model::{GraphName, Literal, NamedNode, NamedOrBlankNode, Quad, Term};
 use oxigraph::sparql::results::{QueryResultsFormat, QueryResultsSerializer};
@@ -239,7 +239,7 @@ impl Default for Limits {
 /// evaluation; one shared by evaluations on a store that does not change (a server's worker,
 /// whose copy is retired after an update) is built once for all of them.
 #[derive(Clone, Default)]
-pub struct RouteCache(Arc<OnceLock<Option<RouteGraph>>>);
+pub struct RouteCache(Arc<OnceLock<Router>>);
 
 fn named(iri: &str) -> Result<NamedNode, SparqlError> {
     NamedNode::new(iri).map_err(|e| SparqlError::Syntax(format!("graph IRI <{iri}>: {e}")))
@@ -279,9 +279,15 @@ pub fn evaluate(
         .with_cancellation_token(limits.cancel.clone())
         .with_custom_function(crate::vocab::sm("route"), move |args| match args {
             [Term::NamedNode(from), Term::NamedNode(to)] => {
-                let g = network.get_or_init(|| RouteGraph::network(&routes).ok()).as_ref()?;
-                let path = g.route(from.as_str(), to.as_str(), || cancel.is_cancelled()).ok()?;
-                let faces: Vec<&str> = path.iter().map(|&n| g.nodes[n].face.as_str()).collect();
+                // a graph that could not be read is not kept: the next call tries again
+                let router = match network.get() {
+                    Some(r) => r,
+                    None => {
+                        let g = RouteGraph::network(&routes).ok()?;
+                        network.get_or_init(|| Router::new(g))
+                    }
+                };
+                let faces = router.route(from.as_str(), to.as_str(), || cancel.is_cancelled()).ok()?;
                 Some(Literal::from(faces.join(" ")).into())
             }
             _ => None,

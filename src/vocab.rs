@@ -64,6 +64,18 @@ pub fn prefixes(base: &str) -> Vec<(String, String)> {
     prefixes
 }
 
+/// The rule file's parameters that the route graph reads from the map (it is made from the
+/// store alone, by `semmap export` as by `semmap run`), and the property of the map each
+/// becomes: a cell width for a site whose racks the map draws as solid blocks, which shows no
+/// cells to measure; the narrowest way a vehicle passes; the narrowest front that holds a
+/// cell; the least depth of a cell.
+pub const DECLARED: [(&str, &str); 4] = [
+    ("cell_width", "declaredCellWidth"),
+    ("passage_min", "declaredPassageMin"),
+    ("opening_min", "declaredOpeningMin"),
+    ("cell_depth_min", "declaredCellDepthMin"),
+];
+
 /// The [`STANDARD_PREFIXES`] as a SPARQL prologue (`PREFIX sm: <…>` lines), for the queries and
 /// updates the crate writes: `format!("{PREFIXES}SELECT …")`.
 pub const PREFIXES: Prologue = Prologue;

@@ -442,8 +442,10 @@ fn the_rule_files_least_passage_decides_which_ways_are_driven() {
     let rules = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/rules/warehouse.rules")).unwrap();
     assert!(rules.contains("param passage_min = 0.5\n"));
     let map = synth::warehouse(&WarehouseParams::default(), 1);
-    let edges = |passage: &str| {
-        let text = rules.replace("param passage_min = 0.5\n", &format!("param passage_min = {passage}\n"));
+    // the file without the line, or with another value
+    let edges = |passage: Option<&str>| {
+        let line = passage.map_or(String::new(), |v| format!("param passage_min = {v}\n"));
+        let text = rules.replace("param passage_min = 0.5\n", &line);
         let program = semmap::rules::load_str("warehouse.rules", &text).unwrap();
         let sm =
             semmap::semantic_map(&map.grid, &semmap::Params::default(), &program, "https://example.org/w1/").unwrap();
@@ -452,7 +454,7 @@ fn the_rule_files_least_passage_decides_which_ways_are_driven() {
         let g = RouteGraph::network(&sm.store).unwrap();
         g.edges.iter().map(|e| (g.nodes[e.from].id.clone(), g.nodes[e.to].id.clone())).collect::<BTreeSet<_>>()
     };
-    let (none, stated, wide) = (edges("0"), edges("0.5"), edges("5"));
+    let (none, stated, wide) = (edges(None), edges(Some("0.5")), edges(Some("5")));
     assert!(
         stated.is_subset(&none) && none.len() > stated.len(),
         "{} ways without a least passage, {}",

@@ -52,32 +52,85 @@ fn sources(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
     }
 }
 
-/// The top-level modules a file's code names by `crate::` paths, comments left out (a doc
-/// link is no dependency).
-fn used(text: &str) -> BTreeSet<String> {
-    let mut out = BTreeSet::new();
-    for line in text.lines() {
-        let code = line.split("//").next().unwrap_or("");
-        for (i, _) in code.match_indices("crate::") {
-            if i > 0 && code[..i].ends_with(|c: char| c.is_alphanumeric() || c == '_' || c == '$') {
-                continue;
-            }
-            let rest = &code[i + "crate::".len()..];
-            let name: String = rest.chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
-            if !name.is_empty() {
-                out.insert(name);
-            }
-        }
-        // `use crate::{a::x, b::y}`
-        if let Some(group) = code.split("crate::{").nth(1) {
-            for part in group.split(',') {
-                let name: String = part.trim().chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
-                if !name.is_empty() {
-                    out.insert(name);
+/// The code of a Rust file without its comments, string and character literals (a doc link,
+/// or a `crate::` in a message, is no dependency).
+fn code_of(text: &str) -> String {
+    let b = text.as_bytes();
+    let (mut out, mut i) = (String::with_capacity(text.len()), 0);
+    while i < b.len() {
+        match b[i] {
+            b'/' if b.get(i + 1) == Some(&b'/') => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
                 }
+            }
+            b'/' if b.get(i + 1) == Some(&b'*') => {
+                let end = text[i + 2..].find("*/").map_or(b.len(), |k| i + 2 + k + 2);
+                i = end;
+            }
+            b'"' => {
+                i += 1;
+                while i < b.len() && b[i] != b'"' {
+                    i += if b[i] == b'\\' { 2 } else { 1 };
+                }
+                i += 1;
+                out.push_str("\"\"");
+            }
+            // a character literal, not a lifetime: 'x' or '\n'
+            b'\'' if b.get(i + 2) == Some(&b'\'') || b.get(i + 1) == Some(&b'\\') => {
+                let end = text[i + 1..].find('\'').map_or(b.len(), |k| i + 1 + k + 1);
+                i = if b.get(i + 1) == Some(&b'\\') {
+                    text[i + 3..].find('\'').map_or(b.len(), |k| i + 3 + k + 1)
+                } else {
+                    end
+                };
+            }
+            c => {
+                out.push(c as char);
+                i += 1;
             }
         }
     }
+    out
+}
+
+fn ident(s: &str) -> String {
+    s.trim_start().chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect()
+}
+
+/// The top-level modules a file's code names by `crate::` paths, whole `use crate::{…}` trees
+/// read (over several lines, nested groups within them).
+fn used(text: &str) -> BTreeSet<String> {
+    let code = code_of(text);
+    let mut out = BTreeSet::new();
+    for (i, _) in code.match_indices("crate::") {
+        if i > 0 && code[..i].ends_with(|c: char| c.is_alphanumeric() || c == '_' || c == '$') {
+            continue;
+        }
+        let rest = &code[i + "crate::".len()..];
+        if let Some(group) = rest.strip_prefix('{') {
+            // the first name of each item at the group's own depth
+            let (mut depth, mut start) = (0usize, 0usize);
+            for (k, c) in group.char_indices() {
+                match c {
+                    '{' => depth += 1,
+                    '}' if depth == 0 => {
+                        out.insert(ident(&group[start..k]));
+                        break;
+                    }
+                    '}' => depth -= 1,
+                    ',' if depth == 0 => {
+                        out.insert(ident(&group[start..k]));
+                        start = k + 1;
+                    }
+                    _ => {}
+                }
+            }
+        } else {
+            out.insert(ident(rest));
+        }
+    }
+    out.remove("");
     out
 }
 
@@ -120,7 +173,7 @@ fn modules_use_only_the_layers_below_their_own() {
 
 #[test]
 fn the_check_sees_a_use_that_runs_back_up() {
-    let text = "use crate::grid::OccupancyGrid;\n// crate::pipeline in a comment\nfn f() { crate::route::RouteGraph::default(); }\nuse crate::{facts::sm, vocab::SM};\n";
+    let text = "use crate::grid::OccupancyGrid;\n// crate::pipeline in a comment\nfn f() { let _ = \"https://x\"; crate::route::RouteGraph::default(); }\n/* crate::app */ let c = '\"'; let s = \"crate::server\";\nuse crate::{\n    facts::{sm, SM},\n    vocab::SM,\n};\nfn g<'a>(x: &'a str) { crate::rules::load(x); }\n";
     let got: Vec<String> = used(text).into_iter().collect();
-    assert_eq!(got, ["facts", "grid", "route", "vocab"]);
+    assert_eq!(got, ["facts", "grid", "route", "rules", "vocab"]);
 }

@@ -1,10 +1,11 @@
 //! What the route graph reads of a semantic map: the labelled faces with their roles, the
-//! links with their inferred connectivity, the regions' cell pitches, the declared cell width
-//! and the rack models' openings.
+//! links with their inferred connectivity, the regions' cell pitches, the measures the rule
+//! file declares (cell width, least passage, opening and cell depth) and the rack models'
+//! openings.
 
 use crate::facts::{select_rows, StoreError};
 use crate::rules::ast::Role;
-use crate::vocab::{local_number, wkt_points, PREFIXES, SM};
+use crate::vocab::{local_number, wkt_points, DECLARED, PREFIXES, SM};
 use oxigraph::store::Store;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -116,8 +117,8 @@ pub(super) fn pitches(store: &Store) -> Result<BTreeMap<usize, (f64, [f64; 2])>,
         .collect())
 }
 
-/// The measures the rule file declares for the route graph ([`crate::pitch::DECLARED`]): a
-/// cell width, if any; a least passage, opening and cell depth, none (0) where it states none.
+/// The measures the rule file declares for the route graph ([`DECLARED`]): a cell width, if
+/// any; a least passage, opening and cell depth, none (0) where it states none.
 #[derive(Debug, Clone, Default)]
 pub(super) struct Declared {
     pub(super) cell_width: Option<f64>,
@@ -127,24 +128,25 @@ pub(super) struct Declared {
 }
 
 pub(super) fn declared(store: &Store) -> Result<Declared, StoreError> {
+    let properties: Vec<String> = DECLARED.iter().map(|(_, p)| format!("sm:{p}")).collect();
     let rows = select_rows(
         store,
-        &format!(
-            "{PREFIXES}SELECT ?p ?v WHERE {{ GRAPH ?g {{ ?m ?p ?v }} FILTER(STRSTARTS(STR(?p), STR(sm:declared))) }}"
-        ),
+        &format!("{PREFIXES}SELECT ?p ?v WHERE {{ VALUES ?p {{ {} }} GRAPH ?g {{ ?m ?p ?v }} }}", properties.join(" ")),
         &["p", "v"],
     )?;
-    let get = |property: &str| {
-        let mut values: Vec<f64> =
-            rows.iter().filter(|r| r[0].strip_prefix(SM) == Some(property)).filter_map(|r| r[1].parse().ok()).collect();
-        values.sort_by(f64::total_cmp);
-        values.first().copied()
+    // by the parameter's name; of several values (several maps in one store), the least
+    let get = |param: &str| {
+        let property = DECLARED.iter().find(|(p, _)| *p == param).map(|(_, property)| format!("{SM}{property}"));
+        rows.iter()
+            .filter(|r| Some(&r[0]) == property.as_ref())
+            .filter_map(|r| r[1].parse::<f64>().ok())
+            .min_by(f64::total_cmp)
     };
     Ok(Declared {
-        cell_width: get("declaredCellWidth").filter(|&w| w > 0.0),
-        passage_min: get("declaredPassageMin").unwrap_or(0.0),
-        opening_min: get("declaredOpeningMin").unwrap_or(0.0),
-        cell_depth_min: get("declaredCellDepthMin").unwrap_or(0.0),
+        cell_width: get("cell_width").filter(|&w| w > 0.0),
+        passage_min: get("passage_min").unwrap_or(0.0),
+        opening_min: get("opening_min").unwrap_or(0.0),
+        cell_depth_min: get("cell_depth_min").unwrap_or(0.0),
     })
 }
 
@@ -207,7 +209,7 @@ pub(super) fn openings(store: &Store) -> Result<Vec<Opening>, StoreError> {
 /// Faces by number, as [`faces`] reads them.
 pub(super) type Faces = BTreeMap<usize, (String, FaceInfo)>;
 
-/// Whether face `f`'s label has the functionality `function`.
+/// Whether face `f`'s label has a functionality of `role`.
 pub(super) fn has(faces: &Faces, f: usize, role: Role) -> bool {
     faces.get(&f).is_some_and(|(_, i)| i.roles.contains(&role))
 }
