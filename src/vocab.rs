@@ -1,6 +1,7 @@
 //! The vocabulary and how its terms are written and read back: the namespaces, the one
 //! prefix table (for serialised RDF and for the SPARQL the crate writes), the instance IRIs'
-//! kinds, and the numbers and WKT points that readers of the store take out of terms.
+//! kinds, the rule file's measures that become properties of the map, and the numbers and
+//! WKT points that readers of the store take out of terms.
 
 use oxigraph::io::RdfFormat;
 use oxigraph::model::NamedNode;
