@@ -258,3 +258,18 @@ fn rooms_need_the_sites_door_and_wall_measures() {
     assert!(err.contains("w.rules:4:") && err.contains("`wall_thickness_max` must be a positive number"), "{err}");
     assert!(err.contains("w.rules:6:") && err.contains("`hallway_doors` must be a whole number"), "{err}");
 }
+
+/// The lengths the pipeline reads from the rule file itself (the cell pitch's range, a cell
+/// width, the route graph's least passage, …) are refused where negative, or zero where zero
+/// makes no sense, each at its line, rather than ignored.
+#[test]
+fn the_sites_lengths_are_checked() {
+    let t = tempfile::tempdir().unwrap();
+    let params = "param passage_min = -0.5\nparam cell_width = 0\nparam opening_min = 0\nparam cell_pitch_min = 3\nparam cell_pitch_max = 2\nparam pillar_size_max = -1\n";
+    let err = check(t.path(), "m.rules", &format!("{params}{TABLE}"));
+    assert!(err.contains("m.rules:1:") && err.contains("`passage_min` must not be negative"), "{err}");
+    assert!(err.contains("m.rules:2:") && err.contains("`cell_width` must be a positive number"), "{err}");
+    assert!(!err.contains("m.rules:3:"), "a least opening of 0 is none: {err}");
+    assert!(err.contains("m.rules:5:") && err.contains("must be more than `cell_pitch_min`"), "{err}");
+    assert!(err.contains("m.rules:6:") && err.contains("`pillar_size_max` must be a positive number"), "{err}");
+}

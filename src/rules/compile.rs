@@ -435,6 +435,21 @@ fn doors(f: &RuleFile, params: &BTreeMap<String, f64>, name: &str, diags: &mut V
     None
 }
 
+/// The parameters the pipeline reads itself rather than through a clause, all lengths in
+/// metres, and whether 0 is one (a least passage, opening or depth of none): a negative one,
+/// or 0 where it is not, would be ignored or make nonsense, so it is refused.
+const SITE_MEASURES: [(&str, bool); 9] = [
+    ("cell_pitch_min", false),
+    ("cell_pitch_max", false),
+    ("cell_width", false),
+    ("load_gap_max", false),
+    ("rack_depth_max", false),
+    ("pillar_size_max", false),
+    ("passage_min", true),
+    ("opening_min", true),
+    ("cell_depth_min", true),
+];
+
 /// Compiles a parsed rule set; every error found is returned.
 pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Diagnostic>> {
     let ns = f.namespace.as_ref().map_or(default_namespace.to_string(), |n| n.0.clone());
@@ -451,6 +466,21 @@ pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Dia
         }
         if !v.is_finite() {
             c.diags.push(Diagnostic::new(&n.span, "the parameter's value is not a finite number"));
+        }
+        if let Some(&(_, zero)) = SITE_MEASURES.iter().find(|(name, _)| *name == n.text) {
+            if *v < 0.0 || (*v == 0.0 && !zero) {
+                let bound = if zero { "must not be negative" } else { "must be a positive number" };
+                c.diags.push(Diagnostic::new(&n.span, format!("`{}` {bound} (metres)", n.text)));
+            }
+        }
+    }
+    if let (Some(lo), Some(hi)) = (c.params.get("cell_pitch_min"), c.params.get("cell_pitch_max")) {
+        if hi <= lo {
+            let span = &f.params.iter().rev().find(|(n, _)| n.text == "cell_pitch_max").expect("declared").0.span;
+            c.diags.push(Diagnostic::new(
+                span,
+                format!("`cell_pitch_max` ({hi}) must be more than `cell_pitch_min` ({lo})"),
+            ));
         }
     }
     let mut labels = Vec::new();
