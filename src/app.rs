@@ -118,7 +118,8 @@ fn write(run: &Run<'_>, mut sm: SemanticMap, out: &Path) -> Result<Written, RunE
         out.write("rooms.png", raster)?;
         out.write("rooms.json", serde_json::to_string_pretty(json)? + "\n")?;
     }
-    let (report, inferred, mut timings) = (&sm.report, &sm.labels, sm.timings.clone());
+    let mut timings = std::mem::take(&mut sm.timings);
+    let (report, inferred) = (&sm.report, &sm.labels);
     timings.0.push(("products".into(), t.elapsed().as_secs_f64()));
     let summary = summary(run, &sm, fact_count);
     out.write("summary.json", serde_json::to_string_pretty(&summary)? + "\n")?;

@@ -278,9 +278,9 @@ pub fn graph(program: &crate::rules::Program) -> String {
 
 /// Measures the regions' cell pitches (in the range `program` gives, if any) of a labelled map
 /// in `store` and adds them to it as `region/K sm:cellPitch P ; sm:cellPitchAxis A` in the
-/// graph [`graph`] names, after the map's [`DECLARED`](crate::vocab::DECLARED) measures the rule file states (a cell
-/// width only when positive, the others when not negative); returns the quads added, in that
-/// order.
+/// graph [`graph`] names, after the map's [`DECLARED`](crate::vocab::DECLARED) measures the
+/// rule file states (the compiler has refused those out of range); returns the quads added,
+/// in that order.
 pub fn insert_cell_pitches(
     store: &Store,
     grid: &OccupancyGrid,
@@ -294,8 +294,7 @@ pub fn insert_cell_pitches(
         .iter()
         .filter_map(|&(param, property)| {
             let v = *program.params.get(param)?;
-            let stated = if param == "cell_width" { v > 0.0 } else { v >= 0.0 };
-            stated.then(|| Quad::new(NamedNode::new_unchecked(base), sm(property), double(v), g.clone()))
+            Some(Quad::new(NamedNode::new_unchecked(base), sm(property), double(v), g.clone()))
         })
         .collect();
     for q in &declared {

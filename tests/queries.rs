@@ -100,7 +100,7 @@ impl Fixture {
         let file = self.run.parent().unwrap().join(format!("{name}.rq"));
         std::fs::write(&file, &text).unwrap();
         let csv = ok(&["query", self.run.to_str().unwrap(), "--file", file.to_str().unwrap(), "--format", "csv"]);
-        let rows = csv.lines().skip(1).map(|l| l.split(',').map(str::to_string).collect()).collect();
+        let rows = common::rows_of_csv(&csv);
         (text, rows)
     }
 }
@@ -323,13 +323,7 @@ fn routes_follow_an_update_of_the_map() {
     let corridor = corridor.expect("a corridor beside the junction");
     let query =
         query_text("route", Some(&format!("(?from ?to) {{ (<{}> <{}>) }}", fx.face(junction), fx.face(corridor))));
-    let form: String = query
-        .bytes()
-        .map(|b| match b {
-            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' | b'~' => (b as char).to_string(),
-            _ => format!("%{b:02X}"),
-        })
-        .collect();
+    let form = common::encode(&query);
     let token = fx.run.parent().unwrap().join("token");
     std::fs::write(&token, "route-token-of-this-test\n").unwrap();
     for extra in [&[][..], &["--no-isolate"][..]] {

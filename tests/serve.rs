@@ -3,20 +3,11 @@
 
 mod common;
 
-use common::Server;
+use common::{encode, Server};
 use std::path::Path;
 use std::process::Command;
 
 const EXE: &str = env!("CARGO_BIN_EXE_semmap");
-
-fn encode(q: &str) -> String {
-    q.bytes()
-        .map(|b| match b {
-            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' | b'~' => (b as char).to_string(),
-            _ => format!("%{b:02X}"),
-        })
-        .collect()
-}
 
 /// A small dataset: `n` faces in the default graph, a label for each in a named graph.
 fn dataset(dir: &Path, n: usize) -> std::path::PathBuf {

@@ -141,6 +141,16 @@ impl Drop for Server {
     }
 }
 
+/// `q` percent-encoded for a URL's query string.
+pub fn encode(q: &str) -> String {
+    q.bytes()
+        .map(|b| match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' | b'~' => (b as char).to_string(),
+            _ => format!("%{b:02X}"),
+        })
+        .collect()
+}
+
 /// The query asking `sm:route` from face `face` (its number) to every face of the map.
 pub fn routes_from_query(face: &str) -> String {
     format!(
@@ -160,7 +170,7 @@ pub fn csv_rows(store: &oxigraph::store::Store, query: &str) -> Vec<Vec<String>>
 
 /// The rows of a SPARQL CSV answer without its header (no value here holds a comma).
 pub fn rows_of_csv(text: &str) -> Vec<Vec<String>> {
-    text.lines().skip(1).map(|l| l.trim_end_matches('\r').split(',').map(str::to_string).collect()).collect()
+    text.lines().skip(1).map(|l| l.split(',').map(str::to_string).collect()).collect()
 }
 
 /// `sm:route` and a LIF layout agree on which faces a vehicle reaches (issue #21): from three
