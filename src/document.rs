@@ -5,6 +5,26 @@ use crate::decomposition::{Carrier, Decomposition, Place};
 use crate::params::Params;
 use crate::structure::{Orientations, RegionStructure, Structure};
 use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// Why a `decomposition.json` cannot be read back.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DocumentError {
+    /// Not JSON, or not the document's shape.
+    #[error("{line}:{column}: {message}")]
+    Json { line: usize, column: usize, message: String },
+    /// An id out of order, an index that points at nothing, a polygon of fewer than three
+    /// corners.
+    #[error("{0}")]
+    Inconsistent(String),
+    /// The file could not be read.
+    #[error("{}: {message}", path.display())]
+    Unreadable { path: PathBuf, message: String },
+    /// The document in the file is not valid (its line and column follow the path).
+    #[error("{}:{error}", path.display())]
+    In { path: PathBuf, error: Box<DocumentError> },
+}
 
 /// Rounds to six decimals so that outputs stay short and stable.
 pub fn round6(v: f64) -> f64 {
@@ -314,35 +334,38 @@ impl DecompositionDoc {
 
     /// Reads a document back, checking that every index it holds points at something, so that
     /// what is made of it never indexes out of range. Errors name the line and column.
-    pub fn from_json(text: &str) -> Result<Self, String> {
+    pub fn from_json(text: &str) -> Result<Self, DocumentError> {
         let doc: Self = serde_json::from_str(text).map_err(|e| {
             let message = e.to_string();
             let at = format!(" at line {} column {}", e.line(), e.column());
-            format!("{}:{}: {}", e.line(), e.column(), message.strip_suffix(&at).unwrap_or(&message))
+            let message = message.strip_suffix(&at).unwrap_or(&message).to_string();
+            DocumentError::Json { line: e.line(), column: e.column(), message }
         })?;
         doc.check().map(|()| doc)
     }
 
     /// [`Self::from_json`] of a file; errors start with the file's path.
-    pub fn read(path: &std::path::Path) -> Result<Self, String> {
-        let text = crate::files::read_text(path, 1 << 30).map_err(|e| format!("{}: {e}", path.display()))?;
-        Self::from_json(&text).map_err(|e| format!("{}:{e}", path.display()))
+    pub fn read(path: &std::path::Path) -> Result<Self, DocumentError> {
+        let text = crate::files::read_text(path, 1 << 30)
+            .map_err(|e| DocumentError::Unreadable { path: path.to_path_buf(), message: e.to_string() })?;
+        Self::from_json(&text).map_err(|e| DocumentError::In { path: path.to_path_buf(), error: Box::new(e) })
     }
 
-    fn check(&self) -> Result<(), String> {
+    fn check(&self) -> Result<(), DocumentError> {
+        let bad = |message: String| Err(DocumentError::Inconsistent(message));
         let (nv, nf, ne, nl) = (self.vertices.len(), self.faces.len(), self.edges.len(), self.lines.len());
         let in_order = |kind: &str, k: usize, id: usize| {
             if id == k {
                 Ok(())
             } else {
-                Err(format!("{kind}[{k}] has id {id}: ids must count from 0 in order"))
+                bad(format!("{kind}[{k}] has id {id}: ids must count from 0 in order"))
             }
         };
         let within = |what: &str, i: usize, n: usize, of: &str| {
             if i < n {
                 Ok(())
             } else {
-                Err(format!("{what} refers to {of} {i}, but there are {n}"))
+                bad(format!("{what} refers to {of} {i}, but there are {n}"))
             }
         };
         for (k, f) in self.faces.iter().enumerate() {
@@ -351,7 +374,7 @@ impl DecompositionDoc {
             f.vertices.iter().try_for_each(|&v| within(&me, v, nv, "vertex"))?;
             f.edges.iter().try_for_each(|&e| within(&me, e, ne, "edge"))?;
             if f.polygon.len() < 3 {
-                return Err(format!("{me}: a polygon needs at least 3 corners"));
+                return bad(format!("{me}: a polygon needs at least 3 corners"));
             }
             if !self.regions.is_empty() {
                 within(&me, f.region, self.regions.len(), "region")?;
@@ -364,8 +387,8 @@ impl DecompositionDoc {
             e.faces.iter().flatten().try_for_each(|&f| within(&me, f, nf, "face"))?;
             match (e.carrier, e.line) {
                 (EdgeCarrier::Line, Some(l)) => within(&me, l, nl, "line")?,
-                (EdgeCarrier::Line, None) => return Err(format!("{me} lies on a line but names none")),
-                (_, Some(_)) => return Err(format!("{me} names a line but does not lie on one")),
+                (EdgeCarrier::Line, None) => return bad(format!("{me} lies on a line but names none")),
+                (_, Some(_)) => return bad(format!("{me} names a line but does not lie on one")),
                 _ => {}
             }
         }
@@ -376,7 +399,7 @@ impl DecompositionDoc {
             within(&me, l.edge, ne, "edge")?;
             l.nodes.iter().try_for_each(|&f| within(&me, f, nf, "face"))?;
             if std::mem::replace(&mut seen[l.edge], true) {
-                return Err(format!("{me}: edge {} already has a link", l.edge));
+                return bad(format!("{me}: edge {} already has a link", l.edge));
             }
         }
         Ok(())

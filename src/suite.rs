@@ -37,8 +37,47 @@ use std::time::Instant;
 pub enum SuiteError {
     #[error("{}: {message}", path.display())]
     File { path: PathBuf, message: String },
-    #[error("{}: case {case:?}: {message}", path.display())]
-    Case { path: PathBuf, case: String, message: String },
+    #[error("{}: case {case:?}: {error}", path.display())]
+    Case { path: PathBuf, case: String, error: Box<CaseError> },
+}
+
+/// Why a case could not be run (as against failing what it asserts).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CaseError {
+    #[error("give exactly one of `map`, `synth`, `decomposition` and `facts`")]
+    Sources,
+    #[error(transparent)]
+    Rules(#[from] crate::rules::Diagnostics),
+    #[error(transparent)]
+    Engine(#[from] crate::rules::EngineError),
+    #[error(transparent)]
+    Params(#[from] crate::params::ParamsError),
+    #[error(transparent)]
+    Map(#[from] crate::grid::GridError),
+    #[error(transparent)]
+    Document(#[from] crate::document::DocumentError),
+    #[error("synth: {0}")]
+    Synth(#[from] crate::synth::RequestError),
+    #[error(transparent)]
+    Pipeline(#[from] crate::pipeline::PipelineError),
+    #[error(transparent)]
+    Sparql(#[from] sparql::SparqlError),
+    #[error(transparent)]
+    Store(#[from] oxigraph::store::StorageError),
+    /// A query of the case's `ask`, `select` or `counts`.
+    #[error("query {query:?}: {error}")]
+    Query { query: String, error: sparql::SparqlError },
+    /// The `must` or `must_not` snippet does not parse.
+    #[error("{field}: {error}")]
+    Snippet { field: &'static str, error: oxigraph::io::RdfSyntaxError },
+    /// The golden file cannot be read (or, blessed, written).
+    #[error("{}: {error}{}", path.display(), if *missing { " (run `semmap test --bless` to write it)" } else { "" })]
+    Golden { path: PathBuf, error: std::io::Error, missing: bool },
+    #[error("{}: {error}", path.display())]
+    GoldenSyntax { path: PathBuf, error: oxigraph::io::RdfSyntaxError },
+    #[error(transparent)]
+    Serialise(#[from] std::io::Error),
 }
 
 #[derive(Debug, Deserialize)]
@@ -130,7 +169,7 @@ pub fn run_suite(
     for case in &suite.case {
         let t = Instant::now();
         let case_error =
-            |message: String| SuiteError::Case { path: path.to_path_buf(), case: case.name.clone(), message };
+            |error| SuiteError::Case { path: path.to_path_buf(), case: case.name.clone(), error: Box::new(error) };
         let (failures, blessed) = run_case(case, dir, &suite.prefixes, bless).map_err(case_error)?;
         let report = CaseReport { name: case.name.clone(), failures, seconds: t.elapsed().as_secs_f64(), blessed };
         progress(&report);
@@ -151,28 +190,28 @@ fn toml_message(text: &str, e: &toml::de::Error) -> String {
 }
 
 /// The store a case's map gives after its rules, and the prefixes for its snippets.
-fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(String, String)>), String> {
+fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(String, String)>), CaseError> {
     let params = match &case.params {
-        Some(p) => crate::params::Params::from_toml_file(&dir.join(p)).map_err(|e| e.to_string())?,
+        Some(p) => crate::params::Params::from_toml_file(&dir.join(p))?,
         None => crate::params::Params::default(),
     };
     if let Some(facts) = &case.facts {
-        let data = sparql::load(&dir.join(facts)).map_err(|e| e.to_string())?;
-        crate::rules::run(program, &data.store).map_err(|e| e.to_string())?;
+        let data = sparql::load(&dir.join(facts))?;
+        crate::rules::run(program, &data.store)?;
         return Ok((data.store, data.prefixes));
     }
     if let Some(json) = &case.decomposition {
         let path = dir.join(json);
         let doc = crate::document::DecompositionDoc::read(&path)?;
         let base = default_base(&path);
-        let store = crate::facts::store_of(&crate::facts::document_facts(&doc, &base)).map_err(|e| e.to_string())?;
-        crate::rules::run(program, &store).map_err(|e| e.to_string())?;
+        let store = crate::facts::store_of(&crate::facts::document_facts(&doc, &base))?;
+        crate::rules::run(program, &store)?;
         return Ok((store, crate::vocab::prefixes(&base)));
     }
     let (grid, base) = match (&case.map, &case.synth) {
         (Some(m), _) => {
             let m = dir.join(m);
-            (crate::grid::load_map(&m, None).map_err(|e| e.to_string())?, default_base(&m))
+            (crate::grid::load_map(&m, None)?, default_base(&m))
         }
         (_, Some(s)) => {
             let map = synthesise(s)?;
@@ -180,15 +219,15 @@ fn infer(case: &Case, dir: &Path, program: &Program) -> Result<(Store, Vec<(Stri
         }
         _ => unreachable!("one source is given"),
     };
-    let sm = crate::pipeline::semantic_map(&grid, &params, program, &base).map_err(|e| e.to_string())?;
+    let sm = crate::pipeline::semantic_map(&grid, &params, program, &base)?;
     Ok((sm.store, crate::vocab::prefixes(&base)))
 }
 
-fn synthesise(s: &SynthSpec) -> Result<crate::synth::SynthMap, String> {
+fn synthesise(s: &SynthSpec) -> Result<crate::synth::SynthMap, CaseError> {
     let mut r = crate::synth::Request::new(s.kind, s.seed);
     (r.width, r.length, r.rotation, r.second_hall, r.scanner) =
         (s.width, s.length, Some(s.rotation), s.second_hall, s.scanner);
-    r.draw().map_err(|e| format!("synth: {e}"))
+    Ok(r.draw()?)
 }
 
 fn run_case(
@@ -196,12 +235,12 @@ fn run_case(
     dir: &Path,
     extra: &BTreeMap<String, String>,
     bless: bool,
-) -> Result<(Vec<String>, bool), String> {
+) -> Result<(Vec<String>, bool), CaseError> {
     let sources = [case.map.is_some(), case.synth.is_some(), case.decomposition.is_some(), case.facts.is_some()];
     if sources.iter().filter(|&&s| s).count() != 1 {
-        return Err("give exactly one of `map`, `synth`, `decomposition` and `facts`".into());
+        return Err(CaseError::Sources);
     }
-    let program = crate::rules::load(&dir.join(&case.rules)).map_err(|d| d.to_string())?;
+    let program = crate::rules::load(&dir.join(&case.rules))?;
     let (store, mut prefixes) = infer(case, dir, &program)?;
     prefixes.push(("rules".into(), program.namespace.clone()));
     // facts files may declare fewer prefixes than semmap writes
@@ -238,11 +277,12 @@ fn run_case(
     if !unexpected.is_empty() {
         failures.push(format!("unexpected triples (must_not):\n{}", unexpected.join("\n")));
     }
-    let table = |q: &str| -> Result<Vec<Vec<String>>, String> {
-        let parsed = sparql::parse(q, &prefixes).map_err(|e| format!("query {q:?}: {e}"))?;
+    let table = |q: &str| -> Result<Vec<Vec<String>>, CaseError> {
+        let query_error = |error| CaseError::Query { query: q.to_string(), error };
+        let parsed = sparql::parse(q, &prefixes).map_err(query_error)?;
         let a =
             sparql::evaluate(&store, &parsed, &GraphSelection::default(), Output::Table, &prefixes, &Limits::default())
-                .map_err(|e| format!("query {q:?}: {e}"))?;
+                .map_err(query_error)?;
         Ok(parse_table(&String::from_utf8_lossy(&a.body)))
     };
     for q in &case.ask {
@@ -273,17 +313,20 @@ fn run_case(
         let path = dir.join(golden);
         let inferred = inferred_quads(&store, &program)?;
         if bless {
-            let bytes =
-                crate::facts::serialize_with(&inferred, RdfFormat::TriG, &prefixes).map_err(|e| e.to_string())?;
-            crate::output::write_atomically(&path, &bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+            let bytes = crate::facts::serialize_with(&inferred, RdfFormat::TriG, &prefixes)?;
+            crate::output::write_atomically(&path, &bytes).map_err(|error| CaseError::Golden {
+                path: path.clone(),
+                error,
+                missing: false,
+            })?;
             blessed = true;
         } else {
-            let bytes = std::fs::read(&path)
-                .map_err(|e| format!("{}: {e} (run `semmap test --bless` to write it)", path.display()))?;
+            let bytes =
+                std::fs::read(&path).map_err(|error| CaseError::Golden { path: path.clone(), error, missing: true })?;
             let expected: Vec<Quad> = RdfParser::from_format(RdfFormat::TriG)
                 .for_slice(&bytes)
                 .collect::<Result<_, _>>()
-                .map_err(|e| format!("{}: {e}", path.display()))?;
+                .map_err(|error| CaseError::GoldenSyntax { path: path.clone(), error })?;
             if let Some(diff) = graph_diff(&expected, &inferred, &prefixes) {
                 failures.push(format!("inferred triples differ from {}:\n{diff}", golden.display()));
             }
@@ -293,7 +336,7 @@ fn run_case(
 }
 
 /// The triples of a Turtle snippet with the case's prefixes.
-fn snippet(text: &str, prefixes: &[(String, String)], field: &str) -> Result<Vec<Triple>, String> {
+fn snippet(text: &str, prefixes: &[(String, String)], field: &'static str) -> Result<Vec<Triple>, CaseError> {
     if text.trim().is_empty() {
         return Ok(Vec::new());
     }
@@ -303,7 +346,7 @@ fn snippet(text: &str, prefixes: &[(String, String)], field: &str) -> Result<Vec
         .for_slice((head + text).as_bytes())
         .map(|q| q.map(Triple::from))
         .collect::<Result<_, _>>()
-        .map_err(|e| format!("{field}: {e}"))
+        .map_err(|error| CaseError::Snippet { field, error })
 }
 
 fn parse_table(text: &str) -> Vec<Vec<String>> {
@@ -331,14 +374,13 @@ fn parse_table(text: &str) -> Vec<Vec<String>> {
 }
 
 /// Every quad in the rules' named graphs (the conclusions, not the facts or the table).
-fn inferred_quads(store: &Store, program: &Program) -> Result<Vec<Quad>, String> {
+fn inferred_quads(store: &Store, program: &Program) -> Result<Vec<Quad>, CaseError> {
     let mut out = Vec::new();
     for r in &program.rules {
         let g = NamedNode::new_unchecked(r.graph.as_str());
         let mut part: Vec<Quad> = store
             .quads_for_pattern(None, None, None, Some(GraphName::NamedNode(g).as_ref()))
-            .collect::<Result<_, _>>()
-            .map_err(|e| e.to_string())?;
+            .collect::<Result<_, _>>()?;
         part.sort_by_cached_key(|q| q.to_string());
         out.extend(part);
     }

@@ -160,12 +160,14 @@ fn a_bad_decomposition_json_says_where() {
         )
     };
     assert!(DecompositionDoc::from_json(&doc(&face("[0, 1, 2]"))).is_ok());
-    let e = DecompositionDoc::from_json(&doc(&face("[0, 1, 7]"))).unwrap_err();
+    let e = DecompositionDoc::from_json(&doc(&face("[0, 1, 7]"))).unwrap_err().to_string();
     assert_eq!(e, "face 0 refers to vertex 7, but there are 3");
     let e = DecompositionDoc::from_json(&doc(&face("[0, 1, 2]").replace("\"place\": \"open\"", "\"place\": \"hall\"")))
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
     assert!(e.starts_with("4:") && e.contains("unknown variant `hall`") && !e.contains("at line"), "{e}");
-    let e = DecompositionDoc::from_json(&doc(&face("[0, 1, 2]").replace("\"area\"", "\"areas\""))).unwrap_err();
+    let e =
+        DecompositionDoc::from_json(&doc(&face("[0, 1, 2]").replace("\"area\"", "\"areas\""))).unwrap_err().to_string();
     assert!(e.contains("unknown field `areas`"), "{e}");
 }
 

@@ -154,7 +154,7 @@ pub fn read(path: &Path) -> Result<Vec<Landmark>, LandmarkError> {
                 return Err(err(Some(i + 1), format!("5 numbers expected, found {}", v.len())));
             };
             let l = Landmark { x, y, cov_xx, cov_xy, cov_yy };
-            check(&l).map_err(|m| err(Some(i + 1), m))?;
+            check(&l).map_err(|m| err(Some(i + 1), m.to_string()))?;
             out.push(l);
         }
     }
@@ -182,16 +182,22 @@ pub fn to_csv(lms: &[Landmark]) -> String {
     out
 }
 
-fn check(l: &Landmark) -> Result<(), String> {
+/// What is wrong with a landmark that [`read`] refuses.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+enum Unfit {
+    #[error("values must be finite")]
+    NotFinite,
+    #[error("covariance [[{xx}, {xy}], [{xy}, {yy}]] is not positive definite")]
+    NotPositiveDefinite { xx: f64, xy: f64, yy: f64 },
+}
+
+fn check(l: &Landmark) -> Result<(), Unfit> {
     let finite = [l.x, l.y, l.cov_xx, l.cov_xy, l.cov_yy].iter().all(|v| v.is_finite());
     if !finite {
-        return Err("values must be finite".into());
+        return Err(Unfit::NotFinite);
     }
     if !(l.cov_xx > 0.0 && l.cov_xx * l.cov_yy - l.cov_xy * l.cov_xy > 0.0) {
-        return Err(format!(
-            "covariance [[{}, {}], [{}, {}]] is not positive definite",
-            l.cov_xx, l.cov_xy, l.cov_xy, l.cov_yy
-        ));
+        return Err(Unfit::NotPositiveDefinite { xx: l.cov_xx, xy: l.cov_xy, yy: l.cov_yy });
     }
     Ok(())
 }

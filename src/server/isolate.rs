@@ -109,13 +109,13 @@ pub struct Pool {
     slots: Semaphore,
     max: usize,
     generation: AtomicU64,
-    spawner: mpsc::Sender<oneshot::Sender<Result<Forked, String>>>,
+    spawner: mpsc::Sender<oneshot::Sender<std::io::Result<Forked>>>,
 }
 
 impl Pool {
     /// A pool whose workers answer with `handler`; none is forked before the first request.
     pub fn new(max: usize, handler: Box<Handler>) -> Self {
-        let (tx, rx) = mpsc::channel::<oneshot::Sender<Result<Forked, String>>>();
+        let (tx, rx) = mpsc::channel::<oneshot::Sender<std::io::Result<Forked>>>();
         std::thread::Builder::new()
             .name("semmap-query-workers".into())
             // a worker runs on a copy of this thread's stack: room for the deepest query
@@ -189,7 +189,8 @@ impl Pool {
         let failed = |why: String| SparqlError::Evaluation(format!("cannot start a process for the query: {why}"));
         let (tx, rx) = oneshot::channel();
         self.spawner.send(tx).map_err(|_| failed("the pool's thread is gone".into()))?;
-        let (process, to, from) = rx.await.map_err(|_| failed("the pool's thread is gone".into()))?.map_err(failed)?;
+        let (process, to, from) =
+            rx.await.map_err(|_| failed("the pool's thread is gone".into()))?.map_err(|e| failed(e.to_string()))?;
         let to = pipe::Sender::from_owned_fd(to).map_err(|e| failed(e.to_string()))?;
         let from = pipe::Receiver::from_owned_fd(from).map_err(|e| failed(e.to_string()))?;
         Ok(Worker { to, from, generation, _process: process })
@@ -204,12 +205,12 @@ impl Pool {
 }
 
 /// Forks a worker that answers requests with `handler` until its request pipe closes.
-fn fork_worker(handler: &Handler) -> Result<Forked, String> {
+fn fork_worker(handler: &Handler) -> std::io::Result<Forked> {
     let pipe = || {
         let mut fds = [0; 2];
         // SAFETY: pipe2 writes two descriptors into the array it is given.
         if unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) } != 0 {
-            return Err(std::io::Error::last_os_error().to_string());
+            return Err(std::io::Error::last_os_error());
         }
         Ok(fds)
     };
@@ -247,7 +248,7 @@ fn fork_worker(handler: &Handler) -> Result<Forked, String> {
         libc::close(ans_w);
     }
     if pid < 0 {
-        let e = std::io::Error::last_os_error().to_string();
+        let e = std::io::Error::last_os_error();
         // SAFETY: the parent's ends, closed once as no worker holds them.
         unsafe {
             libc::close(req_w);
