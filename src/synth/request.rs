@@ -9,7 +9,7 @@ use super::{
 use serde::Deserialize;
 
 /// What kind of map.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Kind {
     Warehouse,
@@ -29,17 +29,17 @@ impl Kind {
 }
 
 /// Which warehouse layout.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Preset {
-    /// Drawn from the seed: cell and aisle sizes, rack kinds, pallets, uprights, scanner
-    /// height, rotation, noise, exploration (the warehouse family of issue #19).
+    /// A layout drawn from the seed: cell and aisle sizes, rack kinds, pallets, uprights,
+    /// scanner height, rotation, noise, exploration (the warehouse family of issue #19).
     Family,
     /// The fixed layout of 2.7 m cells and 3.2 m aisles the goldens are made of.
     Classic,
 }
 
 /// How the map is surveyed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Sensor {
     /// A simulated 2-D lidar driving the corridors (free / occupied / unknown like SLAM).
     Lidar,

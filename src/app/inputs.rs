@@ -1,0 +1,86 @@
+//! What the map commands read: the map, the parameter file and the options that override
+//! it, the base IRI of the facts.
+
+use super::Error;
+use crate::grid::{load_map, LoadOptions, OccupancyGrid};
+use crate::params::Params;
+use crate::structure::Level;
+use std::path::{Path, PathBuf};
+
+/// The map a command reads and how: its parameter file, the options that override it, the
+/// resolution of a bare image.
+#[derive(Debug, Clone, Default)]
+pub struct MapInput {
+    pub map: PathBuf,
+    pub params: Option<PathBuf>,
+    pub resolution: Option<f64>,
+    pub orientations: Option<usize>,
+    pub level: Option<Level>,
+}
+
+impl MapInput {
+    /// The map at `map` with default parameters.
+    pub fn new(map: impl Into<PathBuf>) -> Self {
+        MapInput { map: map.into(), ..MapInput::default() }
+    }
+
+    /// Its parameters ([`map_params`]).
+    pub fn params(&self) -> Result<Params, Error> {
+        map_params(self.params.as_deref(), self.orientations, self.level)
+    }
+
+    /// Its map, loaded ([`map`]).
+    pub fn grid(&self) -> Result<OccupancyGrid, Error> {
+        map(&self.map, self.resolution)
+    }
+}
+
+/// The parameters of `path` (a TOML file), or the defaults.
+pub fn params(path: Option<&Path>) -> Result<Params, Error> {
+    match path {
+        Some(p) => Params::from_toml_file(p).map_err(Error::input),
+        None => Ok(Params::default()),
+    }
+}
+
+/// The parameters of a map command: its parameter file, with the number of dominant
+/// orientations and the wavelet level the options give, if they do.
+pub fn map_params(path: Option<&Path>, orientations: Option<usize>, level: Option<Level>) -> Result<Params, Error> {
+    let mut params = params(path)?;
+    if let Some(n) = orientations {
+        if n == 0 {
+            return Err(Error::bad("--orientations must be at least 1"));
+        }
+        params.orientations.count = Some(n);
+    }
+    if let Some(l) = level {
+        params.lines.level = l;
+    }
+    Ok(params)
+}
+
+/// The map at `path`: a map YAML (nav2's map_server convention), or a bare image at
+/// `resolution` metres per pixel.
+pub fn map(path: &Path, resolution: Option<f64>) -> Result<OccupancyGrid, Error> {
+    let bare = resolution.map(|r| LoadOptions { resolution: r, ..LoadOptions::default() });
+    let is_yaml = matches!(path.extension().and_then(|e| e.to_str()), Some("yaml" | "yml"));
+    if !is_yaml && bare.is_none() {
+        return Err(Error::bad(format!("{}: a bare image needs --resolution (metres per pixel)", path.display())));
+    }
+    load_map(path, bare.as_ref()).map_err(Error::input)
+}
+
+/// The base IRI of a map's facts: the one given, which must be an absolute IRI ending with
+/// `/` or `#`, else one made from the map's file name ([`crate::facts::default_base`]).
+pub fn base_iri(given: Option<&str>, map: &Path) -> Result<String, Error> {
+    match given {
+        Some(b) => {
+            let ok = oxigraph::model::NamedNode::new(b).is_ok() && (b.ends_with('/') || b.ends_with('#'));
+            if !ok {
+                return Err(Error::bad(format!("--base {b:?}: an absolute IRI ending with '/' or '#' is needed")));
+            }
+            Ok(b.to_string())
+        }
+        None => Ok(crate::facts::default_base(map)),
+    }
+}
