@@ -382,11 +382,59 @@ pub(super) fn face_stations(
     faces: &Faces,
     links: &[LinkRow],
     served: &BTreeMap<usize, usize>,
-    pitches: &BTreeMap<usize, (f64, [f64; 2])>,
+    pitches: &Pitches,
     declared: &Declared,
 ) -> Vec<(usize, usize, StationAt)> {
-    // the pitch and racks' direction of a face's region, where measured
-    let measured = |cell: usize| faces[&cell].1.region.and_then(|r| pitches.get(&r));
+    let pitch = |cell: usize| measured(faces, pitches, cell).map(|&(p, _)| p);
+    let fronts = storage_fronts(faces, links, served, pitches, declared);
+    let chosen = chosen_fronts(&fronts, faces, pitches, declared);
+    let widths = region_widths(&chosen, faces, declared);
+    // runs of the chosen fronts where the region has a pitch; elsewhere each front is its own
+    let both: BTreeSet<usize> = chosen.iter().filter(|(_, fs)| fs.len() > 1).map(|(c, _)| *c).collect();
+    let ordered = chosen.iter().flat_map(|(c, fs)| fs.iter().map(move |f| (*c, *f)));
+    let (joined, single): (Vec<_>, Vec<_>) =
+        ordered.enumerate().map(|(order, (c, f))| (order, c, f)).partition(|(_, c, _)| pitch(*c).is_some());
+    let mut all_runs = rows(runs(joined), declared.passage_min);
+    all_runs.extend(single.into_iter().map(|item| Run { fronts: vec![item] }));
+    all_runs.sort_by_key(|r| r.fronts[0].0);
+    let tracks: Vec<Option<Track>> = all_runs
+        .iter()
+        .map(|r| {
+            let first = r.fronts[0].1;
+            measured(faces, pitches, first).map(|&m| Track::of(r, faces[&first].1.region, m))
+        })
+        .collect();
+    let phases = phases(&tracks);
+    let mut placed: Vec<Placed> = Vec::new();
+    for ((run, track), phase) in all_runs.iter().zip(&tracks).zip(phases) {
+        let first = run.fronts[0].1;
+        // the grid's pitch, else the rule file's width, else the fronts' lengths
+        let width = pitch(first).or(declared.cell_width).or(widths[&faces[&first].1.region]);
+        let span = run.span();
+        let cells = cells_along(track.as_ref(), phase, width, span);
+        placed.extend(cells.into_iter().filter_map(|cell| place(faces, run, span, pitch(first), &both, cell)));
+    }
+    named(one_per_cell(placed, declared))
+}
+
+/// The pitch and racks' direction of each region where the cell pitch was measured.
+type Pitches = BTreeMap<usize, (f64, [f64; 2])>;
+
+/// The pitch and racks' direction of `cell`'s region, where measured.
+fn measured<'a>(faces: &Faces, pitches: &'a Pitches, cell: usize) -> Option<&'a (f64, [f64; 2])> {
+    faces[&cell].1.region.and_then(|r| pitches.get(&r))
+}
+
+/// Each storage face's storage-access fronts, side by side: its links to floor of the main
+/// networks (`served` maps their faces to nodes), or across a sliver of floor no vehicle
+/// reaches; where the racks' direction is measured, those along it.
+fn storage_fronts(
+    faces: &Faces,
+    links: &[LinkRow],
+    served: &BTreeMap<usize, usize>,
+    pitches: &Pitches,
+    declared: &Declared,
+) -> BTreeMap<usize, Vec<Front>> {
     let mut fronts: BTreeMap<usize, Vec<Front>> = BTreeMap::new();
     let gives = |f: usize| has(faces, f, Role::StorageAccess) && served.contains_key(&f);
     // floor giving storage access that no vehicle reaches, and its edges on faces that do
@@ -424,7 +472,7 @@ pub(super) fn face_stations(
         }
         // where the racks' direction is known, cells open onto the aisles along them; a rack's
         // end faces the cross aisle, and the cells at the end open onto their aisles too
-        let axis = measured(cell).map(|&(_, a)| a);
+        let axis = measured(faces, pitches, cell).map(|&(_, a)| a);
         if axis.is_some_and(|a| ((q[0] - p[0]) * a[0] + (q[1] - p[1]) * a[1]).abs() < SAME_SIDE_COS * length) {
             continue;
         }
@@ -441,10 +489,21 @@ pub(super) fn face_stations(
             None => sides.push(Front { normal, links: vec![across] }),
         }
     }
-    let pitch = |cell: usize| measured(cell).map(|&(p, _)| p);
+    fronts
+}
+
+/// Each storage face's main front (on the longest run where the region has a pitch, then
+/// the longest) and, where the face is two cells deep, the one opposite; none for the end
+/// of a rack's flue.
+fn chosen_fronts<'a>(
+    fronts: &'a BTreeMap<usize, Vec<Front>>,
+    faces: &Faces,
+    pitches: &Pitches,
+    declared: &Declared,
+) -> Vec<(usize, Vec<&'a Front>)> {
     // how long a run each front is on, where the region has a pitch
     let mut run_length: BTreeMap<(usize, usize), f64> = BTreeMap::new();
-    let with_pitch = fronts.iter().filter(|(c, _)| pitch(**c).is_some());
+    let with_pitch = fronts.iter().filter(|(c, _)| measured(faces, pitches, **c).is_some());
     let all: Vec<(usize, usize, &Front)> =
         with_pitch.flat_map(|(&c, sides)| sides.iter().enumerate().map(move |(side, f)| (side, c, f))).collect();
     for r in rows(runs(all), declared.passage_min) {
@@ -453,9 +512,8 @@ pub(super) fn face_stations(
             run_length.insert((c, side), t1 - t0);
         }
     }
-    // each storage face's main front and, where it is two cells deep, the one opposite
     let mut chosen: Vec<(usize, Vec<&Front>)> = Vec::new();
-    for (&cell, sides) in &fronts {
+    for (&cell, sides) in fronts {
         let reach = |f: &Front| {
             let side = sides.iter().position(|g| std::ptr::eq(g, f)).expect("a front of its face");
             run_length.get(&(cell, side)).copied().unwrap_or(0.0)
@@ -481,113 +539,121 @@ pub(super) fn face_stations(
             .max_by(better);
         chosen.push((cell, std::iter::once(main).chain(opposite).collect()));
     }
+    chosen
+}
+
+/// The width of the cells of each region, as the lengths of its faces' main fronts say
+/// ([`cell_width`]).
+fn region_widths(
+    chosen: &[(usize, Vec<&Front>)],
+    faces: &Faces,
+    declared: &Declared,
+) -> BTreeMap<Option<usize>, Option<f64>> {
     let mut per_region: BTreeMap<Option<usize>, Vec<f64>> = BTreeMap::new();
-    for (cell, fs) in &chosen {
+    for (cell, fs) in chosen {
         let (_, _, t0, t1) = fs[0].span();
         per_region.entry(faces[cell].1.region).or_default().push(t1 - t0);
     }
-    let widths: BTreeMap<Option<usize>, Option<f64>> =
-        per_region.into_iter().map(|(r, lengths)| (r, cell_width(&lengths, declared.cell_depth_min))).collect();
-    // runs of the chosen fronts where the region has a pitch; elsewhere each front is its own
-    let both: BTreeSet<usize> = chosen.iter().filter(|(_, fs)| fs.len() > 1).map(|(c, _)| *c).collect();
-    let ordered = chosen.iter().flat_map(|(c, fs)| fs.iter().map(move |f| (*c, *f)));
-    let (joined, single): (Vec<_>, Vec<_>) =
-        ordered.enumerate().map(|(order, (c, f))| (order, c, f)).partition(|(_, c, _)| pitch(*c).is_some());
-    let mut all_runs = rows(runs(joined), declared.passage_min);
-    all_runs.extend(single.into_iter().map(|item| Run { fronts: vec![item] }));
-    all_runs.sort_by_key(|r| r.fronts[0].0);
-    let tracks: Vec<Option<Track>> = all_runs
-        .iter()
-        .map(|r| {
-            let first = r.fronts[0].1;
-            measured(first).map(|&m| Track::of(r, faces[&first].1.region, m))
-        })
-        .collect();
-    let phases = phases(&tracks);
-    let mut placed: Vec<Placed> = Vec::new();
-    for ((run, track), phase) in all_runs.iter().zip(&tracks).zip(phases) {
-        let first = run.fronts[0].1;
-        // the grid's pitch, else the rule file's width, else the fronts' lengths
-        let width = pitch(first).or(declared.cell_width).or(widths[&faces[&first].1.region]);
-        let (dir, origin, t0, t1) = run.span();
-        let at = |t: f64| [origin[0] + t * dir[0], origin[1] + t * dir[1]];
-        // (where along the run, where its cell's middle is, how much of the cell it fronts)
-        let cells: Vec<(f64, f64, f64)> = match (track, phase) {
-            // a station for each cell the run fronts enough of, in the cell's middle or, where
-            // it fronts only part of it, at the run's end
-            (Some(tr), Some(phase)) => {
-                let (p, sign) = (tr.pitch, dir[0] * tr.axis[0] + dir[1] * tr.axis[1]);
-                let start = along([0.0, 0.0], tr.axis, at(t0));
-                let first_cell = ((tr.s0 - phase) / p).floor() as i64;
-                let last_cell = ((tr.s1 - phase) / p).floor() as i64;
-                (first_cell..=last_cell)
-                    .filter_map(|i| {
-                        let b = phase + i as f64 * p;
-                        let fronted = tr.s1.min(b + p) - tr.s0.max(b);
-                        let centre = t0 + (b + p / 2.0 - start) * sign;
-                        (fronted >= MIN_FRONTED * p).then(|| (centre.clamp(t0, t1), centre, fronted))
-                    })
-                    .collect()
-            }
-            // else k stations evenly along a run k cells long
-            _ => {
-                let k = match width {
-                    Some(w) if t1 - t0 >= 1.5 * w => ((t1 - t0) / w).round() as usize,
-                    _ => 1,
-                };
-                let step = (t1 - t0) / k as f64;
-                (0..k).map(|j| t0 + (j as f64 + 0.5) * step).map(|t| (t, t, step)).collect()
-            }
-        };
-        for (t, centre_t, fronted) in cells {
-            // the point of an edge nearest to `t` along the run, and how far it is
-            let reach = |e: &Segment| {
-                let (a, b) = (along(origin, dir, e[0]), along(origin, dir, e[1]));
-                let nearest = t.clamp(a.min(b), a.max(b));
-                (nearest, (nearest - t).abs())
+    per_region.into_iter().map(|(r, lengths)| (r, cell_width(&lengths, declared.cell_depth_min))).collect()
+}
+
+/// The cells along a run of span `(dir, origin, t0, t1)`: (where along it the station goes,
+/// where its cell's middle is, how much of the cell the run fronts). Where the region has a
+/// pitch (`track`) and the cells a place along it (`phase`), a station for each cell the run
+/// fronts enough of, in the cell's middle or, where it fronts only part of it, at the run's
+/// end; else k stations evenly along a run k cells of `width` long.
+fn cells_along(
+    track: Option<&Track>,
+    phase: Option<f64>,
+    width: Option<f64>,
+    (dir, origin, t0, t1): ([f64; 2], [f64; 2], f64, f64),
+) -> Vec<(f64, f64, f64)> {
+    let at = |t: f64| [origin[0] + t * dir[0], origin[1] + t * dir[1]];
+    match (track, phase) {
+        (Some(tr), Some(phase)) => {
+            let (p, sign) = (tr.pitch, dir[0] * tr.axis[0] + dir[1] * tr.axis[1]);
+            let start = along([0.0, 0.0], tr.axis, at(t0));
+            let first_cell = ((tr.s0 - phase) / p).floor() as i64;
+            let last_cell = ((tr.s1 - phase) / p).floor() as i64;
+            (first_cell..=last_cell)
+                .filter_map(|i| {
+                    let b = phase + i as f64 * p;
+                    let fronted = tr.s1.min(b + p) - tr.s0.max(b);
+                    let centre = t0 + (b + p / 2.0 - start) * sign;
+                    (fronted >= MIN_FRONTED * p).then(|| (centre.clamp(t0, t1), centre, fronted))
+                })
+                .collect()
+        }
+        _ => {
+            let k = match width {
+                Some(w) if t1 - t0 >= 1.5 * w => ((t1 - t0) / w).round() as usize,
+                _ => 1,
             };
-            let candidates = run.fronts.iter().flat_map(|(_, c, f)| f.links.iter().map(move |l| (*c, *f, l)));
-            let Some((cell, f, &(number, from_face, ref edge))) =
-                candidates.min_by(|x, y| reach(&x.2 .2).1.total_cmp(&reach(&y.2 .2).1).then(x.2 .0.cmp(&y.2 .0)))
-            else {
-                continue;
-            };
-            // from the middle of the front to the centroid: to the middle of the cell behind it
-            let (fdir, forigin, f0, f1) = f.span();
-            let middle = [forigin[0] + (f0 + f1) / 2.0 * fdir[0], forigin[1] + (f0 + f1) / 2.0 * fdir[1]];
-            let centroid = faces[&cell].1.centroid;
-            let inward = if both.contains(&cell) { 0.5 } else { 1.0 };
-            let offset = [(centroid[0] - middle[0]) * inward, (centroid[1] - middle[1]) * inward];
-            // a row's fronts (where the region has a pitch) lie on lines a step apart: onto
-            // the line through `on`
-            let onto = |p: [f64; 2], on: [f64; 2]| match pitch(first) {
-                Some(_) => {
-                    let step = along(p, f.normal, on);
-                    [p[0] + step * f.normal[0], p[1] + step * f.normal[1]]
-                }
-                None => p,
-            };
-            let (c, m) = (onto(at(t), middle), onto(at(centre_t), middle));
-            placed.push(Placed {
-                serve: from_face,
-                cell,
-                mid: onto(at(reach(edge).0), edge[0]),
-                position: [c[0] + offset[0], c[1] + offset[1]],
-                centre: [m[0] + offset[0], m[1] + offset[1]],
-                fronted,
-                link: number,
-                normal: f.normal,
-                dir,
-                run_length: t1 - t0,
-                pitch: pitch(first),
-            });
+            let step = (t1 - t0) / k as f64;
+            (0..k).map(|j| t0 + (j as f64 + 0.5) * step).map(|t| (t, t, step)).collect()
         }
     }
-    // where the pitch says where cells are, two runs can front one cell: a run cut short
-    // where it steps back behind a sliver of floor, and the run behind the sliver; or a face
-    // at a rack's end, served only across the end. The run fronting more of it, then the
-    // longer run, keeps it. Runs facing opposite ways front the two cells of a double rack,
-    // back to back across its flue, however near each other their stations come.
+}
+
+/// The station of a cell along `run` (of span `(dir, origin, t0, t1)`, in a region of cell
+/// pitch `pitch`, if measured) at `(t, centre_t, fronted)` ([`cells_along`]): served across
+/// the link nearest to it, its position as far behind the front as the face's centroid (half
+/// as far in a face two cells deep, one of `both`).
+fn place(
+    faces: &Faces,
+    run: &Run,
+    (dir, origin, t0, t1): ([f64; 2], [f64; 2], f64, f64),
+    pitch: Option<f64>,
+    both: &BTreeSet<usize>,
+    (t, centre_t, fronted): (f64, f64, f64),
+) -> Option<Placed> {
+    let at = |t: f64| [origin[0] + t * dir[0], origin[1] + t * dir[1]];
+    // the point of an edge nearest to `t` along the run, and how far it is
+    let reach = |e: &Segment| {
+        let (a, b) = (along(origin, dir, e[0]), along(origin, dir, e[1]));
+        let nearest = t.clamp(a.min(b), a.max(b));
+        (nearest, (nearest - t).abs())
+    };
+    let candidates = run.fronts.iter().flat_map(|(_, c, f)| f.links.iter().map(move |l| (*c, *f, l)));
+    let (cell, f, &(number, from_face, ref edge)) =
+        candidates.min_by(|x, y| reach(&x.2 .2).1.total_cmp(&reach(&y.2 .2).1).then(x.2 .0.cmp(&y.2 .0)))?;
+    // from the middle of the front to the centroid: to the middle of the cell behind it
+    let (fdir, forigin, f0, f1) = f.span();
+    let middle = [forigin[0] + (f0 + f1) / 2.0 * fdir[0], forigin[1] + (f0 + f1) / 2.0 * fdir[1]];
+    let centroid = faces[&cell].1.centroid;
+    let inward = if both.contains(&cell) { 0.5 } else { 1.0 };
+    let offset = [(centroid[0] - middle[0]) * inward, (centroid[1] - middle[1]) * inward];
+    // a row's fronts (where the region has a pitch) lie on lines a step apart: onto the line
+    // through `on`
+    let onto = |p: [f64; 2], on: [f64; 2]| match pitch {
+        Some(_) => {
+            let step = along(p, f.normal, on);
+            [p[0] + step * f.normal[0], p[1] + step * f.normal[1]]
+        }
+        None => p,
+    };
+    let (c, m) = (onto(at(t), middle), onto(at(centre_t), middle));
+    Some(Placed {
+        serve: from_face,
+        cell,
+        mid: onto(at(reach(edge).0), edge[0]),
+        position: [c[0] + offset[0], c[1] + offset[1]],
+        centre: [m[0] + offset[0], m[1] + offset[1]],
+        fronted,
+        link: number,
+        normal: f.normal,
+        dir,
+        run_length: t1 - t0,
+        pitch,
+    })
+}
+
+/// One station per cell: where the pitch says where cells are, two runs can front one cell:
+/// a run cut short where it steps back behind a sliver of floor, and the run behind the
+/// sliver; or a face at a rack's end, served only across the end. The run fronting more of
+/// it, then the longer run, keeps it. Runs facing opposite ways front the two cells of a
+/// double rack, back to back across its flue, however near each other their stations come.
+fn one_per_cell(placed: Vec<Placed>, declared: &Declared) -> Vec<Placed> {
     let mut order: Vec<usize> = (0..placed.len()).collect();
     order.sort_by(|&i, &j| {
         let (a, b) = (&placed[i], &placed[j]);
@@ -615,8 +681,12 @@ pub(super) fn face_stations(
         }
         kept.push(i);
     }
-    let placed: Vec<_> = placed.into_iter().zip(keep).filter(|(_, k)| *k).map(|(p, _)| p).collect();
-    // ids: a face with one station is named by it, one with several numbers them
+    placed.into_iter().zip(keep).filter(|(_, k)| *k).map(|(p, _)| p).collect()
+}
+
+/// The stations with their ids: a face with one station is named by it, one with several
+/// numbers them.
+fn named(placed: Vec<Placed>) -> Vec<(usize, usize, StationAt)> {
     let mut count: BTreeMap<usize, usize> = BTreeMap::new();
     for p in &placed {
         *count.entry(p.cell).or_default() += 1;
