@@ -28,6 +28,52 @@ pub struct Params {
     pub landmarks: crate::landmarks::LandmarkParams,
     /// `semmap bearings` (Paper A §3).
     pub bearings: crate::landmarks::BearingParams,
+    /// How the cell pitch is read on the grid, where the rule file gives a pitch range.
+    pub pitch: PitchParams,
+}
+
+/// How the cell pitch along a region's racks is read on the occupancy grid ([`crate::pitch`]);
+/// the pitches looked for are the rule file's (`cell_pitch_min`, `cell_pitch_max`), as they
+/// describe the site.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PitchParams {
+    /// A pitch is reported only where the occupancy correlates this well with itself at it
+    /// and at its double, on average (Pearson's r, pooled over the stretches read)...
+    pub min_correlation: f64,
+    /// ...and at its double at least this well.
+    pub min_double_correlation: f64,
+    /// A pitch that scores at least this share of the best one's, which is a multiple of it,
+    /// is the one the pattern repeats at.
+    pub fundamental_share: f64,
+    /// Stretches of storage shorter than this many of the shortest pitch looked for are not
+    /// read: they cannot show its double one and a half times.
+    pub min_stretch_pitches: f64,
+    /// The least length of storage (metres, summed over the stretches read) a pitch is
+    /// measured on: a few walls or shelves the rules took for storage repeat their own
+    /// texture, and at the maps' scale correlate more than a hall of racks does. Thirty cells
+    /// 1 m deep read along lines 0.1 m apart are 250 m of 1 m cells, 750 m of 3 m ones; the
+    /// warehouse family draws halls of 24 to 600 cells, and at 1 km (a hundred cells) 8 of its
+    /// 80 draws of seeds 1-40 read too little, and put a station on each face of a cell the
+    /// decomposition cut in two, or one on a whole rack side.
+    pub min_read_m: f64,
+    /// Lines are read across a region this many pixels apart: neighbouring lines through a
+    /// rack see the same uprights, and half of them measure the pitch as well at half the
+    /// cost.
+    pub stripe_px: f64,
+}
+
+impl Default for PitchParams {
+    fn default() -> Self {
+        Self {
+            min_correlation: 0.12,
+            min_double_correlation: 0.05,
+            fundamental_share: 0.75,
+            min_stretch_pitches: 3.0,
+            min_read_m: 250.0,
+            stripe_px: 2.0,
+        }
+    }
 }
 
 /// A parameter file that does not parse, with its position.

@@ -19,6 +19,7 @@ use crate::decomposition::Decomposition;
 use crate::document::DecompositionDoc;
 use crate::facts::{double, select_rows, StoreError};
 use crate::grid::{is_occupied, OccupancyGrid};
+use crate::params::PitchParams;
 use crate::vocab::{local_number, sm, PREFIXES};
 use oxigraph::model::{GraphName, NamedNode, Quad};
 use oxigraph::store::Store;
@@ -38,30 +39,6 @@ impl PitchRange {
         (min_m > 0.0 && max_m > min_m).then_some(PitchRange { min_m, max_m })
     }
 }
-
-/// A pitch is reported only where the occupancy correlates this well with itself at it and
-/// at its double, on average (Pearson's r, pooled over the stretches read)...
-const MIN_CORRELATION: f64 = 0.12;
-
-/// ...and at its double at least this well.
-const MIN_DOUBLE_CORRELATION: f64 = 0.05;
-
-/// Stretches of storage shorter than this many of the shortest pitch cannot show its double
-/// one and a half times.
-const MIN_STRETCH_PITCHES: f64 = 3.0;
-
-/// The least length of storage (metres, summed over the stretches read) a pitch is measured
-/// on: a few walls or shelves the rules took for storage repeat their own texture, and at
-/// the maps' scale correlate more than a hall of racks does. Thirty cells 1 m deep read
-/// along lines 0.1 m apart are 250 m of 1 m cells, 750 m of 3 m ones; the warehouse family
-/// draws halls of 24 to 600 cells, and at 1 km (a hundred cells) 8 of its 80 draws of
-/// seeds 1-40 read too little, and put a station on each face of a cell the decomposition
-/// cut in two, or one on a whole rack side.
-const MIN_READ_M: f64 = 250.0;
-
-/// Lines read across a region this many pixels apart: neighbouring lines through a rack
-/// see the same uprights, and half of them measure the pitch as well at half the cost.
-const STRIPE_PX: f64 = 2.0;
 
 /// The pooled autocorrelation of `stretches` (each a run of samples one pixel apart) at
 /// the lags `wanted` says (up to `hi` pixels): Pearson's r of each stretch against itself
@@ -90,8 +67,8 @@ fn autocorrelation<S: AsRef<[f64]>>(stretches: &[S], hi: usize, wanted: impl Fn(
 /// The period (pixels, refined between pixels by a parabola through the peak and its two
 /// neighbours) among lags `lo..=hi` of the pooled autocorrelation of `stretches`, and a
 /// score: of the local maxima whose double is one too (within a pixel, at least
-/// [`MIN_DOUBLE_CORRELATION`]), the one with the highest mean of the two, or the shortest
-/// of which it is a multiple that scores almost as well ([`FUNDAMENTAL_SHARE`]); the score
+/// `p.min_double_correlation`), the one with the highest mean of the two, or the shortest
+/// of which it is a multiple that scores almost as well (`p.fundamental_share`); the score
 /// is that highest mean, either way. A pattern
 /// repeating at p correlates at 2p as well; the double of a chance peak does not, and two
 /// pallets of one cell repeat within it but not at twice their distance. A pattern repeating
@@ -100,7 +77,7 @@ fn autocorrelation<S: AsRef<[f64]>>(stretches: &[S], hi: usize, wanted: impl Fn(
 /// read only on stretches long enough for it, the long runs of stocked cells, which repeat
 /// more regularly than short ones. So a multiple and the periods it is a multiple of are
 /// compared on the same stretches, those long enough for the multiple's double.
-fn period(stretches: &[Vec<f64>], lo: usize, hi: usize) -> Option<(f64, f64)> {
+fn period(stretches: &[Vec<f64>], lo: usize, hi: usize, p: &PitchParams) -> Option<(f64, f64)> {
     let lo = lo.max(1);
     // a period's lag and its double, each with a pixel either side
     let wanted = |l: usize| (lo - 1..=hi + 1).contains(&l) || (2 * lo - 1..=2 * hi + 1).contains(&l);
@@ -113,7 +90,7 @@ fn period(stretches: &[Vec<f64>], lo: usize, hi: usize) -> Option<(f64, f64)> {
             continue;
         }
         let double = (2 * i - 1..=2 * i + 1).filter(|&j| local_max(j) == Some(true)).filter_map(at).reduce(f64::max);
-        let Some(double) = double.filter(|&d| d >= MIN_DOUBLE_CORRELATION) else { continue };
+        let Some(double) = double.filter(|&d| d >= p.min_double_correlation) else { continue };
         candidates.push((i, (at(i).unwrap_or(0.0) + double) / 2.0));
     }
     let best = candidates.iter().copied().reduce(|b, c| if c.1 > b.1 { c } else { b })?;
@@ -136,7 +113,7 @@ fn period(stretches: &[Vec<f64>], lo: usize, hi: usize) -> Option<(f64, f64)> {
                 // on the same stretches where any is long enough and correlates, else as pooled
                 let same = fair_score(j).zip(fair_score(best.0)).filter(|&(_, b)| b > 0.0);
                 let (a, b) = same.unwrap_or((pooled, best.1));
-                a >= FUNDAMENTAL_SHARE * b
+                a >= p.fundamental_share * b
             }
     })?;
     let (before, peak, after) = (at(i - 1)?, at(i)?, at(i + 1)?);
@@ -144,10 +121,6 @@ fn period(stretches: &[Vec<f64>], lo: usize, hi: usize) -> Option<(f64, f64)> {
     let shift = if curvature < 0.0 { (0.5 * (before - after) / curvature).clamp(-0.5, 0.5) } else { 0.0 };
     Some((i as f64 + shift, best.1))
 }
-
-/// A period scoring at least this share of the best one's, which is a multiple of it, is the
-/// one the pattern repeats at.
-const FUNDAMENTAL_SHARE: f64 = 0.75;
 
 /// How occupied the grid is at grid-frame point `p`: 1 on an occupied pixel, 0 elsewhere,
 /// interpolated bilinearly between pixel centres. Nearest-pixel samples along a line at an
@@ -168,9 +141,9 @@ fn occupied_at(grid: &OccupancyGrid, p: [f64; 2]) -> f64 {
 }
 
 /// Reads the storage pixels of `mask` along lines at grid-frame angle `angle`,
-/// [`STRIPE_PX`] apart across and one pixel apart along: the stretches of consecutive
+/// `stripe_px` apart across and one pixel apart along: the stretches of consecutive
 /// storage samples ([`occupied_at`]) at least `min_len` long.
-fn stretches(grid: &OccupancyGrid, mask: &[bool], angle: f64, min_len: usize) -> Vec<Vec<f64>> {
+fn stretches(grid: &OccupancyGrid, mask: &[bool], angle: f64, min_len: usize, stripe_px: f64) -> Vec<Vec<f64>> {
     let w = grid.width();
     let (s, c) = angle.sin_cos();
     // the mask's extent in the rotated frame (u along, v across)
@@ -201,7 +174,7 @@ fn stretches(grid: &OccupancyGrid, mask: &[bool], angle: f64, min_len: usize) ->
         if run.len() >= min_len {
             out.push(run);
         }
-        v += STRIPE_PX;
+        v += stripe_px;
     }
     out
 }
@@ -226,9 +199,10 @@ pub fn cell_pitches(
     storage: &[usize],
     range: PitchRange,
 ) -> Vec<CellPitch> {
+    let p = &doc.parameters.pitch;
     let res = grid.frame().resolution;
     let (lo, hi) = (((range.min_m / res).floor() as usize).max(2), (range.max_m / res).ceil() as usize);
-    let min_len = (MIN_STRETCH_PITCHES * range.min_m / res).ceil() as usize;
+    let min_len = (p.min_stretch_pitches * range.min_m / res).ceil() as usize;
     let raster = d.face_raster();
     let regions: Vec<Vec<f64>> = if doc.regions.is_empty() {
         vec![doc.orientations_deg.clone()]
@@ -256,15 +230,15 @@ pub fn cell_pitches(
             .map(|&deg| {
                 // map-frame orientations, read in the grid frame
                 let angle = deg.to_radians() - grid.frame().origin[2];
-                (stretches(grid, &mask, angle, min_len), deg)
+                (stretches(grid, &mask, angle, min_len, p.stripe_px), deg)
             })
             .max_by_key(|(read, _)| read.iter().map(Vec::len).sum::<usize>());
         let Some((read, deg)) = read else { continue };
-        if (read.iter().map(Vec::len).sum::<usize>() as f64) * res < MIN_READ_M {
+        if (read.iter().map(Vec::len).sum::<usize>() as f64) * res < p.min_read_m {
             continue;
         }
-        let best = period(&read, lo, hi);
-        if let Some((lag, _)) = best.filter(|&(_, r)| r >= MIN_CORRELATION) {
+        let best = period(&read, lo, hi, p);
+        if let Some((lag, _)) = best.filter(|&(_, r)| r >= p.min_correlation) {
             out.push(CellPitch { region: k, pitch: lag * res, axis_deg: deg });
         }
     }
@@ -334,16 +308,16 @@ mod tests {
         // uprights every 54 px with feet at 6 and 17 px past each, in stretches of 5 cells;
         // the feet repeat at 11 px, below the lags looked for
         let stretch: Vec<f64> = (0..270).map(|i| if [0, 6, 17, 29].contains(&(i % 54)) { 1.0 } else { 0.0 }).collect();
-        let (lag, r) = period(&[stretch.clone(), stretch[3..].to_vec()], 30, 120).unwrap();
+        let (lag, r) = period(&[stretch.clone(), stretch[3..].to_vec()], 30, 120, &PitchParams::default()).unwrap();
         assert!((lag - 54.0).abs() < 0.5, "{lag}");
         assert!(r > 0.5);
         // uprights 1 px thin every 36.2 px: at twice that they fall on whole pixels and
         // correlate more than at the pitch itself, which is still the one found
         let thin: Vec<f64> =
             (0..1086).map(|i| if (i as f64 / 36.2).fract() < 1.0 / 36.2 { 1.0 } else { 0.0 }).collect();
-        let (lag, _) = period(&[thin], 30, 120).unwrap();
+        let (lag, _) = period(&[thin], 30, 120, &PitchParams::default()).unwrap();
         assert!((lag - 36.2).abs() < 0.6, "{lag}");
         // no variation: nothing to measure
-        assert!(period(&[vec![1.0; 200]], 30, 120).is_none());
+        assert!(period(&[vec![1.0; 200]], 30, 120, &PitchParams::default()).is_none());
     }
 }

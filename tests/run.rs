@@ -202,6 +202,36 @@ fn a_scan_at_pallet_foot_height_runs_with_the_floor_rule_file() {
     assert!(summary("warehouse.rules")["loads"].is_null());
 }
 
+/// How the cell pitch is read is in the parameters (`semmap params`, `[pitch]`): a parameter
+/// file asking for more storage than the map has leaves the regions without a pitch, and the
+/// run says which parameters it ran with.
+#[test]
+fn the_cell_pitch_is_read_as_the_parameter_file_says() {
+    let t = tempfile::tempdir().unwrap();
+    let map = t.path().join("w");
+    ok(&["synth", "warehouse", "--preset", "classic", "--scanner", "foot", "--out", map.to_str().unwrap()]);
+    assert!(ok(&["params"]).contains("[pitch]\nmin_correlation = 0.12\n"));
+    let params = t.path().join("p.toml");
+    std::fs::write(&params, "[pitch]\nmin_read_m = 1e9\n").unwrap();
+    let rules = format!("{}/rules/warehouse-floor.rules", env!("CARGO_MANIFEST_DIR"));
+    let run = |name: &str, extra: &[&str]| {
+        let out = t.path().join(name);
+        let map_yaml = map.join("map.yaml");
+        let mut a: Vec<&str> =
+            vec!["run", map_yaml.to_str().unwrap(), "--rules", &rules, "--out", out.to_str().unwrap()];
+        a.extend(extra);
+        ok(&a);
+        let trig = std::fs::read_to_string(out.join("semantic-map.trig")).unwrap();
+        let summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        (trig.matches("sm:cellPitch ").count(), summary["parameters"]["pitch"]["min_read_m"].as_f64().unwrap())
+    };
+    let (pitches, read) = run("default", &[]);
+    assert!(pitches >= 1 && read == 250.0, "{pitches} pitches, min_read_m {read}");
+    let (pitches, read) = run("strict", &["--params", params.to_str().unwrap()]);
+    assert_eq!((pitches, read), (0, 1e9));
+}
+
 /// A rendered map that draws each rack by its upright frames alone, a dash across the rack's
 /// depth every bay with free floor between: warehouse.rules sees no rack there, and
 /// warehouse-uprights.rules models the dashes' ends as lines of pillars (Paper A) whose floor
