@@ -148,6 +148,24 @@ pub fn build_regions(
     cuts: &[[[f64; 2]; 2]],
     bounds: [f64; 4],
 ) -> Subdivision {
+    let (segs, used_lines) = carriers(lines, region, rects, cuts, bounds);
+    let (points, mut on_seg) = incidences(&segs, lines, &used_lines, bounds);
+    let (vertices, vid) = merged_vertices(&points, &mut on_seg);
+    let mut edges = carrier_edges(&segs, &on_seg, &vid);
+    let faces = trace_faces(&vertices, &mut edges);
+    Subdivision { bounds, vertices, edges, faces, used_lines }
+}
+
+/// The segments the subdivision is cut along: the rectangle's sides, the cuts between
+/// regions, and each line clipped to its region's rectangle (but for slivers along its
+/// sides); and which line each line segment is.
+fn carriers(
+    lines: &[Line],
+    region: &[usize],
+    rects: &[[f64; 4]],
+    cuts: &[[[f64; 2]; 2]],
+    bounds: [f64; 4],
+) -> (Vec<Seg>, Vec<usize>) {
     let [x0, y0, x1, y1] = bounds;
     let (w, h) = (x1 - x0, y1 - y0);
     let mut segs: Vec<Seg> = vec![
@@ -180,7 +198,18 @@ pub fn build_regions(
         used_lines.push(i);
     }
 
-    // Incidence records: (point, (segment, t) twice).
+    (segs, used_lines)
+}
+
+/// Where the segments cross: the points (each the middle of the two segments' closest
+/// points), and along each segment, (position, point) of its crossings.
+fn incidences(
+    segs: &[Seg],
+    lines: &[Line],
+    used_lines: &[usize],
+    [x0, y0, x1, y1]: [f64; 4],
+) -> (Vec<[f64; 2]>, Vec<Vec<(f64, usize)>>) {
+    let (w, h) = (x1 - x0, y1 - y0);
     let mut points: Vec<[f64; 2]> = Vec::new();
     let mut on_seg: Vec<Vec<(f64, usize)>> = vec![Vec::new(); segs.len()];
     let eps_t = 1e-9 * x1.abs().max(y1.abs()).max(w).max(h).max(1.0);
@@ -211,9 +240,14 @@ pub fn build_regions(
         }
     }
 
-    // Merge coincident records along each carrier.
+    (points, on_seg)
+}
+
+/// Crossings that coincide along a segment merged into one vertex: the vertices (the mean
+/// of their points) and each point's vertex; `on_seg` comes back sorted along each segment.
+fn merged_vertices(points: &[[f64; 2]], on_seg: &mut [Vec<(f64, usize)>]) -> (Vec<[f64; 2]>, Vec<usize>) {
     let mut uf = Disjoint::new(points.len());
-    for list in &mut on_seg {
+    for list in on_seg.iter_mut() {
         list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for k in 1..list.len() {
             if list[k].0 - list[k - 1].0 < MERGE_EPS {
@@ -237,8 +271,12 @@ pub fn build_regions(
     }
     let vertices: Vec<[f64; 2]> = sums.iter().map(|(s, n)| [s[0] / *n as f64, s[1] / *n as f64]).collect();
 
-    // Edges between consecutive vertices of each carrier; the boundary comes first, so a line
-    // lying on the boundary adds nothing.
+    (vertices, vid)
+}
+
+/// Edges between consecutive vertices of each carrier; the boundary comes first, so a line
+/// lying on the boundary adds nothing.
+fn carrier_edges(segs: &[Seg], on_seg: &[Vec<(f64, usize)>], vid: &[usize]) -> Vec<Edge> {
     let mut edges: Vec<Edge> = Vec::new();
     let mut seen = std::collections::HashSet::new();
     for (si, list) in on_seg.iter().enumerate() {
@@ -252,6 +290,12 @@ pub fn build_regions(
         }
     }
 
+    edges
+}
+
+/// The faces the edges bound, traced along half-edges, and each edge's faces on its two
+/// sides (none outside the rectangle).
+fn trace_faces(vertices: &[[f64; 2]], edges: &mut [Edge]) -> Vec<Face> {
     // Half-edges 2e (v0→v1) and 2e+1 (v1→v0); around each vertex sorted counter-clockwise.
     let nh = edges.len() * 2;
     let origin = |h: usize| edges[h / 2].vertices[h % 2];
@@ -307,5 +351,5 @@ pub fn build_regions(
         let side = |h: usize| (face_of[h] != OUTER).then_some(face_of[h]);
         edge.faces = [side(2 * e), side(2 * e + 1)];
     }
-    Subdivision { bounds, vertices, edges, faces, used_lines }
+    faces
 }

@@ -365,7 +365,24 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
     let is_free: Vec<bool> = grid.cells().iter().map(|&v| free(v)).collect();
     let mut barrier = vec![false; w * h];
     let mut gaps = Vec::new();
-    // every dominant orientation, and square to it: doors are in walls of either direction
+    for t in door_directions(angles) {
+        gaps.extend(scan(grid, &is_free, t, spec, &mut barrier));
+    }
+    let open: Vec<bool> = is_free.iter().zip(&barrier).map(|(&f, &b)| f && !b).collect();
+    let (mut raster, count) = floors(&open, w, h, spec.room_min_area / (res * res));
+    // rooms take in what stands on their floor (furniture, clutter) and the closed gaps as
+    // far as `grow_m` from it, and the specks they reach so
+    let reach = (p.grow_m / res).round().max(0.0) as u32;
+    grow(&mut raster, &is_free, &barrier, &exterior_mask(grid), reach, w, h);
+    let mut doors = doors(&gaps, &raster, &is_free, &barrier, w, h);
+    let count = absorb_enclosed(&mut raster, &mut doors, count as usize, w, p.enclosed_share) as u32;
+    let rooms = shapes(&raster, count, w, h, res, p.outline_tolerance_px);
+    Segmentation { width: w, height: h, raster, rooms, doors }
+}
+
+/// The directions doors are looked for across: every dominant orientation, and square to
+/// it, as doors are in walls of either direction (the grid's axes where there is none).
+fn door_directions(angles: &[f64]) -> Vec<f64> {
     let mut dirs: Vec<f64> = Vec::new();
     for &a in angles {
         for t in [a, a + std::f64::consts::FRAC_PI_2] {
@@ -378,12 +395,13 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
     if dirs.is_empty() {
         dirs = vec![0.0, -std::f64::consts::FRAC_PI_2];
     }
-    for &t in &dirs {
-        gaps.extend(scan(grid, &is_free, t, spec, &mut barrier));
-    }
-    let open: Vec<bool> = is_free.iter().zip(&barrier).map(|(&f, &b)| f && !b).collect();
-    let (pieces, sizes) = components(&open, w, h);
-    let min_pixels = spec.room_min_area / (res * res);
+    dirs
+}
+
+/// The rooms' floors: the pieces of `open` floor of at least `min_pixels`, numbered from 1 in
+/// raster order (0 elsewhere), and how many there are.
+fn floors(open: &[bool], w: usize, h: usize, min_pixels: f64) -> (Vec<u32>, u32) {
+    let (pieces, sizes) = components(open, w, h);
     // rooms renumbered from 0 in raster order, specks dropped
     let mut room_of = vec![u32::MAX; sizes.len() + 1];
     let mut count = 0u32;
@@ -397,12 +415,13 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
         .iter()
         .map(|&l| if l == 0 || room_of[l as usize] == u32::MAX { 0 } else { room_of[l as usize] + 1 })
         .collect();
-    // rooms take in what stands on their floor (furniture, clutter) and the closed gaps as
-    // far as `grow_m` from it, and the specks they reach so: a 0-1 breadth-first search whose
-    // cost is the pixels crossed that are not open floor
-    let exterior = exterior_mask(grid);
-    let mut raster = floor;
-    let reach = (p.grow_m / res).round().max(0.0) as u32;
+    (floor, count)
+}
+
+/// Grows the rooms of `raster` over what is not open floor up to `reach` pixels from it, and
+/// over the specks they reach so (never into the exterior): a 0-1 breadth-first search whose
+/// cost is the pixels crossed that are not open floor.
+fn grow(raster: &mut [u32], is_free: &[bool], barrier: &[bool], exterior: &[bool], reach: u32, w: usize, h: usize) {
     let mut dist = vec![u32::MAX; w * h];
     let mut queue: VecDeque<usize> = (0..w * h).filter(|&i| raster[i] != 0).collect();
     for &i in &queue {
@@ -425,9 +444,14 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
             }
         }
     }
-    // doors: the door-wide gaps, grouped where they touch, between the two rooms they touch most
+}
+
+/// The doors: the door-wide `gaps`, grouped where they touch, each group between the two
+/// rooms of `raster` it touches most (none where it touches fewer), as wide as its median
+/// gap.
+fn doors(gaps: &[Gap], raster: &[u32], is_free: &[bool], barrier: &[bool], w: usize, h: usize) -> Vec<Door> {
     let mut door_px = vec![false; w * h];
-    for g in &gaps {
+    for g in gaps {
         for &i in &g.pixels {
             door_px[i] = true;
         }
@@ -438,10 +462,10 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
         groups[g as usize - 1].push(i);
     }
     let mut group_gaps: Vec<Vec<&Gap>> = vec![Vec::new(); groups.len()];
-    for g in &gaps {
+    for g in gaps {
         group_gaps[group[g.pixels[0]] as usize - 1].push(g);
     }
-    let to_grid = |i: usize| [(i % w) as f64 + 0.5, (h - 1 - i / w) as f64 + 0.5];
+    let to_grid = |i: usize| pixel_centre(i, w, h);
     let mut doors = Vec::new();
     for (members, gs) in groups.iter().zip(&mut group_gaps) {
         let mut touch: Vec<(u32, usize)> = Vec::new();
@@ -466,7 +490,18 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
         let ends = [to_grid(mid.pixels[0]), to_grid(*mid.pixels.last().expect("a gap has pixels"))];
         doors.push(Door { rooms: [a.min(b), a.max(b)], width_m: mid.length_m, ends });
     }
-    let count = absorb_enclosed(&mut raster, &mut doors, count as usize, w, p.enclosed_share) as u32;
+    doors
+}
+
+/// The centre of pixel `i` of a raster `w` × `h` (rows from the top) in the grid frame (y up).
+fn pixel_centre(i: usize, w: usize, h: usize) -> [f64; 2] {
+    [(i % w) as f64 + 0.5, (h - 1 - i / w) as f64 + 0.5]
+}
+
+/// The shapes of the `count` rooms of `raster`: pixels, area, centroid and simplified
+/// outline (within `tolerance_px`).
+fn shapes(raster: &[u32], count: u32, w: usize, h: usize, res: f64, tolerance_px: f64) -> Vec<RoomShape> {
+    let to_grid = |i: usize| pixel_centre(i, w, h);
     let mut first = vec![usize::MAX; count as usize];
     let mut sum = vec![[0.0f64; 3]; count as usize];
     for (i, &l) in raster.iter().enumerate() {
@@ -479,20 +514,19 @@ pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomPa
             sum[k][2] += 1.0;
         }
     }
-    let rooms = (0..count as usize)
+    (0..count as usize)
         .map(|k| {
-            let ring = outline(&raster, w, h, k as u32 + 1, first[k]);
+            let ring = outline(raster, w, h, k as u32 + 1, first[k]);
             // image corners to the grid frame (y up) reverses the turning: counter-clockwise
             let ring: Vec<[f64; 2]> = ring.iter().rev().map(|q| [q[0] as f64, (h as i64 - q[1]) as f64]).collect();
             RoomShape {
                 pixels: sum[k][2] as usize,
                 area_m2: sum[k][2] * res * res,
                 centroid: [sum[k][0] / sum[k][2], sum[k][1] / sum[k][2]],
-                outline: simplify(&ring, p.outline_tolerance_px),
+                outline: simplify(&ring, tolerance_px),
             }
         })
-        .collect();
-    Segmentation { width: w, height: h, raster, rooms, doors }
+        .collect()
 }
 
 /// Joins each room behind no door that meets one larger room along at least `share` of its

@@ -255,28 +255,7 @@ fn parse_source(
     let pairs = match RuleParser::parse(Rule::file, &source.text) {
         Ok(p) => p,
         Err(e) => {
-            let (start, end) = match e.location {
-                pest::error::InputLocation::Pos(p) => {
-                    (p, source.text[p..].chars().next().map_or(p, |c| p + c.len_utf8()))
-                }
-                pest::error::InputLocation::Span((a, b)) => (a, b),
-            };
-            let message = match &e.variant {
-                pest::error::ErrorVariant::ParsingError { positives, negatives } => {
-                    let list = |v: &[Rule]| {
-                        let mut names: Vec<String> = v.iter().map(human).collect();
-                        names.dedup();
-                        names.join(", ")
-                    };
-                    if !positives.is_empty() {
-                        format!("syntax error: expected {}", list(positives))
-                    } else {
-                        format!("syntax error: unexpected {}", list(negatives))
-                    }
-                }
-                pest::error::ErrorVariant::CustomError { message } => message.clone(),
-            };
-            diags.push(Diagnostic::new(&Span::new(&source, start, end), message));
+            diags.push(syntax_error(&source, &e));
             return;
         }
     };
@@ -322,84 +301,116 @@ fn parse_source(
                 out.functions.push(FunctionDecl { name, role, span });
             }
             Rule::label_decl => out.labels.push(label(&cx, item)),
-            Rule::classify_block => {
-                for c in item.into_inner() {
-                    match c.as_rule() {
-                        Rule::clause => {
-                            let span = cx.span(&c);
-                            let mut it = c.into_inner();
-                            let l = cx.name(&it.next().expect("label"));
-                            let condition = expr(&mut cx, it.next().expect("expr"));
-                            if terms(&condition) > MAX_CONDITION_TERMS {
-                                cx.diags.push(Diagnostic::new(
-                                    &span,
-                                    format!("the condition holds more than {MAX_CONDITION_TERMS} terms: split the clause, or name the common part in a SPARQL rule"),
-                                ));
-                            }
-                            out.classify.push(Clause { label: l, condition, span });
-                        }
-                        Rule::otherwise => out.otherwise = Some(cx.name(&c.into_inner().next().expect("label"))),
-                        _ => {}
-                    }
-                }
-            }
-            Rule::cogency_block => {
-                for c in item.into_inner() {
-                    match c.as_rule() {
-                        Rule::pair_clause => {
-                            let span = cx.span(&c);
-                            let mut it = c.into_inner();
-                            let value = cx.name(&it.next().expect("value"));
-                            let cond = it.next().expect("condition");
-                            let condition = match cond.as_rule() {
-                                Rule::sides_are => {
-                                    let mut n = cond.into_inner();
-                                    PairCond::SidesAre(cx.name(&n.next().expect("a")), cx.name(&n.next().expect("b")))
-                                }
-                                Rule::side_is => PairCond::AnySideIs(cx.name(&cond.into_inner().next().expect("a"))),
-                                _ => PairCond::NotConnectable,
-                            };
-                            out.cogency.push(PairClause { value, condition, span });
-                        }
-                        Rule::otherwise => {
-                            out.cogency_otherwise = Some(cx.name(&c.into_inner().next().expect("value")))
-                        }
-                        _ => {}
-                    }
-                }
-            }
-            Rule::connectivity_block => {
-                for c in item.into_inner() {
-                    match c.as_rule() {
-                        Rule::conn_clause => {
-                            let span = cx.span(&c);
-                            let mut it = c.into_inner();
-                            let value = cx.name(&it.next().expect("value"));
-                            let cogency = cx.name(&it.next().expect("cogency"));
-                            out.connectivity.push(ConnClause { value, cogency, span });
-                        }
-                        Rule::otherwise => {
-                            out.connectivity_otherwise = Some(cx.name(&c.into_inner().next().expect("value")))
-                        }
-                        _ => {}
-                    }
-                }
-            }
-            Rule::sparql_rule => {
-                let mut it = item.into_inner();
-                let name = cx.name(&it.next().expect("name"));
-                let body = it.next().expect("body");
-                let s = body.as_span();
-                let span = Span::new(&source, s.start() + 3, s.end() - 3);
-                if let Err(e) = crate::guard::check_complexity(span.text()) {
-                    cx.diags.push(Diagnostic::new(&span, format!("the SPARQL rule: {e}")));
-                }
-                out.sparql.push(SparqlRule { name, text: body.as_str()[3..body.as_str().len() - 3].to_string(), span });
-            }
+            Rule::classify_block => classify_block(&mut cx, item, out),
+            Rule::cogency_block => cogency_block(&mut cx, item, out),
+            Rule::connectivity_block => connectivity_block(&mut cx, item, out),
+            Rule::sparql_rule => sparql_rule(&mut cx, item, &source, out),
             _ => {}
         }
     }
     diags.append(&mut cx.diags);
+}
+
+/// What pest's error `e` says, at its place in `source`.
+fn syntax_error(source: &Arc<Source>, e: &pest::error::Error<Rule>) -> Diagnostic {
+    let (start, end) = match e.location {
+        pest::error::InputLocation::Pos(p) => (p, source.text[p..].chars().next().map_or(p, |c| p + c.len_utf8())),
+        pest::error::InputLocation::Span((a, b)) => (a, b),
+    };
+    let message = match &e.variant {
+        pest::error::ErrorVariant::ParsingError { positives, negatives } => {
+            let list = |v: &[Rule]| {
+                let mut names: Vec<String> = v.iter().map(human).collect();
+                names.dedup();
+                names.join(", ")
+            };
+            if !positives.is_empty() {
+                format!("syntax error: expected {}", list(positives))
+            } else {
+                format!("syntax error: unexpected {}", list(negatives))
+            }
+        }
+        pest::error::ErrorVariant::CustomError { message } => message.clone(),
+    };
+    Diagnostic::new(&Span::new(source, start, end), message)
+}
+
+/// The clauses of a `classify` block, and its `otherwise`.
+fn classify_block(cx: &mut Ctx, item: Pair<Rule>, out: &mut RuleFile) {
+    for c in item.into_inner() {
+        match c.as_rule() {
+            Rule::clause => {
+                let span = cx.span(&c);
+                let mut it = c.into_inner();
+                let l = cx.name(&it.next().expect("label"));
+                let condition = expr(cx, it.next().expect("expr"));
+                if terms(&condition) > MAX_CONDITION_TERMS {
+                    cx.diags.push(Diagnostic::new(
+                        &span,
+                        format!("the condition holds more than {MAX_CONDITION_TERMS} terms: split the clause, or name the common part in a SPARQL rule"),
+                    ));
+                }
+                out.classify.push(Clause { label: l, condition, span });
+            }
+            Rule::otherwise => out.otherwise = Some(cx.name(&c.into_inner().next().expect("label"))),
+            _ => {}
+        }
+    }
+}
+
+/// The clauses of a `cogency` block, and its `otherwise`.
+fn cogency_block(cx: &mut Ctx, item: Pair<Rule>, out: &mut RuleFile) {
+    for c in item.into_inner() {
+        match c.as_rule() {
+            Rule::pair_clause => {
+                let span = cx.span(&c);
+                let mut it = c.into_inner();
+                let value = cx.name(&it.next().expect("value"));
+                let cond = it.next().expect("condition");
+                let condition = match cond.as_rule() {
+                    Rule::sides_are => {
+                        let mut n = cond.into_inner();
+                        PairCond::SidesAre(cx.name(&n.next().expect("a")), cx.name(&n.next().expect("b")))
+                    }
+                    Rule::side_is => PairCond::AnySideIs(cx.name(&cond.into_inner().next().expect("a"))),
+                    _ => PairCond::NotConnectable,
+                };
+                out.cogency.push(PairClause { value, condition, span });
+            }
+            Rule::otherwise => out.cogency_otherwise = Some(cx.name(&c.into_inner().next().expect("value"))),
+            _ => {}
+        }
+    }
+}
+
+/// The clauses of a `connectivity` block, and its `otherwise`.
+fn connectivity_block(cx: &mut Ctx, item: Pair<Rule>, out: &mut RuleFile) {
+    for c in item.into_inner() {
+        match c.as_rule() {
+            Rule::conn_clause => {
+                let span = cx.span(&c);
+                let mut it = c.into_inner();
+                let value = cx.name(&it.next().expect("value"));
+                let cogency = cx.name(&it.next().expect("cogency"));
+                out.connectivity.push(ConnClause { value, cogency, span });
+            }
+            Rule::otherwise => out.connectivity_otherwise = Some(cx.name(&c.into_inner().next().expect("value"))),
+            _ => {}
+        }
+    }
+}
+
+/// A `sparql NAME """…"""` rule, its text checked for complexity.
+fn sparql_rule(cx: &mut Ctx, item: Pair<Rule>, source: &Arc<Source>, out: &mut RuleFile) {
+    let mut it = item.into_inner();
+    let name = cx.name(&it.next().expect("name"));
+    let body = it.next().expect("body");
+    let s = body.as_span();
+    let span = Span::new(source, s.start() + 3, s.end() - 3);
+    if let Err(e) = crate::guard::check_complexity(span.text()) {
+        cx.diags.push(Diagnostic::new(&span, format!("the SPARQL rule: {e}")));
+    }
+    out.sparql.push(SparqlRule { name, text: body.as_str()[3..body.as_str().len() - 3].to_string(), span });
 }
 
 fn label(cx: &Ctx, item: Pair<Rule>) -> LabelDecl {

@@ -229,13 +229,34 @@ fn hall(p: &WarehouseParams, rng: &mut impl Rng) -> (Scene, HallTruth) {
         s.solids.push(wall.clone());
         s.labels.push((label::STRUCTURE, wall));
     }
-    let (d, f, u, cw) = (p.rack_depth, p.flue, p.upright, p.cell_width);
-    let double = 2.0 * d + f;
-    let block_len = p.cells_per_block as f64 * cw;
+    let block_len = p.cells_per_block as f64 * p.cell_width;
     let blocks = layout(t, l - t, block_len, p.cross_aisle_width, p.main_corridor_width);
+    let (columns, xs) = columns(p, &blocks, block_len);
+    let mut ys = vec![(t, blocks.first().copied().unwrap_or(l - t))];
+    ys.extend(blocks.windows(2).map(|b| (b[0] + block_len, b[1])));
+    ys.push((blocks.last().map_or(t, |b| b + block_len), l - t));
+    // the robot drives the first `explored` strips
+    let explored = ((p.explored.clamp(0.0, 1.0) * xs.len() as f64).ceil() as usize).clamp(1, xs.len());
+    let racked = !columns.is_empty() && !blocks.is_empty();
+    floor(p, &xs, &ys, explored, racked, &mut s, &mut truth);
+    for c in &columns {
+        racks(p, c, explored, rng, &mut s, &mut truth);
+    }
+    if explored < xs.len() {
+        // beyond the back of the first row facing an unexplored strip
+        let x = xs[explored - 1].1 + p.rack_depth;
+        s.labels.push((label::UNEXPLORED, rect(x, 0.0, w, l)));
+    }
+    (s, truth)
+}
+
+/// The hall's columns of racks, with its blocks of cells along them (starting at `blocks`,
+/// `block_len` long), and the strips between them across the hall (x); without wall racks
+/// the first and last strips are side corridors.
+fn columns(p: &WarehouseParams, blocks: &[f64], block_len: f64) -> (Vec<Column>, Vec<(f64, f64)>) {
+    let (w, t, d, cw) = (p.width_m, p.wall_thickness, p.rack_depth, p.cell_width);
+    let double = 2.0 * d + p.flue;
     let per_block: Vec<(f64, usize)> = blocks.iter().map(|&b| (b, p.cells_per_block)).collect();
-    // strips between racks (x) and between blocks (y); without wall racks the first and
-    // last x strips are side corridors, the first and last y strips are main corridors
     let mut columns = Vec::new();
     let mut xs = Vec::new();
     if p.wall_racks {
@@ -269,13 +290,23 @@ fn hall(p: &WarehouseParams, rng: &mut impl Rng) -> (Scene, HallTruth) {
         xs.extend(rows.windows(2).map(|r| (r[0] + double, r[1])));
         xs.push((rows.last().map_or(t, |r| r + double), w - t));
     }
-    let mut ys = vec![(t, blocks.first().copied().unwrap_or(l - t))];
-    ys.extend(blocks.windows(2).map(|b| (b[0] + block_len, b[1])));
-    ys.push((blocks.last().map_or(t, |b| b + block_len), l - t));
-    // the robot drives the first `explored` strips
-    let explored = ((p.explored.clamp(0.0, 1.0) * xs.len() as f64).ceil() as usize).clamp(1, xs.len());
+    (columns, xs)
+}
+
+/// The floor between the racks: the junctions where the strips `xs` across the hall and
+/// `ys` along it cross (where the hall has racks, `racked`), the robot's paths along the
+/// first `explored` strips and across, and the aisles.
+fn floor(
+    p: &WarehouseParams,
+    xs: &[(f64, f64)],
+    ys: &[(f64, f64)],
+    explored: usize,
+    racked: bool,
+    s: &mut Scene,
+    truth: &mut HallTruth,
+) {
     let side = |i: usize| !p.wall_racks && (i == 0 || i + 1 == xs.len());
-    if !columns.is_empty() && !blocks.is_empty() {
+    if racked {
         for (i, &(x0, x1)) in xs.iter().enumerate().take(explored) {
             for (j, &(y0, y1)) in ys.iter().enumerate() {
                 let main = j == 0 || j + 1 == ys.len();
@@ -296,65 +327,62 @@ fn hall(p: &WarehouseParams, rng: &mut impl Rng) -> (Scene, HallTruth) {
         truth.aisles.push(rect(x0, ys[0].0, x1, ys[ys.len() - 1].1));
     }
     let (xa, xb) = ((xs[0].0 + xs[0].1) / 2.0, (xs[explored - 1].0 + xs[explored - 1].1) / 2.0);
-    for &(y0, y1) in &ys {
+    for &(y0, y1) in ys {
         let cy = (y0 + y1) / 2.0;
         s.paths.push(vec![[xa, cy], [xb, cy]]);
         truth.aisles.push(rect(xs[0].0, y0, xs[explored - 1].1, y1));
     }
+}
 
-    for c in &columns {
-        for &(y0, n) in c.blocks.iter().filter(|(_, n)| *n > 0) {
-            let y1 = y0 + n as f64 * cw;
-            // the rack (its rows, end frames and the flue between the rows) is not floor
-            // one can drive; its cells are painted over it below
-            s.labels.push((label::STRUCTURE, rect(c.x0, y0, c.x1, y1)));
-            truth.racks.push(rect(c.x0, y0, c.x1, y1));
-            for &(front, _, _) in &c.rows {
-                truth.rack_faces.push([[front, y0], [front, y1]]);
-            }
-            truth.rack_ends.push([[c.x0, y0], [c.x1, y0]]);
-            truth.rack_ends.push([[c.x0, y1], [c.x1, y1]]);
-            if p.solid_racks {
-                s.solids.push(rect(c.x0, y0, c.x1, y1));
-            } else if p.uprights_in_scan {
-                // end frames close the rack ends
-                s.solids.push(rect(c.x0, y0, c.x1, y0 + u));
-                s.solids.push(rect(c.x0, y1 - u, c.x1, y1));
-            }
-            for &(front, inward, strip) in &c.rows {
-                // x of a point `depth` behind the front of the row
-                let at = |depth: f64| if inward { front + depth } else { front - depth };
-                let (xa, xb) = (at(0.0).min(at(d)), at(0.0).max(at(d)));
-                for k in 0..n {
-                    let (ca, cb) = (y0 + k as f64 * cw, y0 + (k + 1) as f64 * cw);
-                    let cell = rect(xa, ca, xb, cb);
-                    s.labels.push((label::PALLET_CELL, cell.clone()));
-                    if strip < explored {
-                        truth.pallet_cells.push(cell);
-                    }
-                    if !p.solid_racks && rng.gen_bool(p.fill_probability.clamp(0.0, 1.0)) {
-                        stock(&mut s, p, rng, &at, ca, cb);
-                    }
+/// The racks of column `c`: their structure, end frames, cells (stocked at random) and
+/// uprights; cells facing a strip beyond the first `explored` are not in the truth.
+fn racks(p: &WarehouseParams, c: &Column, explored: usize, rng: &mut impl Rng, s: &mut Scene, truth: &mut HallTruth) {
+    let (d, u, cw) = (p.rack_depth, p.upright, p.cell_width);
+    for &(y0, n) in c.blocks.iter().filter(|(_, n)| *n > 0) {
+        let y1 = y0 + n as f64 * cw;
+        // the rack (its rows, end frames and the flue between the rows) is not floor
+        // one can drive; its cells are painted over it below
+        s.labels.push((label::STRUCTURE, rect(c.x0, y0, c.x1, y1)));
+        truth.racks.push(rect(c.x0, y0, c.x1, y1));
+        for &(front, _, _) in &c.rows {
+            truth.rack_faces.push([[front, y0], [front, y1]]);
+        }
+        truth.rack_ends.push([[c.x0, y0], [c.x1, y0]]);
+        truth.rack_ends.push([[c.x0, y1], [c.x1, y1]]);
+        if p.solid_racks {
+            s.solids.push(rect(c.x0, y0, c.x1, y1));
+        } else if p.uprights_in_scan {
+            // end frames close the rack ends
+            s.solids.push(rect(c.x0, y0, c.x1, y0 + u));
+            s.solids.push(rect(c.x0, y1 - u, c.x1, y1));
+        }
+        for &(front, inward, strip) in &c.rows {
+            // x of a point `depth` behind the front of the row
+            let at = |depth: f64| if inward { front + depth } else { front - depth };
+            let (xa, xb) = (at(0.0).min(at(d)), at(0.0).max(at(d)));
+            for k in 0..n {
+                let (ca, cb) = (y0 + k as f64 * cw, y0 + (k + 1) as f64 * cw);
+                let cell = rect(xa, ca, xb, cb);
+                s.labels.push((label::PALLET_CELL, cell.clone()));
+                if strip < explored {
+                    truth.pallet_cells.push(cell);
                 }
-                for k in 0..=n {
-                    let y = (y0 + k as f64 * cw - u / 2.0).clamp(y0, y1 - u);
-                    for depth in [0.0, d - u] {
-                        let (a, b) = (at(depth), at(depth + u));
-                        if p.uprights_in_scan && !p.solid_racks {
-                            s.solids.push(rect(a.min(b), y, a.max(b), y + u));
-                        }
-                        truth.pillars.push([(a + b) / 2.0, y + u / 2.0]);
+                if !p.solid_racks && rng.gen_bool(p.fill_probability.clamp(0.0, 1.0)) {
+                    stock(s, p, rng, &at, ca, cb);
+                }
+            }
+            for k in 0..=n {
+                let y = (y0 + k as f64 * cw - u / 2.0).clamp(y0, y1 - u);
+                for depth in [0.0, d - u] {
+                    let (a, b) = (at(depth), at(depth + u));
+                    if p.uprights_in_scan && !p.solid_racks {
+                        s.solids.push(rect(a.min(b), y, a.max(b), y + u));
                     }
+                    truth.pillars.push([(a + b) / 2.0, y + u / 2.0]);
                 }
             }
         }
     }
-    if explored < xs.len() {
-        // beyond the back of the first row facing an unexplored strip
-        let x = xs[explored - 1].1 + d;
-        s.labels.push((label::UNEXPLORED, rect(x, 0.0, w, l)));
-    }
-    (s, truth)
 }
 
 /// Positions along the aisle of the pallets in a cell between `y0` and `y1`.
