@@ -2,8 +2,7 @@
 //! `decompose`, `facts`, `export`, `query`, `explain`, `landmarks`, `bearings` and `serve`.
 //! Each takes what the command line parsed and returns what it prints, or an [`Error`] that
 //! says whether the input was at fault (exit status 2) or the program (1). The command line
-//! only parses its arguments, shows progress, prints and maps errors to exit codes; the
-//! tests, the examples and the benches call the same functions.
+//! only parses its arguments, shows progress, prints and maps errors to exit codes.
 
 pub mod decompose;
 pub mod export;
@@ -19,7 +18,9 @@ use crate::explain::ExplainError;
 use crate::facts::StoreError;
 use crate::output::OutputError;
 use crate::pipeline::PipelineError;
+use crate::pipeline::Timings;
 use crate::sparql::SparqlError;
+use std::path::PathBuf;
 
 /// What stops a command.
 #[derive(Debug, thiserror::Error)]
@@ -46,12 +47,21 @@ pub enum Error {
     /// A file or stream that could not be read or written.
     #[error("{what}: {error}")]
     Io { what: String, error: std::io::Error },
-    #[error("writing JSON: {0}")]
+    #[error(transparent)]
     Json(#[from] serde_json::Error),
-    /// Work that did not succeed for a reason of its own, said in the message (a case of a
-    /// regression suite that failed, a server that stopped).
+    /// Work that did not succeed for a reason of its own, said in the message: cases of a
+    /// regression suite that failed.
     #[error("{0}")]
     Failed(String),
+}
+
+/// What a command wrote: the folder or file, the stages' times (none where it ran no stage)
+/// and the line that sums it up.
+#[derive(Debug)]
+pub struct Done {
+    pub path: PathBuf,
+    pub timings: Option<Timings>,
+    pub line: String,
 }
 
 impl Error {

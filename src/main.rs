@@ -352,8 +352,8 @@ impl MapArgs {
     }
 }
 
-/// Prints a command's timings (if it has any) and closing line; gives back its folder.
-fn finished(done: Result<app::decompose::Done, Error>) -> Result<(), Error> {
+/// Prints a command's timings (if it has any) and closing line.
+fn finished(done: Result<app::Done, Error>) -> Result<(), Error> {
     let done = done?;
     if let Some(t) = &done.timings {
         print_timings(t);
@@ -362,7 +362,7 @@ fn finished(done: Result<app::decompose::Done, Error>) -> Result<(), Error> {
     Ok(())
 }
 
-/// The survey `drawn` (or the default lidar) with the command line's choices applied.
+/// `semmap synth`: the map the options ask for, drawn and written.
 fn synth_cmd(a: &SynthArgs) -> Result<(), Error> {
     let request = synth::Request {
         kind: a.kind,
@@ -432,7 +432,7 @@ fn print_timings(t: &semmap::Timings) {
 
 fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Error> {
     let done = staged(|observer| app::decompose::decompose(&a.input.to_input(), &a.out, observer))?;
-    let dir = done.dir.clone();
+    let dir = done.path.clone();
     finished(Ok(done))?;
     Ok(dir)
 }

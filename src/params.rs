@@ -118,7 +118,16 @@ impl Params {
         let user: toml::Table = toml::from_str(text).map_err(|e: toml::de::Error| position(text, &e))?;
         let mut merged = toml::Table::try_from(Params::default()).expect("defaults serialise");
         merge(&mut merged, user);
-        toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| (String::new(), e.message().to_string()))
+        let p: Params = toml::Value::Table(merged)
+            .try_into()
+            .map_err(|e: toml::de::Error| (String::new(), e.message().to_string()))?;
+        // lines read a fraction of a pixel apart, or none apart, would never end
+        if !(p.pitch.stripe_px >= 1.0 && p.pitch.stripe_px.is_finite()) {
+            let at = text.find("stripe_px").map(|i| crate::files::line_col(text, i));
+            let position = at.map(|(line, col)| format!(":{line}:{col}")).unwrap_or_default();
+            return Err((position, "`[pitch] stripe_px` must be a number of pixels, at least 1".into()));
+        }
+        Ok(p)
     }
 }
 
@@ -166,5 +175,8 @@ mod tests {
         let (pos, msg) = Params::from_toml_str("[lines]\nlevl = \"fine\"\n").unwrap_err();
         assert_eq!(pos, ":2:1");
         assert!(msg.contains("levl"), "{msg}");
+        let (pos, msg) = Params::from_toml_str("[pitch]\nstripe_px = 0\n").unwrap_err();
+        assert_eq!(pos, ":2:1");
+        assert!(msg.contains("stripe_px"), "{msg}");
     }
 }

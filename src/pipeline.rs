@@ -331,8 +331,10 @@ pub fn reason(
         let store = store?;
         let report = crate::rules::run(program, &store)?;
         t.0.push(("rules".into(), report.seconds));
-        t.time("cell pitch", &mut |_| {}, || crate::pitch::insert_cell_pitches(&store, map, dec, &doc, base, program))
-            .map_err(PipelineError::Pitch)?;
+        t.time("cell pitch", &mut |_| {}, || {
+            crate::pitch::insert_cell_pitches(&store, map, dec, &doc, base, program, &params.pitch)
+        })
+        .map_err(PipelineError::Pitch)?;
         Ok((doc, facts, store, report))
     })?;
     let (doc, facts, store, report) = reasoned;

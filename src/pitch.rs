@@ -198,8 +198,8 @@ pub fn cell_pitches(
     doc: &DecompositionDoc,
     storage: &[usize],
     range: PitchRange,
+    p: &PitchParams,
 ) -> Vec<CellPitch> {
-    let p = &doc.parameters.pitch;
     let res = grid.frame().resolution;
     let (lo, hi) = (((range.min_m / res).floor() as usize).max(2), (range.max_m / res).ceil() as usize);
     let min_len = (p.min_stretch_pitches * range.min_m / res).ceil() as usize;
@@ -262,6 +262,7 @@ pub fn insert_cell_pitches(
     doc: &DecompositionDoc,
     base: &str,
     program: &crate::rules::Program,
+    p: &PitchParams,
 ) -> Result<Vec<Quad>, StoreError> {
     let g = GraphName::NamedNode(NamedNode::new(graph(program)).map_err(|e| StoreError::Shape(e.to_string()))?);
     let declared: Vec<Quad> = crate::vocab::DECLARED
@@ -283,7 +284,7 @@ pub fn insert_cell_pitches(
         &["f"],
     )?;
     let storage: Vec<usize> = rows.iter().map(|r| local_number(&r[0])).collect();
-    let quads: Vec<Quad> = cell_pitches(grid, d, doc, &storage, range)
+    let quads: Vec<Quad> = cell_pitches(grid, d, doc, &storage, range, p)
         .into_iter()
         .flat_map(|c| {
             let region = NamedNode::new_unchecked(format!("{base}region/{}", c.region));

@@ -2,21 +2,12 @@
 //! any rule.
 
 use super::inputs::MapInput;
-use super::Error;
+use super::{Done, Error};
 use crate::document::DecompositionDoc;
 use crate::output::{write_atomically, OutputDir};
-use crate::pipeline::Timings;
+use crate::pipeline::{PipelineError, Timings};
 use crate::products::render_decomposition;
-use std::path::{Path, PathBuf};
-
-/// What a command wrote: where, the stages' times (none where it ran no stage) and the line
-/// that sums it up.
-#[derive(Debug)]
-pub struct Done {
-    pub dir: PathBuf,
-    pub timings: Option<Timings>,
-    pub line: String,
-}
+use std::path::Path;
 
 /// Decomposes the map of `input` (stages named to `observer`) and writes
 /// `decomposition.json` and `decomposition.png` to `out`, which must not hold another run's
@@ -51,7 +42,7 @@ pub fn decompose(input: &MapInput, out: &Path, observer: &mut dyn FnMut(&str)) -
             .count(),
         dir.display()
     );
-    Ok(Done { dir, timings: Some(timings), line })
+    Ok(Done { path: dir, timings: Some(timings), line })
 }
 
 /// Writes to `out` (its format by its extension) the facts of the map of `input`, under
@@ -71,11 +62,11 @@ pub fn facts(input: &MapInput, out: &Path, base: Option<&str>, observer: &mut dy
         let grid = input.grid()?;
         let (structure, dec, places, timings) =
             crate::pipeline::decompose_and_categorise(&grid, &grid, &params, &[], None, observer, Timings::default())
-                .map_err(|e| Error::Failed(super::chain(&e)))?;
+                .map_err(PipelineError::from)?;
         (crate::facts::map_facts(&DecompositionDoc::of(&dec, &structure, &params), &places, &base), Some(timings))
     };
     let bytes = crate::facts::serialize(&quads, format, &base).map_err(|e| Error::io("serialising the facts", e))?;
     write_atomically(out, &bytes).map_err(|e| Error::io(format!("writing {}", out.display()), e))?;
     let line = format!("{}: {} triples -> {}", input.map.display(), quads.len(), out.display());
-    Ok(Done { dir: out.to_path_buf(), timings, line })
+    Ok(Done { path: out.to_path_buf(), timings, line })
 }

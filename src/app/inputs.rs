@@ -19,11 +19,6 @@ pub struct MapInput {
 }
 
 impl MapInput {
-    /// The map at `map` with default parameters.
-    pub fn new(map: impl Into<PathBuf>) -> Self {
-        MapInput { map: map.into(), ..MapInput::default() }
-    }
-
     /// Its parameters ([`map_params`]).
     pub fn params(&self) -> Result<Params, Error> {
         map_params(self.params.as_deref(), self.orientations, self.level)

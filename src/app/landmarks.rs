@@ -1,8 +1,7 @@
 //! `semmap landmarks` and `semmap bearings`: a landmark map of rack pillars modelled by rows
 //! of racks (Paper A), and pillars placed from bearing-only observations.
 
-use super::decompose::Done;
-use super::{inputs, Error};
+use super::{inputs, Done, Error};
 use crate::output::OutputDir;
 use std::path::Path;
 
@@ -35,7 +34,7 @@ pub fn landmarks(file: &Path, out: &Path, base: Option<&str>, params: Option<&Pa
         modelled,
         dir.display()
     );
-    Ok(Done { dir, timings: None, line })
+    Ok(Done { path: dir, timings: None, line })
 }
 
 /// Places pillars from the bearing observations `file` (parameters from `params`) and writes
@@ -50,5 +49,5 @@ pub fn bearings(file: &Path, out: &Path, params: Option<&Path>) -> Result<Done, 
     crate::output::write_atomically(out, crate::landmarks::to_csv(&lms).as_bytes())
         .map_err(|e| Error::io(format!("writing {}", out.display()), e))?;
     let line = format!("{}: {} observations, {} pillars -> {}", file.display(), obs.len(), lms.len(), out.display());
-    Ok(Done { dir: out.to_path_buf(), timings: None, line })
+    Ok(Done { path: out.to_path_buf(), timings: None, line })
 }

@@ -65,10 +65,10 @@ pub fn answer(
 /// a full IRI) in the `semmap run` folder `dir`.
 pub fn explain(dir: &Path, term: &str) -> Result<String, Error> {
     let summary_path = dir.join("summary.json");
-    let summary: serde_json::Value = std::fs::read(&summary_path)
-        .map_err(|e| e.to_string())
-        .and_then(|b| serde_json::from_slice(&b).map_err(|e| e.to_string()))
-        .map_err(|e| Error::bad(format!("{}: not a `semmap run` output: {e}", summary_path.display())))?;
+    let not_a_run =
+        |e: &dyn std::fmt::Display| Error::bad(format!("{}: not a `semmap run` output: {e}", summary_path.display()));
+    let bytes = std::fs::read(&summary_path).map_err(|e| not_a_run(&e))?;
+    let summary: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| not_a_run(&e))?;
     let base = summary["base"].as_str().unwrap_or_default().to_string();
     let trig = dir.join("semantic-map.trig");
     let bytes = std::fs::read(&trig).map_err(|e| Error::bad(format!("{}: {e}", trig.display())))?;

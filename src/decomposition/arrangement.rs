@@ -197,9 +197,11 @@ fn carriers(
         segs.push(Seg { p: p0, d, len, carrier: Carrier::Line(used_lines.len()) });
         used_lines.push(i);
     }
-
     (segs, used_lines)
 }
+
+/// A segment's crossings: (position along it, point).
+type Crossings = Vec<(f64, usize)>;
 
 /// Where the segments cross: the points (each the middle of the two segments' closest
 /// points), and along each segment, (position, point) of its crossings.
@@ -208,10 +210,10 @@ fn incidences(
     lines: &[Line],
     used_lines: &[usize],
     [x0, y0, x1, y1]: [f64; 4],
-) -> (Vec<[f64; 2]>, Vec<Vec<(f64, usize)>>) {
+) -> (Vec<[f64; 2]>, Vec<Crossings>) {
     let (w, h) = (x1 - x0, y1 - y0);
     let mut points: Vec<[f64; 2]> = Vec::new();
-    let mut on_seg: Vec<Vec<(f64, usize)>> = vec![Vec::new(); segs.len()];
+    let mut on_seg: Vec<Crossings> = vec![Vec::new(); segs.len()];
     let eps_t = 1e-9 * x1.abs().max(y1.abs()).max(w).max(h).max(1.0);
     for i in 0..segs.len() {
         for j in i + 1..segs.len() {
@@ -239,13 +241,12 @@ fn incidences(
             on_seg[j].push((tb, r));
         }
     }
-
     (points, on_seg)
 }
 
 /// Crossings that coincide along a segment merged into one vertex: the vertices (the mean
 /// of their points) and each point's vertex; `on_seg` comes back sorted along each segment.
-fn merged_vertices(points: &[[f64; 2]], on_seg: &mut [Vec<(f64, usize)>]) -> (Vec<[f64; 2]>, Vec<usize>) {
+fn merged_vertices(points: &[[f64; 2]], on_seg: &mut [Crossings]) -> (Vec<[f64; 2]>, Vec<usize>) {
     let mut uf = Disjoint::new(points.len());
     for list in on_seg.iter_mut() {
         list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
@@ -270,13 +271,12 @@ fn merged_vertices(points: &[[f64; 2]], on_seg: &mut [Vec<(f64, usize)>]) -> (Ve
         sums[v].1 += 1;
     }
     let vertices: Vec<[f64; 2]> = sums.iter().map(|(s, n)| [s[0] / *n as f64, s[1] / *n as f64]).collect();
-
     (vertices, vid)
 }
 
 /// Edges between consecutive vertices of each carrier; the boundary comes first, so a line
 /// lying on the boundary adds nothing.
-fn carrier_edges(segs: &[Seg], on_seg: &[Vec<(f64, usize)>], vid: &[usize]) -> Vec<Edge> {
+fn carrier_edges(segs: &[Seg], on_seg: &[Crossings], vid: &[usize]) -> Vec<Edge> {
     let mut edges: Vec<Edge> = Vec::new();
     let mut seen = std::collections::HashSet::new();
     for (si, list) in on_seg.iter().enumerate() {
@@ -289,7 +289,6 @@ fn carrier_edges(segs: &[Seg], on_seg: &[Vec<(f64, usize)>], vid: &[usize]) -> V
             }
         }
     }
-
     edges
 }
 

@@ -304,7 +304,7 @@ fn parse_source(
             Rule::classify_block => classify_block(&mut cx, item, out),
             Rule::cogency_block => cogency_block(&mut cx, item, out),
             Rule::connectivity_block => connectivity_block(&mut cx, item, out),
-            Rule::sparql_rule => sparql_rule(&mut cx, item, &source, out),
+            Rule::sparql_rule => sparql_rule(&mut cx, item, out),
             _ => {}
         }
     }
@@ -401,12 +401,12 @@ fn connectivity_block(cx: &mut Ctx, item: Pair<Rule>, out: &mut RuleFile) {
 }
 
 /// A `sparql NAME """…"""` rule, its text checked for complexity.
-fn sparql_rule(cx: &mut Ctx, item: Pair<Rule>, source: &Arc<Source>, out: &mut RuleFile) {
+fn sparql_rule(cx: &mut Ctx, item: Pair<Rule>, out: &mut RuleFile) {
     let mut it = item.into_inner();
     let name = cx.name(&it.next().expect("name"));
     let body = it.next().expect("body");
     let s = body.as_span();
-    let span = Span::new(source, s.start() + 3, s.end() - 3);
+    let span = Span::new(&cx.source, s.start() + 3, s.end() - 3);
     if let Err(e) = crate::guard::check_complexity(span.text()) {
         cx.diags.push(Diagnostic::new(&span, format!("the SPARQL rule: {e}")));
     }

@@ -232,6 +232,7 @@ fn hall(p: &WarehouseParams, rng: &mut impl Rng) -> (Scene, HallTruth) {
     let block_len = p.cells_per_block as f64 * p.cell_width;
     let blocks = layout(t, l - t, block_len, p.cross_aisle_width, p.main_corridor_width);
     let (columns, xs) = columns(p, &blocks, block_len);
+    // strips between blocks along the hall (y), the first and last main corridors
     let mut ys = vec![(t, blocks.first().copied().unwrap_or(l - t))];
     ys.extend(blocks.windows(2).map(|b| (b[0] + block_len, b[1])));
     ys.push((blocks.last().map_or(t, |b| b + block_len), l - t));
