@@ -306,7 +306,7 @@ fn main() -> ExitCode {
         Command::Facts(a) => {
             let line =
                 staged(|observer| app::decompose::facts(&a.input.to_input(), &a.out, a.base.as_deref(), observer));
-            finished(line)
+            line.map(|d| print_done(&d))
         }
         Command::Run(a) => run_cmd(&a, None).map(|_| ()),
         Command::Rules { action } => rules_cmd(&action),
@@ -316,9 +316,11 @@ fn main() -> ExitCode {
         Command::Serve(a) => serve_cmd(&a),
         Command::Export(a) => export_cmd(&a),
         Command::Landmarks { file, out, base, params } => {
-            finished(app::landmarks::landmarks(&file, &out, base.as_deref(), params.as_deref()))
+            app::landmarks::landmarks(&file, &out, base.as_deref(), params.as_deref()).map(|d| print_done(&d))
         }
-        Command::Bearings { file, out, params } => finished(app::landmarks::bearings(&file, &out, params.as_deref())),
+        Command::Bearings { file, out, params } => {
+            app::landmarks::bearings(&file, &out, params.as_deref()).map(|d| print_done(&d))
+        }
         Command::Params => {
             print!("{}", Params::default().to_toml());
             Ok(())
@@ -353,13 +355,11 @@ impl MapArgs {
 }
 
 /// Prints a command's timings (if it has any) and closing line.
-fn finished(done: Result<app::Done, Error>) -> Result<(), Error> {
-    let done = done?;
+fn print_done(done: &app::Done) {
     if let Some(t) = &done.timings {
         print_timings(t);
     }
     println!("{}", done.line);
-    Ok(())
 }
 
 /// `semmap synth`: the map the options ask for, drawn and written.
@@ -432,9 +432,8 @@ fn print_timings(t: &semmap::Timings) {
 
 fn decompose_cmd(a: &DecomposeArgs) -> Result<PathBuf, Error> {
     let done = staged(|observer| app::decompose::decompose(&a.input.to_input(), &a.out, observer))?;
-    let dir = done.path.clone();
-    finished(Ok(done))?;
-    Ok(dir)
+    print_done(&done);
+    Ok(done.path)
 }
 
 fn load_dataset(path: &Path) -> Result<semmap::sparql::Dataset, Error> {
