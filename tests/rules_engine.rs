@@ -28,12 +28,32 @@ fn chain(n: usize) -> (OccupancyGrid, Vec<Line>) {
 }
 
 fn labelled(rules: &str, n: usize) -> (usize, Vec<semmap::rules::RuleRun>) {
+    labelled_marking(rules, n, None)
+}
+
+/// As [`labelled`], the face whose centroid is nearest `mark` (metres along the chain)
+/// given the fact `ex:stop true`.
+fn labelled_marking(rules: &str, n: usize, mark: Option<f64>) -> (usize, Vec<semmap::rules::RuleRun>) {
     let (g, lines) = chain(n);
     let d = decompose(&g, &lines, &DecompositionParams { clip_to_known: false, ..Default::default() });
     let o = Orientations { angles: vec![], strengths: vec![], histogram: vec![], smoothed: vec![] };
     let base = "https://example.org/chain/";
     let doc = DecompositionDoc::new(&d, &o, &[], &semmap::Params::default());
     let store = store_of(&decomposition_facts(&doc, base)).unwrap();
+    if let Some(x) = mark {
+        let f = doc
+            .faces
+            .iter()
+            .filter(|f| f.open)
+            .min_by(|a, b| (a.centroid[0] - x).abs().total_cmp(&(b.centroid[0] - x).abs()))
+            .unwrap();
+        store
+            .update(&format!(
+                "PREFIX ex: <https://example.org/vocab#> INSERT DATA {{ <{base}face/{}> ex:stop true }}",
+                f.id
+            ))
+            .unwrap();
+    }
     let program = semmap::rules::load_str("chain.rules", rules).unwrap();
     let report = semmap::rules::run(&program, &store).unwrap();
     let inf = semmap::rules::read_inferred(&store, &d, &program, base).unwrap();
@@ -63,6 +83,25 @@ fn one_pass_equals_the_round_by_round_fixpoint() {
     assert_eq!(a, b);
     let spread = runs.iter().find(|r| r.title.contains("or area")).unwrap();
     assert!(spread.iterations > 10, "{}", spread.iterations);
+}
+
+/// A spreading clause's other conditions hold on each face of a step: `no connected
+/// neighbour is stop` keeps the label from the faces beside the stop, in one pass as round
+/// by round (the one-pass form once left such a condition on the clause's own face
+/// variable, unbound there, so that nothing stopped the label).
+#[test]
+fn a_spreading_clause_keeps_its_local_conditions_on_every_step() {
+    let head = format!("prefix ex: <https://example.org/vocab#>\n{HEAD}label stop connects none;\n");
+    let start = "reached when open and area < 0.15; stop when has ex:stop;";
+    let fast = format!("{head}classify {{ {start} reached when open and no connected neighbour is stop and any connected neighbour is reached; otherwise other; }}");
+    let naive = format!("{head}classify {{ {start} reached when open and no connected neighbour is stop and (any connected neighbour is reached or area < 0); otherwise other; }}");
+    let (a, runs) = labelled_marking(&fast, 40, Some(8.0));
+    let (b, _) = labelled_marking(&naive, 40, Some(8.0));
+    assert!(runs.iter().any(|r| r.title.contains("and any connected neighbour is reached") && r.iterations == 1));
+    assert_eq!(a, b, "one pass and round by round");
+    // the first cell ends at 0.2 m and each is 0.4 m long: the stop at 8 m is the 21st; the
+    // label reaches the 19 before the one beside it
+    assert_eq!(a, 19);
 }
 
 /// The decomposition of a chain of five cells, its document and a store of its facts.

@@ -107,6 +107,9 @@ struct Compiler<'a> {
     labels: BTreeMap<String, usize>,
     params: BTreeMap<String, f64>,
     fresh: usize,
+    /// The variable of the face a condition is about: `?f`, but the one-pass spreading
+    /// writes a clause's local condition on each face of a step.
+    face: &'static str,
 }
 
 /// The parameters rooms need, once a label makes rooms: each a positive number of metres (m²
@@ -186,8 +189,15 @@ const SITE_MEASURES: [(&str, bool); 9] = [
 /// Compiles a parsed rule set; every error found is returned.
 pub fn compile(f: &RuleFile, default_namespace: &str) -> Result<Program, Vec<Diagnostic>> {
     let ns = f.namespace.as_ref().map_or(default_namespace.to_string(), |n| n.0.clone());
-    let mut c =
-        Compiler { f, ns: ns.clone(), diags: Vec::new(), labels: BTreeMap::new(), params: BTreeMap::new(), fresh: 0 };
+    let mut c = Compiler {
+        f,
+        ns: ns.clone(),
+        diags: Vec::new(),
+        labels: BTreeMap::new(),
+        params: BTreeMap::new(),
+        fresh: 0,
+        face: "?f",
+    };
     c.check_namespace();
     c.read_params();
     let mut labels = c.label_infos();
@@ -464,11 +474,14 @@ impl Compiler<'_> {
     ) -> String {
         let lbl = self.label_iri(&cl.label.text);
         let tmp = format!("{g}-steps");
-        let mut local_for = |v: &str| {
-            let mut ignored = Vec::new();
-            let p =
-                if local.is_empty() { String::new() } else { self.pattern(&Expr::And(local.clone()), &mut ignored) };
-            p.replace("?f ", &format!("{v} "))
+        let mut local_for = |v: &'static str| {
+            if local.is_empty() {
+                return String::new();
+            }
+            let face = std::mem::replace(&mut self.face, v);
+            let p = self.pattern(&Expr::And(local.clone()), &mut Vec::new());
+            self.face = face;
+            p
         };
         let (la, lb, lc, lc2) = (local_for("?a"), local_for("?b"), local_for("?c"), local_for("?c"));
         let open_s = if open { " ?s sm:isOpen true ." } else { "" };

@@ -1,4 +1,5 @@
-//! Conditions of the classification as SPARQL graph patterns on the face `?f`: attributes,
+//! Conditions of the classification as SPARQL graph patterns on a face (`?f`, or the
+//! variable [`Compiler::face`] names): attributes,
 //! categories, neighbours and their labels, with every check of names, types and values.
 
 use super::*;
@@ -71,7 +72,7 @@ impl Compiler<'_> {
         }
     }
 
-    /// The pattern of `at_least` distinct neighbours of ?f (open, across a non-cogent edge,
+    /// The pattern of `at_least` distinct neighbours of the face (open, across a non-cogent edge,
     /// labelled as asked); a label use is recorded with its polarity.
     fn neighbours(
         &mut self,
@@ -97,7 +98,7 @@ impl Compiler<'_> {
         parts.join(" ")
     }
 
-    /// The pattern of one neighbour of ?f, and its variable.
+    /// The pattern of one neighbour of the face, and its variable.
     fn neighbour(
         &mut self,
         open: bool,
@@ -108,7 +109,7 @@ impl Compiler<'_> {
     ) -> (String, String) {
         let n = self.var("n");
         let e = self.var("e");
-        let mut p = step("?f", &n, connected, &e);
+        let mut p = step(self.face, &n, connected, &e);
         if open {
             p.push_str(&format!(" {n} sm:isOpen true ."));
         }
@@ -122,18 +123,18 @@ impl Compiler<'_> {
         (p, n)
     }
 
-    /// ?f's category has the highest (lowest) value of a statistic among the categories.
+    /// The face's category has the highest (lowest) value of a statistic among the categories.
     fn extreme(&mut self, highest: bool, stat: usize) -> String {
         let prop = crate::facts::CATEGORY_STATISTICS[stat].1;
         let (c, x, c2, y) = (self.var("c"), self.var("x"), self.var("c"), self.var("x"));
-        let beats = if highest { ">" } else { "<" };
+        let (f, beats) = (self.face, if highest { ">" } else { "<" });
         format!(
-            "?f sm:hasCategory {c} . {c} sm:{prop} {x} . \
+            "{f} sm:hasCategory {c} . {c} sm:{prop} {x} . \
              FILTER NOT EXISTS {{ {c2} a sm:PlaceCategory ; sm:{prop} {y} . FILTER({y} {beats} {x}) }}"
         )
     }
 
-    /// The condition as a SPARQL expression on ?f; `uses` collects (label, positive?, span).
+    /// The condition as a SPARQL expression on the face; `uses` collects (label, positive?, span).
     fn expr(&mut self, e: &Expr, positive: bool, uses: &mut Vec<(String, bool, Span)>) -> String {
         match e {
             Expr::Or(v) | Expr::And(v) => {
@@ -151,11 +152,12 @@ impl Compiler<'_> {
                 format!("NOT EXISTS {{ {p} }}")
             }
             Expr::Not(x) => format!("!({})", self.expr(x, !positive, uses)),
-            Expr::Open => "EXISTS { ?f sm:isOpen true }".into(),
+            Expr::Open => format!("EXISTS {{ {} sm:isOpen true }}", self.face),
             Expr::CategoryExtreme { highest, stat, .. } => format!("EXISTS {{ {} }}", self.extreme(*highest, *stat)),
             Expr::Has { property } => {
                 let x = self.var("h");
-                format!("EXISTS {{ ?f {} {x} }}", self.property(property))
+                let (f, p) = (self.face, self.property(property));
+                format!("EXISTS {{ {f} {p} {x} }}")
             }
             Expr::Neighbour { any, at_least, open, connected, label, .. } => {
                 let p = self.neighbours(*at_least, *open, *connected, label.as_ref(), positive == *any, uses);
@@ -164,15 +166,15 @@ impl Compiler<'_> {
             Expr::Cmp { attr, op, value, span } => {
                 let Some(v) = self.value(value, *attr, span) else { return "false".into() };
                 let o = op_str(*op);
-                let x = self.var("v");
+                let (f, x) = (self.face, self.var("v"));
                 match attr {
-                    Attr::Template if *op == CmpOp::Ne => format!("NOT EXISTS {{ ?f sm:templateMatch {v} }}"),
-                    Attr::Template => format!("EXISTS {{ ?f sm:templateMatch {x} FILTER({x} {o} {v}) }}"),
+                    Attr::Template if *op == CmpOp::Ne => format!("NOT EXISTS {{ {f} sm:templateMatch {v} }}"),
+                    Attr::Template => format!("EXISTS {{ {f} sm:templateMatch {x} FILTER({x} {o} {v}) }}"),
                     Attr::Blocked => {
                         let u = self.var("u");
-                        format!("EXISTS {{ ?f sm:occupancy {x} ; sm:unknownFraction {u} FILTER(({x} * (1 - {u}) + {u}) {o} {v}) }}")
+                        format!("EXISTS {{ {f} sm:occupancy {x} ; sm:unknownFraction {u} FILTER(({x} * (1 - {u}) + {u}) {o} {v}) }}")
                     }
-                    a => format!("EXISTS {{ ?f {} {x} FILTER({x} {o} {v}) }}", attr_path(*a)),
+                    a => format!("EXISTS {{ {f} {} {x} FILTER({x} {o} {v}) }}", attr_path(*a)),
                 }
             }
         }
@@ -180,7 +182,7 @@ impl Compiler<'_> {
 }
 
 impl Compiler<'_> {
-    /// The condition as a graph pattern on ?f where it is positive (conjunctions, unions,
+    /// The condition as a graph pattern on the face where it is positive (conjunctions, unions,
     /// comparisons, neighbours that exist), so that oxigraph joins on the bound face instead
     /// of re-evaluating an `EXISTS` per face (25 times slower on a two-hop neighbour test);
     /// what cannot be a pattern becomes a `FILTER` expression.
@@ -191,11 +193,12 @@ impl Compiler<'_> {
                 let parts: Vec<String> = v.iter().map(|x| format!("{{ {} }}", self.pattern(x, uses))).collect();
                 parts.join(" UNION ")
             }
-            Expr::Open => "?f sm:isOpen true .".into(),
+            Expr::Open => format!("{} sm:isOpen true .", self.face),
             Expr::CategoryExtreme { highest, stat, .. } => self.extreme(*highest, *stat),
             Expr::Has { property } => {
                 let x = self.var("h");
-                format!("?f {} {x} .", self.property(property))
+                let (f, p) = (self.face, self.property(property));
+                format!("{f} {p} {x} .")
             }
             Expr::Neighbour { any: true, at_least, open, connected, label, .. } => {
                 self.neighbours(*at_least, *open, *connected, label.as_ref(), true, uses)
@@ -209,16 +212,16 @@ impl Compiler<'_> {
             Expr::Cmp { attr, op, value, span } if *attr != Attr::Template || *op == CmpOp::Eq => {
                 let Some(v) = self.value(value, *attr, span) else { return "FILTER(false)".into() };
                 let o = op_str(*op);
-                let x = self.var("v");
+                let (f, x) = (self.face, self.var("v"));
                 match attr {
-                    Attr::Template => format!("?f sm:templateMatch {v} ."),
+                    Attr::Template => format!("{f} sm:templateMatch {v} ."),
                     Attr::Blocked => {
                         let u = self.var("u");
                         format!(
-                            "?f sm:occupancy {x} ; sm:unknownFraction {u} . FILTER(({x} * (1 - {u}) + {u}) {o} {v})"
+                            "{f} sm:occupancy {x} ; sm:unknownFraction {u} . FILTER(({x} * (1 - {u}) + {u}) {o} {v})"
                         )
                     }
-                    a => format!("?f {} {x} . FILTER({x} {o} {v})", attr_path(*a)),
+                    a => format!("{f} {} {x} . FILTER({x} {o} {v})", attr_path(*a)),
                 }
             }
             other => format!("FILTER({})", self.expr(other, true, uses)),
