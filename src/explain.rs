@@ -3,8 +3,9 @@
 //! facts that rule could match: the element's own attributes and, for cogency and
 //! connectivity, the labels or cogency on the other side of the duality.
 
-use crate::facts::{select_rows as rows, StoreError};
+use crate::facts::{select, Row, StoreError};
 use crate::vocab::SM;
+use oxigraph::model::vocab::rdfs::LABEL as RDFS_LABEL;
 use oxigraph::store::Store;
 use std::fmt::Write as _;
 
@@ -27,14 +28,26 @@ pub enum ExplainError {
     Store(#[from] StoreError),
 }
 
+/// An inferred triple about the term explained, and the rule that made it.
+struct Conclusion {
+    property: String,
+    object: String,
+    /// The graph it is in, one per rule.
+    graph: String,
+    title: String,
+    /// `file:line` of the rule, `None` for what the label table derives.
+    source: Option<String>,
+}
+
 /// A readable explanation of everything inferred about `iri`; IRIs under `base` are shown
 /// relative to it, vocabulary terms with `sm:`, rule-file terms by their local name.
 pub fn explain(store: &Store, iri: &str, base: &str) -> Result<String, ExplainError> {
     let mut out = String::new();
-    let facts = rows(
+    let pair = |a: &'static str, b: &'static str| move |r: &Row| Ok((r.string(a), r.string(b)));
+    let facts = select(
         store,
         &format!("SELECT ?p ?o WHERE {{ <{iri}> ?p ?o FILTER(?p NOT IN (<http://www.opengis.net/ont/geosparql#hasGeometry>, <{SM}inMap>, <{SM}boundedBy>, <{SM}hasVertex>)) }} ORDER BY ?p ?o"),
-        &["p", "o"],
+        pair("p", "o"),
     )?;
     if facts.is_empty() {
         return Err(ExplainError::NotInMap(iri.to_string()));
@@ -55,50 +68,56 @@ pub fn explain(store: &Store, iri: &str, base: &str) -> Result<String, ExplainEr
     };
     writeln!(out, "<{iri}>").ok();
     writeln!(out, "  facts:").ok();
-    for f in &facts {
-        writeln!(out, "    {} {}", short(&f[0]), short(&f[1])).ok();
+    for (p, o) in &facts {
+        writeln!(out, "    {} {}", short(p), short(o)).ok();
     }
-    let inferred = rows(
+    let inferred = select(
         store,
         &format!(
-            "SELECT ?p ?o ?g ?title ?file ?line WHERE {{ GRAPH ?g {{ <{iri}> ?p ?o }} OPTIONAL {{ GRAPH ?r {{ ?g rdfs:label ?title OPTIONAL {{ ?g <{SM}sourceFile> ?file ; <{SM}sourceLine> ?line }} }} }} }} ORDER BY ?p ?o"
-        )
-        .replace("rdfs:label", "<http://www.w3.org/2000/01/rdf-schema#label>"),
-        &["p", "o", "g", "title", "file", "line"],
+            "SELECT ?p ?o ?g ?title ?file ?line WHERE {{ GRAPH ?g {{ <{iri}> ?p ?o }} OPTIONAL {{ GRAPH ?r {{ ?g {RDFS_LABEL} ?title OPTIONAL {{ ?g <{SM}sourceFile> ?file ; <{SM}sourceLine> ?line }} }} }} }} ORDER BY ?p ?o"
+        ),
+        |r| {
+            Ok(Conclusion {
+                property: r.string("p"),
+                object: r.string("o"),
+                graph: r.string("g"),
+                title: r.string("title"),
+                source: r.some_string("file").map(|file| format!("{file}:{}", r.string("line"))),
+            })
+        },
     )?;
     writeln!(out, "  inferred:").ok();
     if inferred.is_empty() {
         writeln!(out, "    nothing").ok();
     }
-    for r in &inferred {
-        let origin =
-            if r[4].is_empty() { "derived from the label table".to_string() } else { format!("{}:{}", r[4], r[5]) };
-        writeln!(out, "    {} {}", short(&r[0]), short(&r[1])).ok();
-        writeln!(out, "      by rule \"{}\" ({origin}), graph <{}>", r[3], r[2].trim_matches(['<', '>'])).ok();
-        let why = match r[0].trim_matches(['<', '>']).strip_prefix(SM) {
-            Some("hasLabel") => rows(
+    for c in &inferred {
+        let origin = c.source.as_deref().unwrap_or("derived from the label table");
+        writeln!(out, "    {} {}", short(&c.property), short(&c.object)).ok();
+        writeln!(out, "      by rule \"{}\" ({origin}), graph <{}>", c.title, c.graph.trim_matches(['<', '>'])).ok();
+        let why = match c.property.trim_matches(['<', '>']).strip_prefix(SM) {
+            Some("hasLabel") => select(
                 store,
                 &format!("SELECT ?n ?l WHERE {{ <{iri}> <{SM}adjacentTo> ?n . OPTIONAL {{ GRAPH ?g {{ ?n <{SM}hasLabel> ?l }} }} }} ORDER BY ?n"),
-                &["n", "l"],
+                pair("n", "l"),
             )?
             .into_iter()
-            .map(|v| format!("neighbour {} is {}", short(&v[0]), if v[1].is_empty() { "unlabelled".into() } else { short(&v[1]) }))
+            .map(|(x, y)| format!("neighbour {} is {}", short(&x), if y.is_empty() { "unlabelled".into() } else { short(&y) }))
             .collect::<Vec<_>>(),
-            Some("hasCogency") => rows(
+            Some("hasCogency") => select(
                 store,
                 &format!("SELECT ?f ?l WHERE {{ <{iri}> <{SM}separates> ?f . OPTIONAL {{ GRAPH ?g {{ ?f <{SM}hasLabel> ?l }} }} }} ORDER BY ?f"),
-                &["f", "l"],
+                pair("f", "l"),
             )?
             .into_iter()
-            .map(|v| format!("side {} is {}", short(&v[0]), if v[1].is_empty() { "unlabelled".into() } else { short(&v[1]) }))
+            .map(|(x, y)| format!("side {} is {}", short(&x), if y.is_empty() { "unlabelled".into() } else { short(&y) }))
             .collect(),
-            Some("hasConnectivity") => rows(
+            Some("hasConnectivity") => select(
                 store,
                 &format!("SELECT ?e ?c WHERE {{ <{iri}> <{SM}dualEdge> ?e . OPTIONAL {{ GRAPH ?g {{ ?e <{SM}hasCogency> ?c }} }} }}"),
-                &["e", "c"],
+                pair("e", "c"),
             )?
             .into_iter()
-            .map(|v| format!("dual edge {} has cogency {}", short(&v[0]), short(&v[1])))
+            .map(|(x, y)| format!("dual edge {} has cogency {}", short(&x), short(&y)))
             .collect(),
             _ => Vec::new(),
         };

@@ -13,6 +13,9 @@ use oxigraph::model::{GraphName, Literal, NamedNode, Quad, Term};
 use oxigraph::store::Store;
 use std::path::Path;
 
+mod read;
+pub use read::{select, Row, StoreError};
+
 /// The default base IRI of a map: the namespace, then the map file's stem — or its folder's
 /// name when the file is called `map.*`, as `semmap synth` writes it — with characters other
 /// than letters, digits, '-', '_' and '.' turned into '_', then '/'.
@@ -527,53 +530,6 @@ pub fn ordered_quads(
             store.quads_for_pattern(None, None, None, Some(name.as_ref().into())).collect::<Result<_, _>>()?;
         part.sort_by_cached_key(|q| (q.subject.to_string(), q.predicate.to_string(), q.object.to_string()));
         out.extend(part);
-    }
-    Ok(out)
-}
-
-/// Reading a semantic map back from its store (or adding what is measured after the rules)
-/// went wrong.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum StoreError {
-    /// A query semmap wrote does not parse, or is not a SELECT: a bug.
-    #[error("a query of semmap's own is wrong: {0}")]
-    Query(String),
-    #[error("evaluating a query: {0}")]
-    Evaluation(#[from] oxigraph::sparql::QueryEvaluationError),
-    #[error("the store: {0}")]
-    Storage(#[from] oxigraph::store::StorageError),
-    /// A term is not as the vocabulary says (a node without a point, say).
-    #[error("{0}")]
-    Shape(String),
-}
-
-/// Runs a SELECT and returns, per solution, each of `vars` as text: an IRI without angle
-/// brackets, a literal's lexical value, "" when unbound. For the tools that read inferred
-/// triples back (`semmap run`'s products, `semmap explain`).
-pub fn select_rows(store: &Store, query: &str, vars: &[&str]) -> Result<Vec<Vec<String>>, StoreError> {
-    use oxigraph::sparql::{QueryResults, SparqlEvaluator};
-    let res = SparqlEvaluator::new()
-        .parse_query(query)
-        .map_err(|e| StoreError::Query(format!("{e}: {query}")))?
-        .on_store(store)
-        .execute()?;
-    let QueryResults::Solutions(solutions) = res else {
-        return Err(StoreError::Query(format!("not a SELECT: {query}")));
-    };
-    let mut out = Vec::new();
-    for s in solutions {
-        let s = s?;
-        out.push(
-            vars.iter()
-                .map(|v| match s.get(*v) {
-                    Some(Term::NamedNode(n)) => n.as_str().to_string(),
-                    Some(Term::Literal(l)) => l.value().to_string(),
-                    Some(t) => t.to_string(),
-                    None => String::new(),
-                })
-                .collect(),
-        );
     }
     Ok(out)
 }

@@ -17,10 +17,10 @@
 
 use crate::decomposition::Decomposition;
 use crate::document::DecompositionDoc;
-use crate::facts::{double, select_rows, StoreError};
+use crate::facts::{double, select, StoreError};
 use crate::grid::{is_occupied, OccupancyGrid};
 use crate::params::PitchParams;
-use crate::vocab::{local_number, sm, PREFIXES};
+use crate::vocab::{sm, PREFIXES};
 use oxigraph::model::{GraphName, NamedNode, Quad};
 use oxigraph::store::Store;
 
@@ -276,14 +276,13 @@ pub fn insert_cell_pitches(
         store.insert(q)?;
     }
     let Some(range) = PitchRange::of(program) else { return Ok(declared) };
-    let rows = select_rows(
+    let storage = select(
         store,
         &format!(
             "{PREFIXES}SELECT DISTINCT ?f WHERE {{ GRAPH ?g {{ ?f sm:hasLabel ?l }} GRAPH ?t {{ ?l sm:hasFunctionality ?x . ?x sm:hasRole sm:StorageRole }} }}"
         ),
-        &["f"],
+        |r| Ok(r.id("f").unwrap_or(usize::MAX)),
     )?;
-    let storage: Vec<usize> = rows.iter().map(|r| local_number(&r[0])).collect();
     let quads: Vec<Quad> = cell_pitches(grid, d, doc, &storage, range, p)
         .into_iter()
         .flat_map(|c| {

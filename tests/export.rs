@@ -154,10 +154,10 @@ fn labels_and_exports_hold_up_on_synthetic_warehouses() {
         if split {
             // the pitch of the cells along the racks, measured on the grid, once a hall
             let q = "SELECT ?p WHERE { GRAPH ?g { ?r <https://w3id.org/semmap#cellPitch> ?p } }";
-            let rows = semmap::facts::select_rows(&sm.store, q, &["p"]).unwrap();
-            assert_eq!(rows.len(), sm.structure.regions.len(), "seed {seed}: {rows:?}");
-            for row in rows {
-                let pitch: f64 = row[0].parse().unwrap();
+            let pitches = semmap::facts::select(&sm.store, q, |r| Ok(r.number::<f64>("p"))).unwrap();
+            assert_eq!(pitches.len(), sm.structure.regions.len(), "seed {seed}: {pitches:?}");
+            for pitch in pitches {
+                let pitch = pitch.unwrap();
                 assert!((pitch - p.cell_width).abs() <= 0.01 * p.cell_width, "seed {seed}: pitch {pitch}");
             }
         }

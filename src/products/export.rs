@@ -3,9 +3,9 @@
 //! map-frame metres throughout.
 
 use crate::document::round6;
-use crate::facts::{select_rows, StoreError};
+use crate::facts::{select, Row, StoreError};
 use crate::route::RouteGraph;
-use crate::vocab::{local_number, wkt_points, PREFIXES};
+use crate::vocab::{local_number, PREFIXES};
 use oxigraph::store::Store;
 use serde_json::{json, Value};
 
@@ -150,7 +150,9 @@ pub fn nav2_route(g: &RouteGraph) -> Value {
 /// edges the rules found cogent — as lines, rooms as polygons (label, hallway, area) and
 /// doors as lines (width, the rooms they join), read from the store by SPARQL.
 pub fn geojson(store: &Store) -> Result<Value, StoreError> {
-    let mut faces = select_rows(
+    let number = |r: &Row, var: &str| r.number::<f64>(var).map(round6);
+    let ring = |r: &Row| -> Vec<[f64; 2]> { r.points("wkt").into_iter().map(point).collect() };
+    let faces = select(
         store,
         &format!(
             "{PREFIXES}SELECT ?f ?wkt ?name ?colour ?cat ?region ?occ ?area WHERE {{
@@ -160,10 +162,29 @@ pub fn geojson(store: &Store) -> Result<Value, StoreError> {
   OPTIONAL {{ ?f sm:inRegion ?r . ?r sm:regionIndex ?region }}
 }}"
         ),
-        &["f", "wkt", "name", "colour", "cat", "region", "occ", "area"],
+        |r| {
+            let iri = r.string("f");
+            Ok((
+                local_number(&iri),
+                json!({
+                    "type": "Feature",
+                    "id": format!("face-{}", local_number(&iri)),
+                    "properties": {
+                        "kind": "face",
+                        "iri": iri,
+                        "label": r.some_string("name"),
+                        "colour": r.some_string("colour"),
+                        "category": r.number::<usize>("cat"),
+                        "region": r.number::<usize>("region"),
+                        "occupancy": number(r, "occ"),
+                        "area_m2": number(r, "area"),
+                    },
+                    "geometry": { "type": "Polygon", "coordinates": [ring(r)] },
+                }),
+            ))
+        },
     )?;
-    faces.sort_by_key(|r| local_number(&r[0]));
-    let mut walls = select_rows(
+    let walls = select(
         store,
         &format!(
             "{PREFIXES}SELECT ?e ?wkt WHERE {{
@@ -171,10 +192,20 @@ pub fn geojson(store: &Store) -> Result<Value, StoreError> {
   ?e geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt .
 }}"
         ),
-        &["e", "wkt"],
+        |r| {
+            let iri = r.string("e");
+            Ok((
+                local_number(&iri),
+                json!({
+                    "type": "Feature",
+                    "id": format!("edge-{}", local_number(&iri)),
+                    "properties": { "kind": "wall", "iri": iri },
+                    "geometry": { "type": "LineString", "coordinates": ring(r) },
+                }),
+            ))
+        },
     )?;
-    walls.sort_by_key(|r| local_number(&r[0]));
-    let mut rooms = select_rows(
+    let rooms = select(
         store,
         &format!(
             "{PREFIXES}SELECT ?r ?wkt ?name ?hall ?area WHERE {{
@@ -183,72 +214,48 @@ pub fn geojson(store: &Store) -> Result<Value, StoreError> {
   OPTIONAL {{ GRAPH ?g2 {{ ?r sm:roomLabel ?l }} GRAPH ?t {{ ?l rdfs:label ?name }} }}
 }}"
         ),
-        &["r", "wkt", "name", "hall", "area"],
+        |r| {
+            let iri = r.string("r");
+            Ok((
+                local_number(&iri),
+                json!({
+                    "type": "Feature",
+                    "id": format!("room-{}", local_number(&iri)),
+                    "properties": { "kind": "room", "iri": iri, "label": r.some_string("name"), "hallway": r.flag("hall"), "area_m2": number(r, "area") },
+                    "geometry": { "type": "Polygon", "coordinates": [ring(r)] },
+                }),
+            ))
+        },
     )?;
-    rooms.sort_by_key(|r| local_number(&r[0]));
-    let mut doors = select_rows(
+    let doors = select(
         store,
         &format!(
             "{PREFIXES}SELECT ?d ?wkt ?width (GROUP_CONCAT(STR(?room); SEPARATOR=\" \") AS ?rooms) WHERE {{
   GRAPH ?g {{ ?d a sm:Door ; sm:doorWidth ?width ; sm:connectsRoom ?room ; geo:hasGeometry ?gm . ?gm geo:asWKT ?wkt }}
 }} GROUP BY ?d ?wkt ?width"
         ),
-        &["d", "wkt", "width", "rooms"],
+        |r| {
+            let iri = r.string("d");
+            let rooms = r.string("rooms");
+            let mut joins: Vec<&str> = rooms.split(' ').collect();
+            joins.sort_by_key(|iri| local_number(iri));
+            Ok((
+                local_number(&iri),
+                json!({
+                    "type": "Feature",
+                    "id": format!("door-{}", local_number(&iri)),
+                    "properties": { "kind": "door", "iri": iri, "width_m": number(r, "width"), "rooms": joins },
+                    "geometry": { "type": "LineString", "coordinates": ring(r) },
+                }),
+            ))
+        },
     )?;
-    doors.sort_by_key(|r| local_number(&r[0]));
-    let number = |s: &str| s.parse::<f64>().ok().map(round6);
-    let index = |s: &str| s.parse::<usize>().ok();
-    let text = |s: &str| (!s.is_empty()).then(|| s.to_string());
-    let mut features: Vec<Value> = faces
-        .iter()
-        .map(|r| {
-            let ring: Vec<[f64; 2]> = wkt_points(&r[1]).into_iter().map(point).collect();
-            json!({
-                "type": "Feature",
-                "id": format!("face-{}", local_number(&r[0])),
-                "properties": {
-                    "kind": "face",
-                    "iri": r[0],
-                    "label": text(&r[2]),
-                    "colour": text(&r[3]),
-                    "category": index(&r[4]),
-                    "region": index(&r[5]),
-                    "occupancy": number(&r[6]),
-                    "area_m2": number(&r[7]),
-                },
-                "geometry": { "type": "Polygon", "coordinates": [ring] },
-            })
-        })
-        .collect();
-    features.extend(walls.iter().map(|r| {
-        let line: Vec<[f64; 2]> = wkt_points(&r[1]).into_iter().map(point).collect();
-        json!({
-            "type": "Feature",
-            "id": format!("edge-{}", local_number(&r[0])),
-            "properties": { "kind": "wall", "iri": r[0] },
-            "geometry": { "type": "LineString", "coordinates": line },
-        })
-    }));
-    features.extend(rooms.iter().map(|r| {
-        let ring: Vec<[f64; 2]> = wkt_points(&r[1]).into_iter().map(point).collect();
-        json!({
-            "type": "Feature",
-            "id": format!("room-{}", local_number(&r[0])),
-            "properties": { "kind": "room", "iri": r[0], "label": text(&r[2]), "hallway": r[3] == "true", "area_m2": number(&r[4]) },
-            "geometry": { "type": "Polygon", "coordinates": [ring] },
-        })
-    }));
-    features.extend(doors.iter().map(|r| {
-        let line: Vec<[f64; 2]> = wkt_points(&r[1]).into_iter().map(point).collect();
-        let mut joins: Vec<&str> = r[3].split(' ').collect();
-        joins.sort_by_key(|iri| local_number(iri));
-        json!({
-            "type": "Feature",
-            "id": format!("door-{}", local_number(&r[0])),
-            "properties": { "kind": "door", "iri": r[0], "width_m": number(&r[2]), "rooms": joins },
-            "geometry": { "type": "LineString", "coordinates": line },
-        })
-    }));
+    // each kind in the order of its elements' numbers
+    let mut features = Vec::new();
+    for mut kind in [faces, walls, rooms, doors] {
+        kind.sort_by_key(|(k, _)| *k);
+        features.extend(kind.into_iter().map(|(_, f)| f));
+    }
     Ok(json!({ "type": "FeatureCollection", "features": features }))
 }
 

@@ -3,10 +3,11 @@
 //! file declares (cell width, least passage, opening and cell depth) and the rack models'
 //! openings.
 
-use crate::facts::{select_rows, StoreError};
+use crate::facts::{select, StoreError};
 use crate::rules::ast::Role;
-use crate::vocab::{local_number, wkt_points, DECLARED, PREFIXES, SM};
+use crate::vocab::{local_number, DECLARED, PREFIXES, SM};
 use oxigraph::store::Store;
+use std::collections::btree_map::Entry;
 use std::collections::{BTreeMap, BTreeSet};
 
 /// A labelled face as the route graph sees it.
@@ -23,7 +24,7 @@ pub(super) struct FaceInfo {
 
 /// Every labelled face with the roles of its label's functionalities, centroid, region and area.
 pub(super) fn faces(store: &Store) -> Result<Faces, StoreError> {
-    let rows = select_rows(
+    let rows = select(
         store,
         &format!(
             "{PREFIXES}SELECT ?f ?name ?wkt ?region ?fn ?area WHERE {{
@@ -35,24 +36,30 @@ pub(super) fn faces(store: &Store) -> Result<Faces, StoreError> {
   OPTIONAL {{ ?f sm:area ?area }}
 }}"
         ),
-        &["f", "name", "wkt", "region", "fn", "area"],
-    )?;
-    let mut out: Faces = BTreeMap::new();
-    for r in rows {
-        let centroid =
-            *wkt_points(&r[2]).first().ok_or_else(|| StoreError::Shape(format!("{}: a node without a point", r[0])))?;
-        let entry = out.entry(local_number(&r[0])).or_insert_with(|| {
+        |r| {
+            let iri = r.string("f");
+            let centroid =
+                *r.points("wkt").first().ok_or_else(|| StoreError::Shape(format!("{iri}: a node without a point")))?;
+            let role =
+                r.text("fn").and_then(|t| Role::ALL.into_iter().find(|role| t.strip_prefix(SM) == Some(role.term())));
             let info = FaceInfo {
-                label: r[1].clone(),
-                roles: BTreeSet::new(),
+                label: r.string("name"),
+                roles: role.into_iter().collect(),
                 centroid,
-                region: r[3].parse().ok(),
-                area: r[5].parse().unwrap_or(0.0),
+                region: r.number("region"),
+                area: r.number("area").unwrap_or(0.0),
             };
-            (r[0].clone(), info)
-        });
-        if let Some(role) = Role::ALL.into_iter().find(|role| r[4].strip_prefix(SM) == Some(role.term())) {
-            entry.1.roles.insert(role);
+            Ok((iri, info))
+        },
+    )?;
+    // a row per functionality of a face's label: the first gives the face, each its role
+    let mut out: Faces = BTreeMap::new();
+    for (iri, info) in rows {
+        match out.entry(local_number(&iri)) {
+            Entry::Vacant(v) => {
+                v.insert((iri, info));
+            }
+            Entry::Occupied(mut o) => o.get_mut().1.roles.extend(info.roles),
         }
     }
     Ok(out)
@@ -70,7 +77,7 @@ pub(super) struct LinkRow {
 }
 
 pub(super) fn links(store: &Store) -> Result<Vec<LinkRow>, StoreError> {
-    let rows = select_rows(
+    let mut out = select(
         store,
         &format!(
             "{PREFIXES}SELECT ?l ?a ?b ?conn ?wkt ?from WHERE {{
@@ -81,18 +88,16 @@ pub(super) fn links(store: &Store) -> Result<Vec<LinkRow>, StoreError> {
   OPTIONAL {{ GRAPH ?g2 {{ ?l sm:oneWayFrom ?from0 }} ?from0 sm:dualFace ?from }}
 }}"
         ),
-        &["l", "a", "b", "conn", "wkt", "from"],
+        |r| {
+            Ok(LinkRow {
+                iri: r.string("l"),
+                faces: [r.id("a").unwrap_or(usize::MAX), r.id("b").unwrap_or(usize::MAX)],
+                connectivity: r.string("conn"),
+                edge: r.points("wkt"),
+                one_way_from: r.id("from"),
+            })
+        },
     )?;
-    let mut out: Vec<LinkRow> = rows
-        .into_iter()
-        .map(|r| LinkRow {
-            iri: r[0].clone(),
-            faces: [local_number(&r[1]), local_number(&r[2])],
-            connectivity: r[3].clone(),
-            edge: wkt_points(&r[4]),
-            one_way_from: (!r[5].is_empty()).then(|| local_number(&r[5])),
-        })
-        .collect();
     out.sort_by_key(|l| (local_number(&l.iri), l.iri.clone()));
     Ok(out)
 }
@@ -100,17 +105,17 @@ pub(super) fn links(store: &Store) -> Result<Vec<LinkRow>, StoreError> {
 /// A region's cell pitch (`sm:cellPitch`, metres) and the unit direction of the racks it
 /// repeats along (`sm:cellPitchAxis`), by region index.
 pub(super) fn pitches(store: &Store) -> Result<BTreeMap<usize, (f64, [f64; 2])>, StoreError> {
-    let rows = select_rows(
+    let rows = select(
         store,
         &format!(
             "{PREFIXES}SELECT ?k ?p ?a WHERE {{ GRAPH ?g {{ ?r sm:cellPitch ?p ; sm:cellPitchAxis ?a }} ?r sm:regionIndex ?k }}"
         ),
-        &["k", "p", "a"],
+        |r| Ok((r.number::<usize>("k"), r.number::<f64>("p"), r.number::<f64>("a"))),
     )?;
     Ok(rows
-        .iter()
-        .filter_map(|r| {
-            let (k, p, a): (usize, f64, f64) = (r[0].parse().ok()?, r[1].parse().ok()?, r[2].parse().ok()?);
+        .into_iter()
+        .filter_map(|(k, p, a)| {
+            let (k, p, a) = (k?, p?, a?);
             let (s, c) = a.to_radians().sin_cos();
             (p > 0.0).then_some((k, (p, [c, s])))
         })
@@ -129,18 +134,15 @@ pub(super) struct Declared {
 
 pub(super) fn declared(store: &Store) -> Result<Declared, StoreError> {
     let properties: Vec<String> = DECLARED.iter().map(|(_, p)| format!("sm:{p}")).collect();
-    let rows = select_rows(
+    let rows = select(
         store,
         &format!("{PREFIXES}SELECT ?p ?v WHERE {{ VALUES ?p {{ {} }} GRAPH ?g {{ ?m ?p ?v }} }}", properties.join(" ")),
-        &["p", "v"],
+        |r| Ok((r.string("p"), r.number::<f64>("v"))),
     )?;
     // by the parameter's name; of several values (several maps in one store), the least
     let get = |param: &str| {
         let property = DECLARED.iter().find(|(p, _)| *p == param).map(|(_, property)| format!("{SM}{property}"));
-        rows.iter()
-            .filter(|r| Some(&r[0]) == property.as_ref())
-            .filter_map(|r| r[1].parse::<f64>().ok())
-            .min_by(f64::total_cmp)
+        rows.iter().filter(|(p, _)| Some(p) == property.as_ref()).filter_map(|&(_, v)| v).min_by(f64::total_cmp)
     };
     Ok(Declared {
         cell_width: get("cell_width").filter(|&w| w > 0.0),
@@ -160,8 +162,17 @@ pub(super) struct Opening {
     pub(super) fronts: Vec<usize>,
 }
 
+/// A row of [`openings`]: an opening of a rack model and one face beside it.
+struct OpeningRow {
+    model: usize,
+    opening: usize,
+    ends: [[f64; 2]; 2],
+    face: usize,
+    fronts: bool,
+}
+
 pub(super) fn openings(store: &Store) -> Result<Vec<Opening>, StoreError> {
-    let rows = select_rows(
+    let rows = select(
         store,
         &format!(
             "{PREFIXES}SELECT ?o ?wkt ?f ?front WHERE {{
@@ -169,29 +180,39 @@ pub(super) fn openings(store: &Store) -> Result<Vec<Opening>, StoreError> {
   BIND(EXISTS {{ ?f sm:frontsOpening ?o }} AS ?front)
 }}"
         ),
-        &["o", "wkt", "f", "front"],
+        |r| {
+            let iri = r.string("o");
+            // model/<k>/opening/<j>
+            let parts: Vec<&str> = iri.rsplit('/').collect();
+            let (Some(j), Some(k)) =
+                (parts.first().and_then(|s| s.parse().ok()), parts.get(2).and_then(|s| s.parse().ok()))
+            else {
+                return Err(StoreError::Shape(format!("{iri}: not an opening of a rack model")));
+            };
+            let [a, b] = match r.points("wkt")[..] {
+                [a, b, ..] => [a, b],
+                _ => return Err(StoreError::Shape(format!("{iri}: an opening without two points"))),
+            };
+            Ok(OpeningRow {
+                model: k,
+                opening: j,
+                ends: [a, b],
+                face: r.id("f").unwrap_or(usize::MAX),
+                fronts: r.flag("front"),
+            })
+        },
     )?;
     let mut out: BTreeMap<(usize, usize), Opening> = BTreeMap::new();
     for r in rows {
-        let parts: Vec<&str> = r[0].rsplit('/').collect();
-        let (Some(j), Some(k)) =
-            (parts.first().and_then(|s| s.parse().ok()), parts.get(2).and_then(|s| s.parse().ok()))
-        else {
-            return Err(StoreError::Shape(format!("{}: not an opening of a rack model", r[0])));
-        };
-        let [a, b] = match wkt_points(&r[1])[..] {
-            [a, b, ..] => [a, b],
-            _ => return Err(StoreError::Shape(format!("{}: an opening without two points", r[0]))),
-        };
-        let o = out.entry((k, j)).or_insert_with(|| Opening {
-            id: format!("m{k}-{j}"),
-            ends: [a, b],
+        let o = out.entry((r.model, r.opening)).or_insert_with(|| Opening {
+            id: format!("m{}-{}", r.model, r.opening),
+            ends: r.ends,
             faces: Vec::new(),
             fronts: Vec::new(),
         });
-        o.faces.push(local_number(&r[2]));
-        if r[3] == "true" {
-            o.fronts.push(local_number(&r[2]));
+        o.faces.push(r.face);
+        if r.fronts {
+            o.fronts.push(r.face);
         }
     }
     Ok(out

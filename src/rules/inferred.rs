@@ -18,7 +18,7 @@ pub struct Inferred {
 }
 
 fn select(store: &Store, q: &str) -> Result<Vec<(String, String)>, StoreError> {
-    Ok(crate::facts::select_rows(store, q, &["x", "v"])?.into_iter().map(|mut r| (r.remove(0), r.remove(0))).collect())
+    crate::facts::select(store, q, |r| Ok((r.string("x"), r.string("v"))))
 }
 
 /// The index `n` of an IRI `<base><kind>/<n>`.
