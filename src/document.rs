@@ -2,6 +2,7 @@
 //! map-frame metres, orientations in degrees in [−90, 90). The facts are made of it.
 
 use crate::decomposition::{Carrier, Decomposition, Place};
+use crate::grid::MapFrame;
 use crate::params::Params;
 use crate::structure::{Orientations, RegionStructure, Structure};
 use serde::{Deserialize, Serialize};
@@ -198,47 +199,8 @@ impl DecompositionDoc {
     pub fn new(d: &Decomposition, o: &Orientations, regions: &[RegionStructure], p: &Params) -> Self {
         let fr = &d.frame;
         let s = &d.subdivision;
-        let w = |q: [f64; 2]| pt(fr.to_world(q));
-        let deg = |t: f64| round6(fr.orientation_to_world(t).to_degrees());
-        let lines = d
-            .lines
-            .iter()
-            .enumerate()
-            .map(|(id, l)| {
-                let [p0, p1] = d.line_chord(id);
-                let (a, theta) = (fr.to_world(p0), fr.orientation_to_world(l.theta));
-                LineDoc {
-                    id,
-                    p0: w(p0),
-                    p1: w(p1),
-                    orientation_deg: deg(l.theta),
-                    offset: Some(round6(-theta.sin() * a[0] + theta.cos() * a[1])),
-                    importance: round6(l.importance),
-                    width_px: round6(l.width),
-                }
-            })
-            .collect();
-        let faces = (0..s.faces.len())
-            .map(|f| {
-                let st = &d.face_stats[f];
-                FaceDoc {
-                    id: f,
-                    polygon: s.polygon(f).into_iter().map(w).collect(),
-                    vertices: s.faces[f].vertices.clone(),
-                    edges: s.faces[f].edges.clone(),
-                    occupancy: round6(st.occupancy),
-                    unknown: round6(st.unknown),
-                    exterior: round6(st.exterior),
-                    area: round6(st.area_m2),
-                    pixels: st.pixels,
-                    centroid: w(st.centroid),
-                    elongation: round6(st.elongation),
-                    open: d.open[f],
-                    place: d.places[f],
-                    region: d.face_region[f],
-                }
-            })
-            .collect();
+        let w = |q: [f64; 2]| world(fr, q);
+        let deg = |t: f64| degrees(fr, t);
         let regions = regions
             .iter()
             .enumerate()
@@ -246,58 +208,6 @@ impl DecompositionDoc {
                 id,
                 polygon: rect_polygon(r.rect).into_iter().map(w).collect(),
                 orientations_deg: r.orientations.angles.iter().map(|&a| deg(a)).collect(),
-            })
-            .collect();
-        let edges = s
-            .edges
-            .iter()
-            .enumerate()
-            .map(|(e, edge)| {
-                let faces = match edge.faces {
-                    [None, Some(b)] => [Some(b), None],
-                    other => other,
-                };
-                let (carrier, line) = match edge.carrier {
-                    Carrier::Line(i) => (EdgeCarrier::Line, Some(i)),
-                    Carrier::Boundary(_) => (EdgeCarrier::Boundary, None),
-                    Carrier::Cut(_) => (EdgeCarrier::RegionCut, None),
-                };
-                EdgeDoc {
-                    id: e,
-                    faces,
-                    vertices: edge.vertices,
-                    p0: w(s.vertices[edge.vertices[0]]),
-                    p1: w(s.vertices[edge.vertices[1]]),
-                    occupancy: round6(d.edge_stats[e].occupancy),
-                    cogent: d.cogent[e],
-                    carrier,
-                    line,
-                    length: round6(d.edge_stats[e].length_m),
-                }
-            })
-            .collect();
-        let links = d
-            .link_edge
-            .iter()
-            .enumerate()
-            .map(|(l, &e)| {
-                let [a, b] = s.edges[e].faces;
-                LinkDoc {
-                    id: l,
-                    edge: e,
-                    nodes: [a.expect("interior"), b.expect("interior")],
-                    connected: d.connected[l],
-                }
-            })
-            .collect();
-        let junctions = d
-            .places
-            .iter()
-            .enumerate()
-            .filter_map(|(f, pl)| match pl {
-                Place::TJunction => Some(JunctionDoc { face: f, kind: "T".into() }),
-                Place::XJunction => Some(JunctionDoc { face: f, kind: "X".into() }),
-                _ => None,
             })
             .collect();
         Self {
@@ -310,12 +220,12 @@ impl DecompositionDoc {
             },
             orientations_deg: o.angles.iter().map(|&a| deg(a)).collect(),
             orientation_strengths: o.strengths.iter().map(|&v| round6(v)).collect(),
-            lines,
+            lines: line_docs(d),
             vertices: s.vertices.iter().map(|&v| w(v)).collect(),
-            faces,
-            edges,
-            links,
-            junctions,
+            faces: face_docs(d),
+            edges: edge_docs(d),
+            links: link_docs(d),
+            junctions: junction_docs(d),
             corridors: d.corridors.clone(),
             regions,
             parameters: p.clone(),
@@ -413,4 +323,115 @@ impl DecompositionDoc {
         }
         out
     }
+}
+
+/// A grid-frame point in map-frame metres, rounded.
+fn world(fr: &MapFrame, q: [f64; 2]) -> [f64; 2] {
+    pt(fr.to_world(q))
+}
+
+/// A grid-frame direction as a map-frame angle in degrees, rounded.
+fn degrees(fr: &MapFrame, t: f64) -> f64 {
+    round6(fr.orientation_to_world(t).to_degrees())
+}
+
+fn line_docs(d: &Decomposition) -> Vec<LineDoc> {
+    let (fr, w) = (&d.frame, |q| world(&d.frame, q));
+    d.lines
+        .iter()
+        .enumerate()
+        .map(|(id, l)| {
+            let [p0, p1] = d.line_chord(id);
+            let (a, theta) = (fr.to_world(p0), fr.orientation_to_world(l.theta));
+            LineDoc {
+                id,
+                p0: w(p0),
+                p1: w(p1),
+                orientation_deg: degrees(fr, l.theta),
+                offset: Some(round6(-theta.sin() * a[0] + theta.cos() * a[1])),
+                importance: round6(l.importance),
+                width_px: round6(l.width),
+            }
+        })
+        .collect()
+}
+
+fn face_docs(d: &Decomposition) -> Vec<FaceDoc> {
+    let (s, w) = (&d.subdivision, |q| world(&d.frame, q));
+    (0..s.faces.len())
+        .map(|f| {
+            let st = &d.face_stats[f];
+            FaceDoc {
+                id: f,
+                polygon: s.polygon(f).into_iter().map(w).collect(),
+                vertices: s.faces[f].vertices.clone(),
+                edges: s.faces[f].edges.clone(),
+                occupancy: round6(st.occupancy),
+                unknown: round6(st.unknown),
+                exterior: round6(st.exterior),
+                area: round6(st.area_m2),
+                pixels: st.pixels,
+                centroid: w(st.centroid),
+                elongation: round6(st.elongation),
+                open: d.open[f],
+                place: d.places[f],
+                region: d.face_region[f],
+            }
+        })
+        .collect()
+}
+
+fn edge_docs(d: &Decomposition) -> Vec<EdgeDoc> {
+    let (s, w) = (&d.subdivision, |q| world(&d.frame, q));
+    s.edges
+        .iter()
+        .enumerate()
+        .map(|(e, edge)| {
+            let faces = match edge.faces {
+                [None, Some(b)] => [Some(b), None],
+                other => other,
+            };
+            let (carrier, line) = match edge.carrier {
+                Carrier::Line(i) => (EdgeCarrier::Line, Some(i)),
+                Carrier::Boundary(_) => (EdgeCarrier::Boundary, None),
+                Carrier::Cut(_) => (EdgeCarrier::RegionCut, None),
+            };
+            EdgeDoc {
+                id: e,
+                faces,
+                vertices: edge.vertices,
+                p0: w(s.vertices[edge.vertices[0]]),
+                p1: w(s.vertices[edge.vertices[1]]),
+                occupancy: round6(d.edge_stats[e].occupancy),
+                cogent: d.cogent[e],
+                carrier,
+                line,
+                length: round6(d.edge_stats[e].length_m),
+            }
+        })
+        .collect()
+}
+
+fn link_docs(d: &Decomposition) -> Vec<LinkDoc> {
+    let s = &d.subdivision;
+    d.link_edge
+        .iter()
+        .enumerate()
+        .map(|(l, &e)| {
+            let [a, b] = s.edges[e].faces;
+            LinkDoc { id: l, edge: e, nodes: [a.expect("interior"), b.expect("interior")], connected: d.connected[l] }
+        })
+        .collect()
+}
+
+fn junction_docs(d: &Decomposition) -> Vec<JunctionDoc> {
+    d.places
+        .iter()
+        .enumerate()
+        .filter_map(|(f, pl)| match pl {
+            Place::TJunction => Some(JunctionDoc { face: f, kind: "T".into() }),
+            Place::XJunction => Some(JunctionDoc { face: f, kind: "X".into() }),
+            _ => None,
+        })
+        .collect()
 }

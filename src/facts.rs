@@ -93,15 +93,25 @@ pub(crate) fn coords(points: &[[f64; 2]]) -> String {
 /// document made by [`DecompositionDoc::new`] does).
 pub fn decomposition_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
     let mut e = Emitter::new(base);
-    let type_ = || rdf::TYPE.into_owned();
     let map = e.iri("");
-    e.add(&map, type_(), sm("Map"));
+    e.add(&map, rdf::TYPE.into_owned(), sm("Map"));
     e.add(&map, sm("resolution"), double(doc.map.resolution));
     e.add(&map, sm("widthPx"), integer(doc.map.width));
     e.add(&map, sm("heightPx"), integer(doc.map.height));
     for &a in &doc.orientations_deg {
         e.add(&map, sm("dominantOrientation"), double(a));
     }
+    line_facts(&mut e, doc, &map);
+    vertex_facts(&mut e, doc, &map);
+    face_facts(&mut e, doc, &map);
+    edge_facts(&mut e, doc, &map);
+    link_facts(&mut e, doc, &map);
+    e.quads
+}
+
+/// The lines: orientation, offset, importance, wavelet width, geometry.
+fn line_facts(e: &mut Emitter, doc: &DecompositionDoc, map: &NamedNode) {
+    let type_ = || rdf::TYPE.into_owned();
     for (k, l) in doc.lines.iter().enumerate() {
         let n = e.iri(&format!("line/{k}"));
         e.add(&n, type_(), sm("Line"));
@@ -113,12 +123,22 @@ pub fn decomposition_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
         e.add(&n, sm("waveletWidth"), double(l.width_px));
         e.geometry(&n, format!("LINESTRING({})", coords(&[l.p0, l.p1])));
     }
+}
+
+/// The vertices and their points.
+fn vertex_facts(e: &mut Emitter, doc: &DecompositionDoc, map: &NamedNode) {
+    let type_ = || rdf::TYPE.into_owned();
     for (k, v) in doc.vertices.iter().enumerate() {
         let n = e.iri(&format!("vertex/{k}"));
         e.add(&n, type_(), sm("Vertex"));
         e.add(&n, sm("inMap"), map.clone());
         e.geometry(&n, format!("POINT({})", coords(&[*v])));
     }
+}
+
+/// The faces (their statistics, template, bounding edges, neighbours, polygon) and their dual nodes.
+fn face_facts(e: &mut Emitter, doc: &DecompositionDoc, map: &NamedNode) {
+    let type_ = || rdf::TYPE.into_owned();
     let mut adjacent = vec![Vec::new(); doc.faces.len()];
     for l in &doc.links {
         let [a, b] = l.nodes;
@@ -167,6 +187,11 @@ pub fn decomposition_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
         e.add(&node, sm("dualFace"), n.clone());
         e.geometry(&node, format!("POINT({})", coords(&[face.centroid])));
     }
+}
+
+/// The edges: carrier, vertices, the faces they separate, occupancy, cogency, dual link, geometry.
+fn edge_facts(e: &mut Emitter, doc: &DecompositionDoc, map: &NamedNode) {
+    let type_ = || rdf::TYPE.into_owned();
     let edge_link = doc.edge_links();
     for (k, edge) in doc.edges.iter().enumerate() {
         let n = e.iri(&format!("edge/{k}"));
@@ -197,6 +222,11 @@ pub fn decomposition_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
         }
         e.geometry(&n, format!("LINESTRING({})", coords(&[edge.p0, edge.p1])));
     }
+}
+
+/// The links: dual edge, the nodes they join, the line between their centroids.
+fn link_facts(e: &mut Emitter, doc: &DecompositionDoc, map: &NamedNode) {
+    let type_ = || rdf::TYPE.into_owned();
     for (l, link) in doc.links.iter().enumerate() {
         let n = e.iri(&format!("link/{l}"));
         e.add(&n, type_(), sm("Link"));
@@ -208,7 +238,6 @@ pub fn decomposition_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
         let [ca, cb] = link.nodes.map(|f| doc.faces[f].centroid);
         e.geometry(&n, format!("LINESTRING({})", coords(&[ca, cb])));
     }
-    e.quads
 }
 
 /// The regions (Paper C II-D): `region/N` with its rectangle, index and dominant

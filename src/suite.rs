@@ -250,6 +250,23 @@ fn run_case(
         }
     }
     prefixes.extend(extra.iter().map(|(k, v)| (k.clone(), v.clone())));
+    let mut failures = triple_failures(case, &store, &prefixes)?;
+    failures.extend(query_failures(case, &store, &prefixes)?);
+    let mut blessed = false;
+    if let Some(golden) = &case.golden {
+        let inferred = inferred_quads(&store, &program)?;
+        if bless {
+            bless_golden(&dir.join(golden), &inferred, &prefixes)?;
+            blessed = true;
+        } else {
+            failures.extend(golden_failure(dir, golden, &inferred, &prefixes)?);
+        }
+    }
+    Ok((failures, blessed))
+}
+
+/// What fails of a case's `must` and `must_not` triples.
+fn triple_failures(case: &Case, store: &Store, prefixes: &[(String, String)]) -> Result<Vec<String>, CaseError> {
     let mut failures = Vec::new();
     let holds = |t: &Triple| {
         store
@@ -258,10 +275,10 @@ fn run_case(
             .is_some()
     };
     let show = |t: &Triple| {
-        let c = |t: Term| sparql::compact(&t, &prefixes);
+        let c = |t: Term| sparql::compact(&t, prefixes);
         format!("{} {} {}", c(t.subject.clone().into()), c(t.predicate.clone().into()), c(t.object.clone()))
     };
-    let missing: Vec<String> = snippet(&case.must, &prefixes, "must")?
+    let missing: Vec<String> = snippet(&case.must, prefixes, "must")?
         .iter()
         .filter(|t| !holds(t))
         .map(|t| format!("  - {}", show(t)))
@@ -269,7 +286,7 @@ fn run_case(
     if !missing.is_empty() {
         failures.push(format!("missing triples (must):\n{}", missing.join("\n")));
     }
-    let unexpected: Vec<String> = snippet(&case.must_not, &prefixes, "must_not")?
+    let unexpected: Vec<String> = snippet(&case.must_not, prefixes, "must_not")?
         .iter()
         .filter(|t| holds(t))
         .map(|t| format!("  + {}", show(t)))
@@ -277,11 +294,17 @@ fn run_case(
     if !unexpected.is_empty() {
         failures.push(format!("unexpected triples (must_not):\n{}", unexpected.join("\n")));
     }
+    Ok(failures)
+}
+
+/// What fails of a case's `ask`, `select` and `counts`.
+fn query_failures(case: &Case, store: &Store, prefixes: &[(String, String)]) -> Result<Vec<String>, CaseError> {
+    let mut failures = Vec::new();
     let table = |q: &str| -> Result<Vec<Vec<String>>, CaseError> {
         let query_error = |error| CaseError::Query { query: q.to_string(), error };
-        let parsed = sparql::parse(q, &prefixes).map_err(query_error)?;
+        let parsed = sparql::parse(q, prefixes).map_err(query_error)?;
         let a =
-            sparql::evaluate(&store, &parsed, &GraphSelection::default(), Output::Table, &prefixes, &Limits::default())
+            sparql::evaluate(store, &parsed, &GraphSelection::default(), Output::Table, prefixes, &Limits::default())
                 .map_err(query_error)?;
         Ok(parse_table(&String::from_utf8_lossy(&a.body)))
     };
@@ -308,31 +331,34 @@ fn run_case(
             }
         }
     }
-    let mut blessed = false;
-    if let Some(golden) = &case.golden {
-        let path = dir.join(golden);
-        let inferred = inferred_quads(&store, &program)?;
-        if bless {
-            let bytes = crate::facts::serialize_with(&inferred, RdfFormat::TriG, &prefixes)?;
-            crate::output::write_atomically(&path, &bytes).map_err(|error| CaseError::Golden {
-                path: path.clone(),
-                error,
-                missing: false,
-            })?;
-            blessed = true;
-        } else {
-            let bytes =
-                std::fs::read(&path).map_err(|error| CaseError::Golden { path: path.clone(), error, missing: true })?;
-            let expected: Vec<Quad> = RdfParser::from_format(RdfFormat::TriG)
-                .for_slice(&bytes)
-                .collect::<Result<_, _>>()
-                .map_err(|error| CaseError::GoldenSyntax { path: path.clone(), error })?;
-            if let Some(diff) = graph_diff(&expected, &inferred, &prefixes) {
-                failures.push(format!("inferred triples differ from {}:\n{diff}", golden.display()));
-            }
-        }
-    }
-    Ok((failures, blessed))
+    Ok(failures)
+}
+
+/// Writes the inferred triples as the case's golden file.
+fn bless_golden(path: &Path, inferred: &[Quad], prefixes: &[(String, String)]) -> Result<(), CaseError> {
+    let bytes = crate::facts::serialize_with(inferred, RdfFormat::TriG, prefixes)?;
+    crate::output::write_atomically(path, &bytes).map_err(|error| CaseError::Golden {
+        path: path.to_path_buf(),
+        error,
+        missing: false,
+    })
+}
+
+/// How the inferred triples differ from the case's golden file, if they do.
+fn golden_failure(
+    dir: &Path,
+    golden: &Path,
+    inferred: &[Quad],
+    prefixes: &[(String, String)],
+) -> Result<Option<String>, CaseError> {
+    let path = dir.join(golden);
+    let bytes = std::fs::read(&path).map_err(|error| CaseError::Golden { path: path.clone(), error, missing: true })?;
+    let expected: Vec<Quad> = RdfParser::from_format(RdfFormat::TriG)
+        .for_slice(&bytes)
+        .collect::<Result<_, _>>()
+        .map_err(|error| CaseError::GoldenSyntax { path: path.clone(), error })?;
+    Ok(graph_diff(&expected, inferred, prefixes)
+        .map(|diff| format!("inferred triples differ from {}:\n{diff}", golden.display())))
 }
 
 /// The triples of a Turtle snippet with the case's prefixes.

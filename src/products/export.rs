@@ -150,9 +150,29 @@ pub fn nav2_route(g: &RouteGraph) -> Value {
 /// edges the rules found cogent — as lines, rooms as polygons (label, hallway, area) and
 /// doors as lines (width, the rooms they join), read from the store by SPARQL.
 pub fn geojson(store: &Store) -> Result<Value, StoreError> {
-    let number = |r: &Row, var: &str| r.number::<f64>(var).map(round6);
-    let ring = |r: &Row| -> Vec<[f64; 2]> { r.points("wkt").into_iter().map(point).collect() };
-    let faces = select(
+    // each kind in the order of its elements' numbers
+    let mut features = Vec::new();
+    for mut kind in [face_features(store)?, wall_features(store)?, room_features(store)?, door_features(store)?] {
+        kind.sort_by_key(|(k, _)| *k);
+        features.extend(kind.into_iter().map(|(_, f)| f));
+    }
+    Ok(json!({ "type": "FeatureCollection", "features": features }))
+}
+
+/// A feature's number (of its element's IRI), for ordering, and the feature.
+type Numbered = Vec<(usize, Value)>;
+
+fn number(r: &Row, var: &str) -> Option<f64> {
+    r.number::<f64>(var).map(round6)
+}
+
+fn ring(r: &Row) -> Vec<[f64; 2]> {
+    r.points("wkt").into_iter().map(point).collect()
+}
+
+/// The faces: polygon, label, colour, category, region, occupancy, area.
+fn face_features(store: &Store) -> Result<Numbered, StoreError> {
+    select(
         store,
         &format!(
             "{PREFIXES}SELECT ?f ?wkt ?name ?colour ?cat ?region ?occ ?area WHERE {{
@@ -183,8 +203,12 @@ pub fn geojson(store: &Store) -> Result<Value, StoreError> {
                 }),
             ))
         },
-    )?;
-    let walls = select(
+    )
+}
+
+/// The edges the rules found cogent, as lines.
+fn wall_features(store: &Store) -> Result<Numbered, StoreError> {
+    select(
         store,
         &format!(
             "{PREFIXES}SELECT ?e ?wkt WHERE {{
@@ -204,8 +228,12 @@ pub fn geojson(store: &Store) -> Result<Value, StoreError> {
                 }),
             ))
         },
-    )?;
-    let rooms = select(
+    )
+}
+
+/// The rooms: polygon, label, hallway or not, area.
+fn room_features(store: &Store) -> Result<Numbered, StoreError> {
+    select(
         store,
         &format!(
             "{PREFIXES}SELECT ?r ?wkt ?name ?hall ?area WHERE {{
@@ -226,8 +254,12 @@ pub fn geojson(store: &Store) -> Result<Value, StoreError> {
                 }),
             ))
         },
-    )?;
-    let doors = select(
+    )
+}
+
+/// The doors: line, width, the rooms they join.
+fn door_features(store: &Store) -> Result<Numbered, StoreError> {
+    select(
         store,
         &format!(
             "{PREFIXES}SELECT ?d ?wkt ?width (GROUP_CONCAT(STR(?room); SEPARATOR=\" \") AS ?rooms) WHERE {{
@@ -249,14 +281,7 @@ pub fn geojson(store: &Store) -> Result<Value, StoreError> {
                 }),
             ))
         },
-    )?;
-    // each kind in the order of its elements' numbers
-    let mut features = Vec::new();
-    for mut kind in [faces, walls, rooms, doors] {
-        kind.sort_by_key(|(k, _)| *k);
-        features.extend(kind.into_iter().map(|(_, f)| f));
-    }
-    Ok(json!({ "type": "FeatureCollection", "features": features }))
+    )
 }
 
 #[cfg(test)]

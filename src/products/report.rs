@@ -75,40 +75,8 @@ fn table(head: &[&str], rows: impl IntoIterator<Item = Vec<String>>) -> String {
 /// The page.
 pub fn report_html(r: &ReportInput<'_>) -> String {
     let s = r.summary;
-    let text = |v: &Value| v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string());
-    let regions = table(
-        &["region", "orientations (°)", "faces", "faces per label"],
-        s["regions"].as_array().into_iter().flatten().map(|g| {
-            let per: Vec<String> = g["labels"]
-                .as_object()
-                .into_iter()
-                .flatten()
-                .map(|(k, v)| format!("{k} {}", v.as_u64().unwrap_or(0)))
-                .collect();
-            let orient: Vec<String> = g["orientations_deg"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(Value::as_f64)
-                .map(|a| format!("{:.1}", a + 0.0))
-                .collect();
-            vec![text(&g["index"]), orient.join(", "), text(&g["faces"]), per.join(", ")]
-        }),
-    );
-    let categories = table(
-        &["category", "samples", "faces", "mean beam (m)", "PC1/PC2", "mean face occupancy"],
-        s["categories"].as_array().into_iter().flatten().map(|c| {
-            let f = |k: &str| c[k].as_f64().map_or(String::new(), |v| format!("{v:.2}"));
-            vec![
-                text(&c["index"]),
-                text(&c["samples"]),
-                text(&c["faces"]),
-                f("beam_mean"),
-                f("pc_ratio"),
-                f("occupancy"),
-            ]
-        }),
-    );
+    let regions = regions_table(s);
+    let categories = categories_table(s);
     let total: f64 = r.timings.iter().map(|(_, t)| t).sum();
     let stages = table(
         &["stage", "seconds"],
@@ -117,25 +85,7 @@ pub fn report_html(r: &ReportInput<'_>) -> String {
             .map(|(n, t)| vec![n.clone(), format!("{t:.3}")])
             .chain([vec!["total".into(), format!("{total:.3}")]]),
     );
-    let rooms = r.rooms.map_or(String::new(), |(png, json)| {
-        let list = json["rooms"].as_array().map_or(&[][..], Vec::as_slice);
-        let rows = list.iter().map(|room| {
-            vec![
-                text(&room["pixel"]),
-                room["label"].as_str().unwrap_or("—").to_string(),
-                if room["hallway"] == true { "hallway".into() } else { "room".into() },
-                room["area_m2"].as_f64().map_or(String::new(), |a| format!("{a:.1}")),
-                text(&room["doors"].as_array().map_or(0, Vec::len).into()),
-            ]
-        });
-        format!(
-            "<h2>Rooms</h2>\n<p>{} rooms, {} doors.</p>\n<figure><img src=\"{}\" alt=\"the rooms\"><figcaption>The rooms and their doors</figcaption></figure>\n{}\n",
-            list.len(),
-            json["doors"].as_array().map_or(0, Vec::len),
-            data_uri(png),
-            table(&["room (pixel value in rooms.png)", "label", "kind", "area (m²)", "doors"], rows)
-        )
-    });
+    let rooms = r.rooms.map_or(String::new(), |(png, json)| rooms_section(png, json));
     let rules = table(&["rule", "seconds"], r.rule_runs.iter().map(|(n, t)| vec![n.clone(), format!("{t:.3}")]));
     let files: String = r
         .rule_files
@@ -187,5 +137,72 @@ pre {{ background: #f6f6f6; padding: .8em; overflow: auto; font-size: 12px; max-
         semantic_png = data_uri(r.semantic_png),
         legend = legend_html(r.labels, s),
         parameters = escape_html(r.parameters),
+    )
+}
+
+/// A JSON value as text: a string as it is, anything else as JSON.
+fn text(v: &Value) -> String {
+    v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string())
+}
+
+/// The regions: orientations, faces, faces per label.
+fn regions_table(s: &Value) -> String {
+    table(
+        &["region", "orientations (°)", "faces", "faces per label"],
+        s["regions"].as_array().into_iter().flatten().map(|g| {
+            let per: Vec<String> = g["labels"]
+                .as_object()
+                .into_iter()
+                .flatten()
+                .map(|(k, v)| format!("{k} {}", v.as_u64().unwrap_or(0)))
+                .collect();
+            let orient: Vec<String> = g["orientations_deg"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(Value::as_f64)
+                .map(|a| format!("{:.1}", a + 0.0))
+                .collect();
+            vec![text(&g["index"]), orient.join(", "), text(&g["faces"]), per.join(", ")]
+        }),
+    )
+}
+
+/// The place categories: samples, faces, mean beam, PC1/PC2, mean face occupancy.
+fn categories_table(s: &Value) -> String {
+    table(
+        &["category", "samples", "faces", "mean beam (m)", "PC1/PC2", "mean face occupancy"],
+        s["categories"].as_array().into_iter().flatten().map(|c| {
+            let f = |k: &str| c[k].as_f64().map_or(String::new(), |v| format!("{v:.2}"));
+            vec![
+                text(&c["index"]),
+                text(&c["samples"]),
+                text(&c["faces"]),
+                f("beam_mean"),
+                f("pc_ratio"),
+                f("occupancy"),
+            ]
+        }),
+    )
+}
+
+/// The rooms' section: the picture and a table of the rooms.
+fn rooms_section(png: &[u8], json: &Value) -> String {
+    let list = json["rooms"].as_array().map_or(&[][..], Vec::as_slice);
+    let rows = list.iter().map(|room| {
+        vec![
+            text(&room["pixel"]),
+            room["label"].as_str().unwrap_or("—").to_string(),
+            if room["hallway"] == true { "hallway".into() } else { "room".into() },
+            room["area_m2"].as_f64().map_or(String::new(), |a| format!("{a:.1}")),
+            text(&room["doors"].as_array().map_or(0, Vec::len).into()),
+        ]
+    });
+    format!(
+        "<h2>Rooms</h2>\n<p>{} rooms, {} doors.</p>\n<figure><img src=\"{}\" alt=\"the rooms\"><figcaption>The rooms and their doors</figcaption></figure>\n{}\n",
+        list.len(),
+        json["doors"].as_array().map_or(0, Vec::len),
+        data_uri(png),
+        table(&["room (pixel value in rooms.png)", "label", "kind", "area (m²)", "doors"], rows)
     )
 }

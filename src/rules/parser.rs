@@ -472,38 +472,7 @@ fn expr(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
             e => Expr::Not(Box::new(e)),
         },
         Rule::open_flag => Expr::Open,
-        Rule::neighbour => {
-            let span = cx.span(&p);
-            let mut any = true;
-            let mut at_least = 1;
-            let mut open = false;
-            let mut connected = false;
-            let mut label = None;
-            for q in p.into_inner() {
-                match q.as_rule() {
-                    Rule::quantifier => {
-                        any = q.as_str() != "no";
-                        if let Some(n) = q.into_inner().next().and_then(|a| a.into_inner().next()) {
-                            match n.as_str().parse::<usize>() {
-                                Ok(k) if (1..=6).contains(&k) => at_least = k,
-                                _ => {
-                                    let sp = cx.span(&n);
-                                    cx.diags.push(Diagnostic::new(
-                                        &sp,
-                                        "`at least N`: N must be a whole number from 1 to 6",
-                                    ));
-                                }
-                            }
-                        }
-                    }
-                    Rule::open_kw => open = true,
-                    Rule::connected_kw => connected = true,
-                    Rule::is_label => label = Some(cx.name(&q.into_inner().next().expect("label"))),
-                    _ => {}
-                }
-            }
-            Expr::Neighbour { any, at_least, open, connected, label, span }
-        }
+        Rule::neighbour => neighbour(cx, p),
         Rule::category_extreme => {
             let span = cx.span(&p);
             let mut it = p.into_inner();
@@ -512,50 +481,84 @@ fn expr(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
             Expr::CategoryExtreme { highest, stat, span }
         }
         Rule::has_fact => Expr::Has { property: cx.name(&p.into_inner().next().expect("property")) },
-        Rule::comparison => {
-            let span = cx.span(&p);
-            let mut it = p.into_inner();
-            let a = it.next().expect("attr");
-            let attr = match a.as_str() {
-                "occupancy" => Attr::Occupancy,
-                "unknown" => Attr::Unknown,
-                "exterior" => Attr::Exterior,
-                "blocked" => Attr::Blocked,
-                "area" => Attr::Area,
-                "elongation" => Attr::Elongation,
-                "width" => Attr::Width,
-                "length" => Attr::Length,
-                "pixels" => Attr::Pixels,
-                "category" => Attr::Category,
-                "category_share" => Attr::CategoryShare,
-                "region" => Attr::Region,
-                "beam" => Attr::Beam,
-                "template" => Attr::Template,
-                _ => Attr::CategoryStat(statistic(
-                    cx,
-                    &a.into_inner().next().and_then(|x| x.into_inner().next()).expect("statistic"),
-                )),
-            };
-            let op = match it.next().expect("op").as_str() {
-                ">=" => CmpOp::Ge,
-                "<=" => CmpOp::Le,
-                "!=" => CmpOp::Ne,
-                "=" => CmpOp::Eq,
-                ">" => CmpOp::Gt,
-                _ => CmpOp::Lt,
-            };
-            let v = it.next().expect("value");
-            let value = match v.as_rule() {
-                Rule::number => Value::Number(v.as_str().parse().unwrap_or(f64::NAN)),
-                Rule::string => Value::Str(unquote(v.as_str())),
-                _ => Value::Param(cx.name(&v)),
-            };
-            Expr::Cmp { attr, op, value, span }
-        }
+        Rule::comparison => comparison(cx, p),
         other => {
             let span = cx.span(&p);
             cx.diags.push(Diagnostic::new(&span, format!("unexpected {}", human(&other))));
             Expr::Open
         }
     }
+}
+
+/// `[any | no | at least N] [open] [connected] neighbour [is LABEL]`.
+fn neighbour(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
+    let span = cx.span(&p);
+    let mut any = true;
+    let mut at_least = 1;
+    let mut open = false;
+    let mut connected = false;
+    let mut label = None;
+    for q in p.into_inner() {
+        match q.as_rule() {
+            Rule::quantifier => {
+                any = q.as_str() != "no";
+                if let Some(n) = q.into_inner().next().and_then(|a| a.into_inner().next()) {
+                    match n.as_str().parse::<usize>() {
+                        Ok(k) if (1..=6).contains(&k) => at_least = k,
+                        _ => {
+                            let sp = cx.span(&n);
+                            cx.diags.push(Diagnostic::new(&sp, "`at least N`: N must be a whole number from 1 to 6"));
+                        }
+                    }
+                }
+            }
+            Rule::open_kw => open = true,
+            Rule::connected_kw => connected = true,
+            Rule::is_label => label = Some(cx.name(&q.into_inner().next().expect("label"))),
+            _ => {}
+        }
+    }
+    Expr::Neighbour { any, at_least, open, connected, label, span }
+}
+
+/// `ATTRIBUTE OP VALUE`, the value a number, a quoted string or a parameter's name.
+fn comparison(cx: &mut Ctx, p: Pair<Rule>) -> Expr {
+    let span = cx.span(&p);
+    let mut it = p.into_inner();
+    let a = it.next().expect("attr");
+    let attr = match a.as_str() {
+        "occupancy" => Attr::Occupancy,
+        "unknown" => Attr::Unknown,
+        "exterior" => Attr::Exterior,
+        "blocked" => Attr::Blocked,
+        "area" => Attr::Area,
+        "elongation" => Attr::Elongation,
+        "width" => Attr::Width,
+        "length" => Attr::Length,
+        "pixels" => Attr::Pixels,
+        "category" => Attr::Category,
+        "category_share" => Attr::CategoryShare,
+        "region" => Attr::Region,
+        "beam" => Attr::Beam,
+        "template" => Attr::Template,
+        _ => Attr::CategoryStat(statistic(
+            cx,
+            &a.into_inner().next().and_then(|x| x.into_inner().next()).expect("statistic"),
+        )),
+    };
+    let op = match it.next().expect("op").as_str() {
+        ">=" => CmpOp::Ge,
+        "<=" => CmpOp::Le,
+        "!=" => CmpOp::Ne,
+        "=" => CmpOp::Eq,
+        ">" => CmpOp::Gt,
+        _ => CmpOp::Lt,
+    };
+    let v = it.next().expect("value");
+    let value = match v.as_rule() {
+        Rule::number => Value::Number(v.as_str().parse().unwrap_or(f64::NAN)),
+        Rule::string => Value::Str(unquote(v.as_str())),
+        _ => Value::Param(cx.name(&v)),
+    };
+    Expr::Cmp { attr, op, value, span }
 }

@@ -125,7 +125,51 @@ pub fn find_peaks_cwt(signal: &[f64], p: &CwtPeakParams, periodic: bool) -> Vec<
             convolve_same(signal, &ricker(len, w), periodic)
         })
         .collect();
-    let is_max = |row: &[f64], c: usize| -> bool {
+    let maxima: Vec<Vec<usize>> = cwt.iter().map(|row| local_maxima(row, periodic)).collect();
+    // Ridge lines, from the coarsest scale that has maxima down to the finest.
+    let Some(start) = (0..widths.len()).rev().find(|&r| !maxima[r].is_empty()) else {
+        return Vec::new();
+    };
+    let closed = ridges(&maxima, &widths, start, periodic, n);
+    // Noise floor: a low percentile of the finest-scale coefficients around each sample.
+    let window = if p.noise_window > 0 { p.noise_window } else { n.div_ceil(20) };
+    let (half, odd) = (window / 2, window % 2);
+    let row0 = &cwt[0];
+    // a floor on the noise keeps numerical ripples in flat stretches from passing as peaks
+    let floor = 1e-3 * row0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let noise_at = |i: usize| -> f64 {
+        let (a, b) = (i.saturating_sub(half), (i + half + odd).min(n));
+        let mut v: Vec<f64> = row0[a..b].iter().map(|x| x.abs()).collect();
+        percentile(&mut v, p.noise_percentile).max(floor)
+    };
+    let min_length = (widths.len() as f64 / 4.0).ceil() as usize;
+    let mut peaks: Vec<CwtPeak> = closed
+        .into_iter()
+        .filter(|r| r.rows.len() >= min_length)
+        .filter_map(|r| {
+            // the finest-scale point of the ridge
+            let k = (0..r.rows.len()).min_by_key(|&k| r.rows[k]).expect("non-empty ridge");
+            let (row, col) = (r.rows[k], r.cols[k]);
+            let noise = noise_at(col);
+            let snr = if noise > 0.0 { cwt[row][col] / noise } else { 0.0 };
+            if snr < p.min_snr {
+                return None;
+            }
+            let best = (0..r.rows.len())
+                .max_by(|&a, &b| cwt[r.rows[a]][r.cols[a]].total_cmp(&cwt[r.rows[b]][r.cols[b]]))
+                .expect("non-empty ridge");
+            Some(CwtPeak { index: col, width: widths[r.rows[best]], strength: cwt[r.rows[best]][r.cols[best]], snr })
+        })
+        .collect();
+    peaks.sort_by_key(|p| p.index);
+    peaks.dedup_by_key(|p| p.index);
+    peaks
+}
+
+/// The samples of `row` above both neighbours (around the ends where `periodic`).
+fn local_maxima(row: &[f64], periodic: bool) -> Vec<usize> {
+    let n = row.len();
+    let is_max = |c: usize| -> bool {
         let (l, r) = if periodic {
             (row[(c + n - 1) % n], row[(c + 1) % n])
         } else {
@@ -136,17 +180,20 @@ pub fn find_peaks_cwt(signal: &[f64], p: &CwtPeakParams, periodic: bool) -> Vec<
         };
         row[c] > l && row[c] > r
     };
-    let maxima: Vec<Vec<usize>> = cwt.iter().map(|row| (0..n).filter(|&c| is_max(row, c)).collect()).collect();
+    (0..n).filter(|&c| is_max(c)).collect()
+}
 
-    // Ridge lines, from the coarsest scale that has maxima down to the finest.
-    let Some(start) = (0..widths.len()).rev().find(|&r| !maxima[r].is_empty()) else {
-        return Vec::new();
-    };
-    struct Ridge {
-        rows: Vec<usize>,
-        cols: Vec<usize>,
-        gap: usize,
-    }
+/// A ridge line: the rows (scales) and columns of the maxima it joins, and how many rows it
+/// has gone without one.
+struct Ridge {
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+    gap: usize,
+}
+
+/// The ridge lines through the maxima of each row of a signal `n` samples long, from row
+/// `start` down to the finest.
+fn ridges(maxima: &[Vec<usize>], widths: &[f64], start: usize, periodic: bool, n: usize) -> Vec<Ridge> {
     let dist = |a: usize, b: usize| -> usize {
         let d = a.abs_diff(b);
         if periodic {
@@ -187,39 +234,7 @@ pub fn find_peaks_cwt(signal: &[f64], p: &CwtPeakParams, periodic: bool) -> Vec<
         }
     }
     closed.extend(open);
-    // Noise floor: a low percentile of the finest-scale coefficients around each sample.
-    let window = if p.noise_window > 0 { p.noise_window } else { n.div_ceil(20) };
-    let (half, odd) = (window / 2, window % 2);
-    let row0 = &cwt[0];
-    // a floor on the noise keeps numerical ripples in flat stretches from passing as peaks
-    let floor = 1e-3 * row0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let noise_at = |i: usize| -> f64 {
-        let (a, b) = (i.saturating_sub(half), (i + half + odd).min(n));
-        let mut v: Vec<f64> = row0[a..b].iter().map(|x| x.abs()).collect();
-        percentile(&mut v, p.noise_percentile).max(floor)
-    };
-    let min_length = (widths.len() as f64 / 4.0).ceil() as usize;
-    let mut peaks: Vec<CwtPeak> = closed
-        .into_iter()
-        .filter(|r| r.rows.len() >= min_length)
-        .filter_map(|r| {
-            // the finest-scale point of the ridge
-            let k = (0..r.rows.len()).min_by_key(|&k| r.rows[k]).expect("non-empty ridge");
-            let (row, col) = (r.rows[k], r.cols[k]);
-            let noise = noise_at(col);
-            let snr = if noise > 0.0 { cwt[row][col] / noise } else { 0.0 };
-            if snr < p.min_snr {
-                return None;
-            }
-            let best = (0..r.rows.len())
-                .max_by(|&a, &b| cwt[r.rows[a]][r.cols[a]].total_cmp(&cwt[r.rows[b]][r.cols[b]]))
-                .expect("non-empty ridge");
-            Some(CwtPeak { index: col, width: widths[r.rows[best]], strength: cwt[r.rows[best]][r.cols[best]], snr })
-        })
-        .collect();
-    peaks.sort_by_key(|p| p.index);
-    peaks.dedup_by_key(|p| p.index);
-    peaks
+    closed
 }
 
 /// Linear-interpolation percentile (NumPy's default), in place.
