@@ -101,6 +101,9 @@ pub fn decomposition_facts(doc: &DecompositionDoc, base: &str) -> Vec<Quad> {
     for &a in &doc.orientations_deg {
         e.add(&map, sm("dominantOrientation"), double(a));
     }
+    for (_, property, v) in doc.parameters.route.facts() {
+        e.add(&map, sm(property), double(v));
+    }
     line_facts(&mut e, doc, &map);
     vertex_facts(&mut e, doc, &map);
     face_facts(&mut e, doc, &map);

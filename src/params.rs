@@ -30,6 +30,8 @@ pub struct Params {
     pub bearings: crate::landmarks::BearingParams,
     /// How the cell pitch is read on the grid, where the rule file gives a pitch range.
     pub pitch: PitchParams,
+    /// How the route graph places stations along a rack's fronts.
+    pub route: RouteParams,
 }
 
 /// How the cell pitch along a region's racks is read on the occupancy grid ([`crate::pitch`]);
@@ -73,6 +75,79 @@ impl Default for PitchParams {
             min_read_m: 250.0,
             stripe_px: 2.0,
         }
+    }
+}
+
+/// How the route graph ([`crate::route`]) places stations along a rack's fronts. They travel
+/// with the map, as facts of its `sm:Map` ([`RouteParams::facts`]), so that `semmap export`
+/// and `semmap serve` place the stations as the run did; a map without them gets the
+/// defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RouteParams {
+    /// How far into the serving face (metres) a station's interaction node lies from the
+    /// edge it shares with the cell, at most; never more than half way to the face's centroid.
+    pub access_depth_m: f64,
+    /// Fronts end to end within this (metres) on one line are one stretch of a rack's front.
+    pub front_gap_m: f64,
+    /// A stretch of front this close to a whole number of pitches (a share of the pitch) is a
+    /// whole one, beginning and ending at boundaries of cells.
+    pub whole_pitch: f64,
+    /// How far (metres, across the racks plus along them) a whole stretch's say in where the
+    /// cells of another begin falls to 1/e.
+    pub phase_reach_m: f64,
+    /// A stretch fronting less of a cell than this (a share of the pitch) does not serve it.
+    pub min_fronted: f64,
+}
+
+impl Default for RouteParams {
+    fn default() -> Self {
+        Self { access_depth_m: 0.5, front_gap_m: 0.1, whole_pitch: 0.05, phase_reach_m: 5.0, min_fronted: 0.2 }
+    }
+}
+
+impl RouteParams {
+    /// Each parameter's name, the `sm:` property of the map that carries it, and its value.
+    pub fn facts(&self) -> [(&'static str, &'static str, f64); 5] {
+        [
+            ("access_depth_m", "stationDepth", self.access_depth_m),
+            ("front_gap_m", "frontGap", self.front_gap_m),
+            ("whole_pitch", "wholePitchTolerance", self.whole_pitch),
+            ("phase_reach_m", "phaseReach", self.phase_reach_m),
+            ("min_fronted", "leastFrontedShare", self.min_fronted),
+        ]
+    }
+
+    /// The parameters `value` gives by property ([`RouteParams::facts`]), the defaults for
+    /// those it does not.
+    pub fn from_facts(value: impl Fn(&str) -> Option<f64>) -> Self {
+        let d = Self::default();
+        let get = |property: &str, default: f64| value(property).unwrap_or(default);
+        Self {
+            access_depth_m: get("stationDepth", d.access_depth_m),
+            front_gap_m: get("frontGap", d.front_gap_m),
+            whole_pitch: get("wholePitchTolerance", d.whole_pitch),
+            phase_reach_m: get("phaseReach", d.phase_reach_m),
+            min_fronted: get("leastFrontedShare", d.min_fronted),
+        }
+    }
+
+    /// The first parameter out of its range, and what it must be.
+    fn check(&self) -> Option<(&'static str, &'static str)> {
+        let metres = |v: f64| v.is_finite() && v >= 0.0;
+        [
+            ("access_depth_m", metres(self.access_depth_m), "a number of metres, 0 or more"),
+            ("front_gap_m", metres(self.front_gap_m), "a number of metres, 0 or more"),
+            ("whole_pitch", (0.0..=0.5).contains(&self.whole_pitch), "a share of the pitch from 0 to 0.5"),
+            ("phase_reach_m", metres(self.phase_reach_m) && self.phase_reach_m > 0.0, "a positive number of metres"),
+            (
+                "min_fronted",
+                self.min_fronted > 0.0 && self.min_fronted <= 1.0,
+                "a share of the pitch above 0, at most 1",
+            ),
+        ]
+        .into_iter()
+        .find_map(|(name, ok, want)| (!ok).then_some((name, want)))
     }
 }
 
@@ -127,6 +202,11 @@ impl Params {
             let position = at.map(|(line, col)| format!(":{line}:{col}")).unwrap_or_default();
             return Err((position, "`[pitch] stripe_px` must be a number of pixels, at least 1".into()));
         }
+        if let Some((name, want)) = p.route.check() {
+            let at = text.find(name).map(|i| crate::files::line_col(text, i));
+            let position = at.map(|(line, col)| format!(":{line}:{col}")).unwrap_or_default();
+            return Err((position, format!("`[route] {name}` must be {want}")));
+        }
         Ok(p)
     }
 }
@@ -178,5 +258,14 @@ mod tests {
         let (pos, msg) = Params::from_toml_str("[pitch]\nstripe_px = 0\n").unwrap_err();
         assert_eq!(pos, ":2:1");
         assert!(msg.contains("stripe_px"), "{msg}");
+        let (pos, msg) = Params::from_toml_str("[route]\naccess_depth_m = 0.4\nmin_fronted = 0\n").unwrap_err();
+        assert_eq!(
+            (pos.as_str(), msg.as_str()),
+            (":3:1", "`[route] min_fronted` must be a share of the pitch above 0, at most 1")
+        );
+        let p = Params::from_toml_str("[route]\nwhole_pitch = 0.1\n").unwrap();
+        assert_eq!(p.route, RouteParams { whole_pitch: 0.1, ..RouteParams::default() });
+        let facts: std::collections::BTreeMap<&str, f64> = p.route.facts().iter().map(|&(_, sm, v)| (sm, v)).collect();
+        assert_eq!(RouteParams::from_facts(|property| facts.get(property).copied()), p.route);
     }
 }

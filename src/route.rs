@@ -35,10 +35,6 @@ pub use search::{Cancelled, Router};
 use stations::{face_stations, opening_stations, StationAt};
 use std::collections::{BTreeMap, BTreeSet};
 
-/// How far into the serving face (metres) a station's interaction node lies from the shared
-/// edge, at most; never more than half way to the face's centroid.
-const ACCESS_DEPTH_M: f64 = 0.5;
-
 /// A node: a drivable face's centroid, or where a storage cell is served from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RouteNode {
@@ -112,11 +108,11 @@ impl RouteGraph {
         let placed = if openings.is_empty() {
             face_stations(&faces, &links, &node_of, &pitches(store)?, &declared)
         } else {
-            opening_stations(&faces, openings, &node_of)
+            opening_stations(&faces, openings, &node_of, declared.route.access_depth_m)
         };
         for (serve, cell, at) in placed {
             let (cell_iri, info) = &faces[&cell];
-            g.add_station(node_of[&serve], at, cell_iri, &info.label);
+            g.add_station(node_of[&serve], at, cell_iri, &info.label, declared.route.access_depth_m);
         }
         Ok(g)
     }
@@ -177,12 +173,12 @@ impl RouteGraph {
         g
     }
 
-    /// A station at `s.position`, served from node `serve` through an interaction node a
-    /// little way into its face from `s.mid` (towards the face's centroid).
-    fn add_station(&mut self, serve: usize, s: StationAt, cell_iri: &str, label: &str) {
+    /// A station at `s.position`, served from node `serve` through an interaction node `depth`
+    /// metres into its face from `s.mid` (towards the face's centroid, half way at most).
+    fn add_station(&mut self, serve: usize, s: StationAt, cell_iri: &str, label: &str, depth: f64) {
         let centre = self.nodes[serve].position;
         let reach = distance(s.mid, centre);
-        let t = if reach > 0.0 { (ACCESS_DEPTH_M / reach).min(0.5) } else { 0.0 };
+        let t = if reach > 0.0 { (depth / reach).min(0.5) } else { 0.0 };
         let position = [s.mid[0] + t * (centre[0] - s.mid[0]), s.mid[1] + t * (centre[1] - s.mid[1])];
         let access = self.nodes.len();
         let from = &self.nodes[serve];

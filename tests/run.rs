@@ -232,6 +232,71 @@ fn the_cell_pitch_is_read_as_the_parameter_file_says() {
     assert_eq!((pitches, read), (0, 1e9));
 }
 
+/// The route's parameters travel with the map: a run with `[route] access_depth_m = 0.2`
+/// says so in its facts (`sm:stationDepth`), and `semmap export lif` of that run, which reads
+/// only the semantic map, puts each station's interaction node that far into the aisle from
+/// the cell's front rather than the default half metre, the drivable nodes unmoved.
+#[test]
+fn the_route_parameters_travel_with_the_map_to_the_export() {
+    let t = tempfile::tempdir().unwrap();
+    let map = t.path().join("w");
+    ok(&["synth", "warehouse", "--preset", "classic", "--seed", "5", "--out", map.to_str().unwrap()]);
+    assert!(ok(&["params"]).contains("[route]\naccess_depth_m = 0.5\n"));
+    let params = t.path().join("p.toml");
+    std::fs::write(&params, "[route]\naccess_depth_m = 0.2\n").unwrap();
+    let rules = format!("{}/rules/warehouse.rules", env!("CARGO_MANIFEST_DIR"));
+    let nodes = |name: &str, extra: &[&str]| {
+        let out = t.path().join(name);
+        let map_yaml = map.join("map.yaml");
+        let mut a: Vec<&str> =
+            vec!["run", map_yaml.to_str().unwrap(), "--rules", &rules, "--out", out.to_str().unwrap()];
+        a.extend(extra);
+        ok(&a);
+        let trig = std::fs::read_to_string(out.join("semantic-map.trig")).unwrap();
+        let lif = out.with_extension("lif.json");
+        ok(&[
+            "export",
+            "lif",
+            out.to_str().unwrap(),
+            "--out",
+            lif.to_str().unwrap(),
+            "--timestamp",
+            "2026-01-01T00:00:00Z",
+        ]);
+        let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(lif).unwrap()).unwrap();
+        let nodes: std::collections::BTreeMap<String, [f64; 2]> = doc["layouts"][0]["nodes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| {
+                let p = &n["nodePosition"];
+                (n["nodeId"].as_str().unwrap().to_string(), [p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()])
+            })
+            .collect();
+        (trig, nodes)
+    };
+    let (trig, default) = nodes("default", &[]);
+    assert!(trig.contains("sm:stationDepth \"0.5\"^^xsd:double"));
+    let (trig, shallow) = nodes("shallow", &["--params", params.to_str().unwrap()]);
+    assert!(trig.contains("sm:stationDepth \"0.2\"^^xsd:double"));
+    assert_eq!(default.keys().collect::<Vec<_>>(), shallow.keys().collect::<Vec<_>>());
+    let mut moved: Vec<f64> = Vec::new();
+    for (id, a) in &default {
+        let b = shallow[id];
+        let d = (a[0] - b[0]).hypot(a[1] - b[1]);
+        if id.starts_with("access-") {
+            moved.push(d);
+        } else {
+            assert!(d < 1e-9, "{id} moved by {d}");
+        }
+    }
+    assert!(moved.len() >= 50, "{} stations", moved.len());
+    // a node lies at most half way to its face's centroid: where that is nearer than the
+    // depth, it moves less
+    moved.sort_by(f64::total_cmp);
+    assert!((moved[moved.len() / 2] - 0.3).abs() < 1e-3 && moved.iter().all(|&d| d <= 0.3 + 1e-6), "{moved:?}");
+}
+
 /// A rendered map that draws each rack by its upright frames alone, a dash across the rack's
 /// depth every bay with free floor between: warehouse.rules sees no rack there, and
 /// warehouse-uprights.rules models the dashes' ends as lines of pillars (Paper A) whose floor

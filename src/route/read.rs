@@ -4,6 +4,7 @@
 //! openings.
 
 use crate::facts::{select, StoreError};
+use crate::params::RouteParams;
 use crate::rules::ast::Role;
 use crate::vocab::{local_number, DECLARED, PREFIXES, SM};
 use oxigraph::store::Store;
@@ -130,25 +131,35 @@ pub(super) struct Declared {
     pub(super) passage_min: f64,
     pub(super) opening_min: f64,
     pub(super) cell_depth_min: f64,
+    /// How stations are placed, as the map's facts say (the defaults where they say nothing).
+    pub(super) route: RouteParams,
 }
 
 pub(super) fn declared(store: &Store) -> Result<Declared, StoreError> {
-    let properties: Vec<String> = DECLARED.iter().map(|(_, p)| format!("sm:{p}")).collect();
+    let mut properties: Vec<String> = DECLARED.iter().map(|(_, p)| format!("sm:{p}")).collect();
+    properties.extend(RouteParams::default().facts().map(|(_, p, _)| format!("sm:{p}")));
+    // the rule file's measures are in a named graph, the route's parameters in the facts
     let rows = select(
         store,
-        &format!("{PREFIXES}SELECT ?p ?v WHERE {{ VALUES ?p {{ {} }} GRAPH ?g {{ ?m ?p ?v }} }}", properties.join(" ")),
+        &format!(
+            "{PREFIXES}SELECT ?p ?v WHERE {{ VALUES ?p {{ {} }} {{ GRAPH ?g {{ ?m ?p ?v }} }} UNION {{ ?m ?p ?v }} }}",
+            properties.join(" ")
+        ),
         |r| Ok((r.string("p"), r.number::<f64>("v"))),
     )?;
-    // by the parameter's name; of several values (several maps in one store), the least
-    let get = |param: &str| {
-        let property = DECLARED.iter().find(|(p, _)| *p == param).map(|(_, property)| format!("{SM}{property}"));
-        rows.iter().filter(|(p, _)| Some(p) == property.as_ref()).filter_map(|&(_, v)| v).min_by(f64::total_cmp)
+    // of several values (several maps in one store), the least
+    let value = |property: &str| {
+        let iri = format!("{SM}{property}");
+        rows.iter().filter(|(p, _)| *p == iri).filter_map(|&(_, v)| v).min_by(f64::total_cmp)
     };
+    // by the parameter's name
+    let get = |param: &str| DECLARED.iter().find(|(p, _)| *p == param).and_then(|(_, property)| value(property));
     Ok(Declared {
         cell_width: get("cell_width").filter(|&w| w > 0.0),
         passage_min: get("passage_min").unwrap_or(0.0),
         opening_min: get("opening_min").unwrap_or(0.0),
         cell_depth_min: get("cell_depth_min").unwrap_or(0.0),
+        route: RouteParams::from_facts(value),
     })
 }
 

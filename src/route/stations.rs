@@ -2,8 +2,8 @@
 //! faces (cut by the measured pitch or the declared cell width), or per opening of a rack
 //! model.
 
+use super::distance;
 use super::read::{has, Declared, Faces, LinkRow, Opening};
-use super::{distance, ACCESS_DEPTH_M};
 use crate::geometry::Segment;
 use crate::rules::ast::Role;
 use crate::vocab::local_number;
@@ -152,7 +152,8 @@ fn across_sliver(edges: &[(usize, Segment)], [p, q]: Segment, passage_min: f64) 
 /// [`crate::pitch`]), the cells are what the pitch cuts a run of fronts into, however many
 /// faces the decomposition cut them into: each face is served across the front of the
 /// longest run it is on, and a run holds a cell wherever it fronts at least
-/// [`MIN_FRONTED`] of one of the cells that [`phases`] places along it; without a whole run
+/// `min_fronted` ([`RouteParams`](crate::params::RouteParams)) of one of the cells that
+/// [`phases`] places along it; without a whole run
 /// in the region, a run k pitches long holds k cells. A face fronting a sliver of floor no
 /// vehicle reaches is served across the sliver ([`across_sliver`]). In a region without a
 /// pitch a front k cells long holds k stations, the cell width being the rule file's
@@ -177,7 +178,8 @@ pub(super) fn face_stations(
     let ordered = chosen.iter().flat_map(|(c, fs)| fs.iter().map(move |f| (*c, *f)));
     let (joined, single): (Vec<_>, Vec<_>) =
         ordered.enumerate().map(|(order, (c, f))| (order, c, f)).partition(|(_, c, _)| pitch(*c).is_some());
-    let mut all_runs = rows(runs(joined), declared.passage_min);
+    let gap = declared.route.front_gap_m;
+    let mut all_runs = rows(runs(joined, gap), declared.passage_min, gap);
     all_runs.extend(single.into_iter().map(|item| Run { fronts: vec![item] }));
     all_runs.sort_by_key(|r| r.fronts[0].0);
     let tracks: Vec<Option<Track>> = all_runs
@@ -187,14 +189,14 @@ pub(super) fn face_stations(
             measured(faces, pitches, first).map(|&m| Track::of(r, faces[&first].1.region, m))
         })
         .collect();
-    let phases = phases(&tracks);
+    let phases = phases(&tracks, &declared.route);
     let mut placed: Vec<Placed> = Vec::new();
     for ((run, track), phase) in all_runs.iter().zip(&tracks).zip(phases) {
         let first = run.fronts[0].1;
         // the grid's pitch, else the rule file's width, else the fronts' lengths
         let width = pitch(first).or(declared.cell_width).or(widths[&faces[&first].1.region]);
         let span = run.span();
-        let cells = cells_along(track.as_ref(), phase, width, span);
+        let cells = cells_along(track.as_ref(), phase, width, span, declared.route.min_fronted);
         placed.extend(cells.into_iter().filter_map(|cell| place(faces, run, span, pitch(first), &both, cell)));
     }
     named(one_per_cell(placed, declared))
@@ -289,7 +291,8 @@ fn chosen_fronts<'a>(
     let with_pitch = fronts.iter().filter(|(c, _)| measured(faces, pitches, **c).is_some());
     let all: Vec<(usize, usize, &Front)> =
         with_pitch.flat_map(|(&c, sides)| sides.iter().enumerate().map(move |(side, f)| (side, c, f))).collect();
-    for r in rows(runs(all), declared.passage_min) {
+    let gap = declared.route.front_gap_m;
+    for r in rows(runs(all, gap), declared.passage_min, gap) {
         let (_, _, t0, t1) = r.span();
         for &(side, c, _) in &r.fronts {
             run_length.insert((c, side), t1 - t0);
@@ -340,9 +343,6 @@ fn region_widths(
     per_region.into_iter().map(|(r, lengths)| (r, cell_width(&lengths, declared.cell_depth_min))).collect()
 }
 
-/// A run fronting less of a cell than this (a share of the pitch) does not serve it.
-const MIN_FRONTED: f64 = 0.2;
-
 /// The cells along a run of span `(dir, origin, t0, t1)`: (where along it the station goes,
 /// where its cell's middle is, how much of the cell the run fronts). Where the region has a
 /// pitch (`track`) and the cells a place along it (`phase`), a station for each cell the run
@@ -353,6 +353,7 @@ fn cells_along(
     phase: Option<f64>,
     width: Option<f64>,
     (dir, origin, t0, t1): ([f64; 2], [f64; 2], f64, f64),
+    min_fronted: f64,
 ) -> Vec<(f64, f64, f64)> {
     let at = |t: f64| [origin[0] + t * dir[0], origin[1] + t * dir[1]];
     match (track, phase) {
@@ -366,7 +367,7 @@ fn cells_along(
                     let b = phase + i as f64 * p;
                     let fronted = tr.s1.min(b + p) - tr.s0.max(b);
                     let centre = t0 + (b + p / 2.0 - start) * sign;
-                    (fronted >= MIN_FRONTED * p).then(|| (centre.clamp(t0, t1), centre, fronted))
+                    (fronted >= min_fronted * p).then(|| (centre.clamp(t0, t1), centre, fronted))
                 })
                 .collect()
         }
@@ -499,11 +500,13 @@ fn named(placed: Vec<Placed>) -> Vec<(usize, usize, StationAt)> {
 /// main network, however finely the decomposition cut the cell. A thin flue fronts no
 /// opening; but where an empty cell behind a cell is seen through, floor fronts the cell's
 /// back too: of a cell's openings, the one onto the larger storage-access face, its aisle,
-/// serves it. Returns (serving face, storage face, where), in the openings' order.
+/// serves it. A station lies `depth` metres into its cell. Returns (serving face, storage
+/// face, where), in the openings' order.
 pub(super) fn opening_stations(
     faces: &Faces,
     openings: Vec<Opening>,
     served: &BTreeMap<usize, usize>,
+    depth: f64,
 ) -> Vec<(usize, usize, StationAt)> {
     let mut candidates = Vec::new();
     for o in openings {
@@ -520,7 +523,7 @@ pub(super) fn opening_stations(
         if (towards[0] - mid[0]) * normal[0] + (towards[1] - mid[1]) * normal[1] < 0.0 {
             normal = [-normal[0], -normal[1]];
         }
-        let position = [mid[0] + ACCESS_DEPTH_M * normal[0], mid[1] + ACCESS_DEPTH_M * normal[1]];
+        let position = [mid[0] + depth * normal[0], mid[1] + depth * normal[1]];
         candidates.push((serve, cell, StationAt { id: o.id.clone(), access: o.id, mid, position }, unit));
     }
     let mut order: Vec<usize> = (0..candidates.len()).collect();
@@ -528,13 +531,13 @@ pub(super) fn opening_stations(
     let mut keep = vec![false; candidates.len()];
     for i in order {
         let (_, _, s, unit) = &candidates[i];
-        // stations half a metre into a cell from its front and from behind it (its back
-        // pillars, or those of the rack behind across the flue) lie closer than that; those
-        // of the cells beside it or back to back with it do not
+        // stations `depth` into a cell from its front and from behind it (its back pillars,
+        // or those of the rack behind across the flue) lie closer than that; those of the
+        // cells beside it or back to back with it do not
         let same_cell = |(k, _): (usize, &bool)| {
             let (_, _, t, u) = &candidates[k];
             (unit[0] * u[1] - unit[1] * u[0]).abs() < crate::landmarks::PARALLEL_SIN
-                && distance(s.position, t.position) < ACCESS_DEPTH_M
+                && distance(s.position, t.position) < depth
         };
         keep[i] = !keep.iter().enumerate().filter(|(_, &k)| k).any(same_cell);
     }
@@ -544,6 +547,7 @@ pub(super) fn opening_stations(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::RouteParams;
 
     #[test]
     fn cell_width_is_the_length_most_fronts_are_multiples_of() {
@@ -568,14 +572,15 @@ mod tests {
         // x = 3.955 rounds to 3.95 or 3.96 by the last bit; the fronts meet end to end
         let (a, b) = (3.955 - 1e-12, 3.955 + 1e-12);
         let fs = [front([a, 0.0], [a, 1.0], [1.0, 0.0]), front([b, 1.0], [b, 2.5], [1.0, 0.0])];
-        let joined = runs(fs.iter().enumerate().map(|(i, f)| (i, i, f)).collect());
+        let gap = RouteParams::default().front_gap_m;
+        let joined = runs(fs.iter().enumerate().map(|(i, f)| (i, i, f)).collect(), gap);
         assert_eq!(joined.len(), 1);
         // the rack's other side faces the other way, and a front a step behind is another line
         let others = [fs[0].links[0].2, fs[1].links[0].2];
         let back = front(others[0][0], others[0][1], [-1.0, 0.0]);
         let behind = front([a - 0.4, 2.5], [a - 0.4, 3.0], [1.0, 0.0]);
         let items = vec![(0, 0, &fs[0]), (1, 1, &back), (2, 2, &behind)];
-        assert_eq!(runs(items).len(), 3);
+        assert_eq!(runs(items, gap).len(), 3);
     }
 
     #[test]
@@ -590,12 +595,12 @@ mod tests {
         // beyond a cross aisle, a rack of five cells from -15.2 m, and a stretch beside it along
         // the racks whose nearest whole runs across lie beyond the cross aisle
         tracks.extend([track(-15.2, -1.7, 6.0), track(-6.0, -4.0, 0.0)]);
-        let phases = phases(&tracks);
+        let phases = phases(&tracks, &RouteParams::default());
         for (p, want) in phases.iter().zip([1.5, 1.5, 1.5, 1.5, 1.0, 1.0]) {
             assert!((p.unwrap() - want).abs() < 1e-9, "{phases:?}");
         }
         // without whole runs there is nothing to go by
-        assert_eq!(super::phases(&[track(4.0, 9.0, 3.0), None]), vec![None, None]);
+        assert_eq!(super::phases(&[track(4.0, 9.0, 3.0), None], &RouteParams::default()), vec![None, None]);
     }
 
     #[test]

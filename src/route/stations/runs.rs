@@ -3,10 +3,8 @@
 
 use super::{along, extent, Front, SAME_SIDE_COS};
 use crate::disjoint::Disjoint;
+use crate::params::RouteParams;
 use std::collections::BTreeMap;
-
-/// Fronts end to end within this (metres) on one line are one stretch of a rack's front.
-const RUN_GAP_M: f64 = 0.1;
 
 /// A stretch of a rack's front: fronts of storage faces on one line, facing one way, end to
 /// end, each with its face and its place in the order stations are made in.
@@ -39,33 +37,27 @@ impl Track {
         Track { region, pitch, axis, s0, s1, across }
     }
 
-    /// Whether it is a whole number of pitches long, two at least: a stretch of a rack from
-    /// one boundary of cells (or the rack's end) to another.
-    fn whole(&self) -> bool {
+    /// Whether it is a whole number of pitches long (within `tolerance`, a share of the
+    /// pitch), two at least: a stretch of a rack from one boundary of cells (or the rack's
+    /// end) to another.
+    fn whole(&self, tolerance: f64) -> bool {
         let n = (self.s1 - self.s0) / self.pitch;
-        n.round() >= 2.0 && (n - n.round()).abs() <= WHOLE_PITCH
+        n.round() >= 2.0 && (n - n.round()).abs() <= tolerance
     }
 }
-
-/// A run this close to a whole number of pitches (a share of the pitch) is a whole one.
-const WHOLE_PITCH: f64 = 0.05;
-
-/// How far (metres, across the racks plus along them) a whole run's say in where a run's
-/// cells begin falls to 1/e.
-const PHASE_REACH_M: f64 = 5.0;
 
 /// Where the cells along each run begin (along its region's racks, modulo the pitch), where
 /// the region has a pitch. A run of whole pitches begins at a boundary of cells, or seems to:
 /// one cut short at both ends can come out whole by chance. So each whole run of the region
 /// beside the run along the racks (overlapping it; any whole run where none does) votes for
 /// where its cells begin, by its length, less the farther it lies (across the racks and
-/// along them, over [`PHASE_REACH_M`]); votes within [`WHOLE_PITCH`] of each other agree, and
+/// along them, over `phase_reach_m`); votes within `whole_pitch` of each other agree, and
 /// a run takes the place most votes agree on. None where the region has no whole run.
-pub(super) fn phases(tracks: &[Option<Track>]) -> Vec<Option<f64>> {
+pub(super) fn phases(tracks: &[Option<Track>], p: &RouteParams) -> Vec<Option<f64>> {
     let whole: Vec<(&Track, f64)> = tracks
         .iter()
         .flatten()
-        .filter(|t| t.whole())
+        .filter(|t| t.whole(p.whole_pitch))
         .map(|q| {
             let n = ((q.s1 - q.s0) / q.pitch).round();
             (q, ((q.s0 + q.s1 - n * q.pitch) / 2.0).rem_euclid(q.pitch))
@@ -78,20 +70,24 @@ pub(super) fn phases(tracks: &[Option<Track>]) -> Vec<Option<f64>> {
             let gap = |q: &Track| q.s0.max(t.s0) - q.s1.min(t.s1);
             let vote = |&(q, phase): &(&Track, f64)| {
                 let far = (q.across - t.across).abs() + gap(q).max(0.0);
-                (phase, (q.s1 - q.s0) * (-far / PHASE_REACH_M).exp())
+                (phase, (q.s1 - q.s0) * (-far / p.phase_reach_m).exp())
             };
             let here = whole.iter().filter(|(q, _)| q.region == t.region);
             // racks beyond a cross aisle are other racks, their cells begun elsewhere: the runs
             // beside this one along the racks say, where there are any
             let beside: Vec<(f64, f64)> = here.clone().filter(|(q, _)| gap(q) < 0.0).map(vote).collect();
-            most_agreed(if beside.is_empty() { here.map(vote).collect() } else { beside }, t.pitch)
+            most_agreed(
+                if beside.is_empty() { here.map(vote).collect() } else { beside },
+                t.pitch,
+                p.whole_pitch * t.pitch,
+            )
         })
         .collect()
 }
 
 /// Of `votes` (where along the pitch, weight), the place with the most weight within
-/// [`WHOLE_PITCH`] of it around the pitch (the first of equals, in the order given).
-fn most_agreed(votes: Vec<(f64, f64)>, pitch: f64) -> Option<f64> {
+/// `tolerance` (metres) of it around the pitch (the first of equals, in the order given).
+fn most_agreed(votes: Vec<(f64, f64)>, pitch: f64, tolerance: f64) -> Option<f64> {
     // the votes by place, once a pitch before and once after as well, and their running sum
     let mut around: Vec<(f64, f64)> =
         votes.iter().flat_map(|&(a, w)| [(a - pitch, w), (a, w), (a + pitch, w)]).collect();
@@ -100,7 +96,6 @@ fn most_agreed(votes: Vec<(f64, f64)>, pitch: f64) -> Option<f64> {
     for (_, w) in &around {
         sum.push(sum.last().copied().unwrap_or(0.0) + w);
     }
-    let tolerance = WHOLE_PITCH * pitch;
     let support = |a: f64| {
         let lo = around.partition_point(|(b, _)| *b < a - tolerance);
         let hi = around.partition_point(|(b, _)| *b <= a + tolerance);
@@ -132,9 +127,9 @@ const SAME_LINE_COS: f64 = 1.0 - 1e-6;
 const SAME_LINE_M: f64 = 0.005;
 
 /// Joins fronts (order, face, front) into runs: those facing one way on one line (within
-/// [`SAME_LINE_COS`] and [`SAME_LINE_M`]) whose spans meet within [`RUN_GAP_M`]; runs in the
+/// [`SAME_LINE_COS`] and [`SAME_LINE_M`]) whose spans meet within `gap` metres; runs in the
 /// order of their first front.
-pub(super) fn runs<'a>(fronts: Vec<RunFront<'a>>) -> Vec<Run<'a>> {
+pub(super) fn runs<'a>(fronts: Vec<RunFront<'a>>, gap: f64) -> Vec<Run<'a>> {
     // by line (its normal, its distance from the origin): each front's span along it, from
     // the line's foot. Lines are matched within a tolerance, not by rounding, which parts
     // the fronts of a line lying on a rounding boundary.
@@ -166,7 +161,7 @@ pub(super) fn runs<'a>(fronts: Vec<RunFront<'a>>) -> Vec<Run<'a>> {
         on_line.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2 .0.cmp(&b.2 .0)));
         let mut end = f64::NEG_INFINITY;
         for (t0, t1, item) in on_line {
-            if t0 <= end + RUN_GAP_M {
+            if t0 <= end + gap {
                 out.last_mut().expect("a run on this line").fronts.push(item);
                 end = end.max(t1);
             } else {
@@ -184,10 +179,10 @@ pub(super) fn runs<'a>(fronts: Vec<RunFront<'a>>) -> Vec<Run<'a>> {
 
 /// Joins runs into rows: those facing one way whose lines lie within `passage_min` (the
 /// narrowest way a vehicle passes) of
-/// each other and whose spans meet within [`RUN_GAP_M`]. A rack's front steps back and forth
+/// each other and whose spans meet within `gap` metres. A rack's front steps back and forth
 /// where pallets stand back from it, behind a sliver of floor; the cells along it are one row
 /// all the same. Rows in the order of their first front.
-pub(super) fn rows(runs: Vec<Run<'_>>, passage_min: f64) -> Vec<Run<'_>> {
+pub(super) fn rows(runs: Vec<Run<'_>>, passage_min: f64, gap: f64) -> Vec<Run<'_>> {
     // each run's normal, line (distance from the origin) and span along it from its foot
     let lines: Vec<([f64; 2], f64, f64, f64)> = runs
         .iter()
@@ -205,7 +200,7 @@ pub(super) fn rows(runs: Vec<Run<'_>>, passage_min: f64) -> Vec<Run<'_>> {
         let (n, rho, s0, s1) = lines[i];
         for &j in by_line[k + 1..].iter().take_while(|&&j| lines[j].1 - rho <= passage_min) {
             let (m, _, u0, u1) = lines[j];
-            if n[0] * m[0] + n[1] * m[1] > SAME_SIDE_COS && s0.max(u0) - s1.min(u1) <= RUN_GAP_M {
+            if n[0] * m[0] + n[1] * m[1] > SAME_SIDE_COS && s0.max(u0) - s1.min(u1) <= gap {
                 sets.join(i, j);
             }
         }
