@@ -107,44 +107,62 @@ impl Default for RouteParams {
 }
 
 impl RouteParams {
-    /// Each parameter's name, the `sm:` property of the map that carries it, and its value.
-    pub fn facts(&self) -> [(&'static str, &'static str, f64); 5] {
+    /// Each parameter's name and the `sm:` property of the map that carries it, in the order
+    /// of [`RouteParams::values_mut`].
+    const FACTS: [(&'static str, &'static str); 5] = [
+        ("access_depth_m", "stationDepth"),
+        ("front_gap_m", "frontGap"),
+        ("whole_pitch", "wholePitchTolerance"),
+        ("phase_reach_m", "phaseReach"),
+        ("min_fronted", "leastFrontedShare"),
+    ];
+
+    fn values_mut(&mut self) -> [&mut f64; 5] {
         [
-            ("access_depth_m", "stationDepth", self.access_depth_m),
-            ("front_gap_m", "frontGap", self.front_gap_m),
-            ("whole_pitch", "wholePitchTolerance", self.whole_pitch),
-            ("phase_reach_m", "phaseReach", self.phase_reach_m),
-            ("min_fronted", "leastFrontedShare", self.min_fronted),
+            &mut self.access_depth_m,
+            &mut self.front_gap_m,
+            &mut self.whole_pitch,
+            &mut self.phase_reach_m,
+            &mut self.min_fronted,
         ]
     }
 
+    /// Each parameter's name, the `sm:` property of the map that carries it, and its value.
+    pub fn facts(&self) -> [(&'static str, &'static str, f64); 5] {
+        let mut copy = self.clone();
+        let values = copy.values_mut();
+        std::array::from_fn(|i| (Self::FACTS[i].0, Self::FACTS[i].1, *values[i]))
+    }
+
     /// The parameters `value` gives by property ([`RouteParams::facts`]), the defaults for
-    /// those it does not.
-    pub fn from_facts(value: impl Fn(&str) -> Option<f64>) -> Self {
-        let d = Self::default();
-        let get = |property: &str, default: f64| value(property).unwrap_or(default);
-        Self {
-            access_depth_m: get("stationDepth", d.access_depth_m),
-            front_gap_m: get("frontGap", d.front_gap_m),
-            whole_pitch: get("wholePitchTolerance", d.whole_pitch),
-            phase_reach_m: get("phaseReach", d.phase_reach_m),
-            min_fronted: get("leastFrontedShare", d.min_fronted),
+    /// those it does not; the first out of its range, with what it must be, if one is.
+    pub fn from_facts(value: impl Fn(&str) -> Option<f64>) -> Result<Self, String> {
+        let mut p = Self::default();
+        for ((_, property), v) in Self::FACTS.iter().zip(p.values_mut()) {
+            if let Some(x) = value(property) {
+                *v = x;
+            }
+        }
+        match p.check() {
+            Some((name, want)) => Err(format!("the map's route parameter `{name}` must be {want}")),
+            None => Ok(p),
         }
     }
 
-    /// The first parameter out of its range, and what it must be.
+    /// The first parameter out of its range, and what it must be. Each holds at six decimals,
+    /// as the map's facts write it.
     fn check(&self) -> Option<(&'static str, &'static str)> {
         let metres = |v: f64| v.is_finite() && v >= 0.0;
         [
             ("access_depth_m", metres(self.access_depth_m), "a number of metres, 0 or more"),
             ("front_gap_m", metres(self.front_gap_m), "a number of metres, 0 or more"),
             ("whole_pitch", (0.0..=0.5).contains(&self.whole_pitch), "a share of the pitch from 0 to 0.5"),
-            ("phase_reach_m", metres(self.phase_reach_m) && self.phase_reach_m > 0.0, "a positive number of metres"),
             (
-                "min_fronted",
-                self.min_fronted > 0.0 && self.min_fronted <= 1.0,
-                "a share of the pitch above 0, at most 1",
+                "phase_reach_m",
+                metres(self.phase_reach_m) && self.phase_reach_m >= 0.01,
+                "a number of metres, 0.01 or more",
             ),
+            ("min_fronted", (0.01..=1.0).contains(&self.min_fronted), "a share of the pitch from 0.01 to 1"),
         ]
         .into_iter()
         .find_map(|(name, ok, want)| (!ok).then_some((name, want)))
@@ -197,15 +215,16 @@ impl Params {
             .try_into()
             .map_err(|e: toml::de::Error| (String::new(), e.message().to_string()))?;
         // lines read a fraction of a pixel apart, or none apart, would never end
+        // ":line:column" of a key (its first mention)
+        let at = |key: &str| {
+            let at = text.find(key).map(|i| crate::files::line_col(text, i));
+            at.map(|(line, col)| format!(":{line}:{col}")).unwrap_or_default()
+        };
         if !(p.pitch.stripe_px >= 1.0 && p.pitch.stripe_px.is_finite()) {
-            let at = text.find("stripe_px").map(|i| crate::files::line_col(text, i));
-            let position = at.map(|(line, col)| format!(":{line}:{col}")).unwrap_or_default();
-            return Err((position, "`[pitch] stripe_px` must be a number of pixels, at least 1".into()));
+            return Err((at("stripe_px"), "`[pitch] stripe_px` must be a number of pixels, at least 1".into()));
         }
         if let Some((name, want)) = p.route.check() {
-            let at = text.find(name).map(|i| crate::files::line_col(text, i));
-            let position = at.map(|(line, col)| format!(":{line}:{col}")).unwrap_or_default();
-            return Err((position, format!("`[route] {name}` must be {want}")));
+            return Err((at(name), format!("`[route] {name}` must be {want}")));
         }
         Ok(p)
     }
@@ -261,11 +280,13 @@ mod tests {
         let (pos, msg) = Params::from_toml_str("[route]\naccess_depth_m = 0.4\nmin_fronted = 0\n").unwrap_err();
         assert_eq!(
             (pos.as_str(), msg.as_str()),
-            (":3:1", "`[route] min_fronted` must be a share of the pitch above 0, at most 1")
+            (":3:1", "`[route] min_fronted` must be a share of the pitch from 0.01 to 1")
         );
         let p = Params::from_toml_str("[route]\nwhole_pitch = 0.1\n").unwrap();
         assert_eq!(p.route, RouteParams { whole_pitch: 0.1, ..RouteParams::default() });
         let facts: std::collections::BTreeMap<&str, f64> = p.route.facts().iter().map(|&(_, sm, v)| (sm, v)).collect();
-        assert_eq!(RouteParams::from_facts(|property| facts.get(property).copied()), p.route);
+        assert_eq!(RouteParams::from_facts(|property| facts.get(property).copied()), Ok(p.route));
+        let err = RouteParams::from_facts(|property| (property == "phaseReach").then_some(0.0)).unwrap_err();
+        assert!(err.contains("phase_reach_m"), "{err}");
     }
 }

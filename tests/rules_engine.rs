@@ -104,6 +104,15 @@ fn a_spreading_clause_keeps_its_local_conditions_on_every_step() {
     assert_eq!(a, 19);
 }
 
+/// A fault in a spreading clause's own conditions is said once, though the one-pass form
+/// writes those conditions on each face of a step.
+#[test]
+fn a_fault_in_a_spreading_clause_is_said_once() {
+    let rules = format!("{HEAD}classify {{ reached when open and area < 0.15; reached when open and area < nope and any neighbour is reached; otherwise other; }}");
+    let err = semmap::rules::load_str("spread.rules", &rules).unwrap_err().to_string();
+    assert_eq!(err.matches("unknown parameter `nope`").count(), 1, "{err}");
+}
+
 /// The decomposition of a chain of five cells, its document and a store of its facts.
 fn chain_facts() -> (semmap::Decomposition, DecompositionDoc, oxigraph::store::Store) {
     let (g, lines) = chain(5);

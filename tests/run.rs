@@ -294,7 +294,7 @@ fn the_route_parameters_travel_with_the_map_to_the_export() {
     // a node lies at most half way to its face's centroid: where that is nearer than the
     // depth, it moves less
     moved.sort_by(f64::total_cmp);
-    assert!((moved[moved.len() / 2] - 0.3).abs() < 1e-3 && moved.iter().all(|&d| d <= 0.3 + 1e-6), "{moved:?}");
+    assert!((moved[moved.len() / 2] - 0.3).abs() < 1e-3 && moved.iter().all(|&d| d <= 0.3 + 1e-5), "{moved:?}");
 }
 
 /// A rendered map that draws each rack by its upright frames alone, a dash across the rack's

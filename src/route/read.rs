@@ -1,7 +1,7 @@
 //! What the route graph reads of a semantic map: the labelled faces with their roles, the
 //! links with their inferred connectivity, the regions' cell pitches, the measures the rule
-//! file declares (cell width, least passage, opening and cell depth) and the rack models'
-//! openings.
+//! file declares (cell width, least passage, opening and cell depth), the parameters the map
+//! was built with for placing stations, and the rack models' openings.
 
 use crate::facts::{select, StoreError};
 use crate::params::RouteParams;
@@ -124,7 +124,8 @@ pub(super) fn pitches(store: &Store) -> Result<BTreeMap<usize, (f64, [f64; 2])>,
 }
 
 /// The measures the rule file declares for the route graph ([`DECLARED`]): a cell width, if
-/// any; a least passage, opening and cell depth, none (0) where it states none.
+/// any; a least passage, opening and cell depth, none (0) where it states none; and the
+/// map's parameters for placing stations (`[route]`, the defaults where its facts give none).
 #[derive(Debug, Clone, Default)]
 pub(super) struct Declared {
     pub(super) cell_width: Option<f64>,
@@ -142,12 +143,13 @@ pub(super) fn declared(store: &Store) -> Result<Declared, StoreError> {
     let rows = select(
         store,
         &format!(
-            "{PREFIXES}SELECT ?p ?v WHERE {{ VALUES ?p {{ {} }} {{ GRAPH ?g {{ ?m ?p ?v }} }} UNION {{ ?m ?p ?v }} }}",
+            "{PREFIXES}SELECT ?p ?v WHERE {{ VALUES ?p {{ {} }} {{ GRAPH ?g {{ ?m ?p ?v }} }} UNION {{ ?m a sm:Map ; ?p ?v }} }}",
             properties.join(" ")
         ),
         |r| Ok((r.string("p"), r.number::<f64>("v"))),
     )?;
-    // of several values (several maps in one store), the least
+    // of several values (several maps in one store), the least; a route parameter out of its
+    // range (a map edited by hand) is refused
     let value = |property: &str| {
         let iri = format!("{SM}{property}");
         rows.iter().filter(|(p, _)| *p == iri).filter_map(|&(_, v)| v).min_by(f64::total_cmp)
@@ -159,7 +161,7 @@ pub(super) fn declared(store: &Store) -> Result<Declared, StoreError> {
         passage_min: get("passage_min").unwrap_or(0.0),
         opening_min: get("opening_min").unwrap_or(0.0),
         cell_depth_min: get("cell_depth_min").unwrap_or(0.0),
-        route: RouteParams::from_facts(value),
+        route: RouteParams::from_facts(value).map_err(StoreError::Shape)?,
     })
 }
 

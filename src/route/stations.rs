@@ -495,6 +495,12 @@ fn named(placed: Vec<Placed>) -> Vec<(usize, usize, StationAt)> {
         .collect()
 }
 
+/// Stations of parallel rack openings closer than this (metres) serve one cell, from its
+/// front and from behind: each lies `access_depth_m` into the cell, so those of a cell up to
+/// 2 · access_depth_m + 0.5 m deep (1.5 m at the defaults) fall within it, while those of the
+/// cells beside it or back to back with it lie farther.
+const SAME_CELL_M: f64 = 0.5;
+
 /// Rack models know where each cell opens onto its aisle: a station per opening with a
 /// storage face on one side and, fronting it on the other, a face giving storage access in a
 /// main network, however finely the decomposition cut the cell. A thin flue fronts no
@@ -531,13 +537,13 @@ pub(super) fn opening_stations(
     let mut keep = vec![false; candidates.len()];
     for i in order {
         let (_, _, s, unit) = &candidates[i];
-        // stations `depth` into a cell from its front and from behind it (its back pillars,
-        // or those of the rack behind across the flue) lie closer than that; those of the
-        // cells beside it or back to back with it do not
+        // stations a little way into a cell from its front and from behind it (its back
+        // pillars, or those of the rack behind across the flue) lie closer than
+        // [`SAME_CELL_M`]; those of the cells beside it or back to back with it do not
         let same_cell = |(k, _): (usize, &bool)| {
             let (_, _, t, u) = &candidates[k];
             (unit[0] * u[1] - unit[1] * u[0]).abs() < crate::landmarks::PARALLEL_SIN
-                && distance(s.position, t.position) < depth
+                && distance(s.position, t.position) < SAME_CELL_M
         };
         keep[i] = !keep.iter().enumerate().filter(|(_, &k)| k).any(same_cell);
     }

@@ -478,9 +478,11 @@ impl Compiler<'_> {
             if local.is_empty() {
                 return String::new();
             }
-            let face = std::mem::replace(&mut self.face, v);
+            // the clause's condition was checked once already: its faults are said once
+            let (face, said) = (std::mem::replace(&mut self.face, v), self.diags.len());
             let p = self.pattern(&Expr::And(local.clone()), &mut Vec::new());
             self.face = face;
+            self.diags.truncate(said);
             p
         };
         let (la, lb, lc, lc2) = (local_for("?a"), local_for("?b"), local_for("?c"), local_for("?c"));
