@@ -74,6 +74,8 @@ impl Error {
             Error::Output(e) | Error::Run(RunError::Output(e)) if refused(e) => 2,
             Error::Sparql(SparqlError::Load { .. } | SparqlError::Syntax(_)) => 2,
             Error::Explain(ExplainError::NotInMap(_)) => 2,
+            // a map read back that is not as the vocabulary says (edited by hand, say)
+            Error::Store(StoreError::Shape(_)) => 2,
             _ => 1,
         }
     }

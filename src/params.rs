@@ -136,22 +136,19 @@ impl RouteParams {
 
     /// The parameters `value` gives by property ([`RouteParams::facts`]), the defaults for
     /// those it does not; the first out of its range, with what it must be, if one is.
-    pub fn from_facts(value: impl Fn(&str) -> Option<f64>) -> Result<Self, String> {
+    pub fn from_facts(value: impl Fn(&str) -> Option<f64>) -> Result<Self, OutOfRange> {
         let mut p = Self::default();
         for ((_, property), v) in Self::FACTS.iter().zip(p.values_mut()) {
             if let Some(x) = value(property) {
                 *v = x;
             }
         }
-        match p.check() {
-            Some((name, want)) => Err(format!("the map's route parameter `{name}` must be {want}")),
-            None => Ok(p),
-        }
+        p.check().map_or(Ok(p), Err)
     }
 
     /// The first parameter out of its range, and what it must be. Each holds at six decimals,
     /// as the map's facts write it.
-    fn check(&self) -> Option<(&'static str, &'static str)> {
+    fn check(&self) -> Option<OutOfRange> {
         let metres = |v: f64| v.is_finite() && v >= 0.0;
         [
             ("access_depth_m", metres(self.access_depth_m), "a number of metres, 0 or more"),
@@ -165,8 +162,16 @@ impl RouteParams {
             ("min_fronted", (0.01..=1.0).contains(&self.min_fronted), "a share of the pitch from 0.01 to 1"),
         ]
         .into_iter()
-        .find_map(|(name, ok, want)| (!ok).then_some((name, want)))
+        .find_map(|(name, ok, want)| (!ok).then_some(OutOfRange { name, want }))
     }
+}
+
+/// A `[route]` parameter out of its range, and what it must be.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("`[route] {name}` must be {want}")]
+pub struct OutOfRange {
+    pub name: &'static str,
+    pub want: &'static str,
 }
 
 /// A parameter file that does not parse, with its position.
@@ -214,17 +219,17 @@ impl Params {
         let p: Params = toml::Value::Table(merged)
             .try_into()
             .map_err(|e: toml::de::Error| (String::new(), e.message().to_string()))?;
-        // lines read a fraction of a pixel apart, or none apart, would never end
         // ":line:column" of a key (its first mention)
         let at = |key: &str| {
             let at = text.find(key).map(|i| crate::files::line_col(text, i));
             at.map(|(line, col)| format!(":{line}:{col}")).unwrap_or_default()
         };
+        // lines read a fraction of a pixel apart, or none apart, would never end
         if !(p.pitch.stripe_px >= 1.0 && p.pitch.stripe_px.is_finite()) {
             return Err((at("stripe_px"), "`[pitch] stripe_px` must be a number of pixels, at least 1".into()));
         }
-        if let Some((name, want)) = p.route.check() {
-            return Err((at(name), format!("`[route] {name}` must be {want}")));
+        if let Some(e) = p.route.check() {
+            return Err((at(e.name), e.to_string()));
         }
         Ok(p)
     }
@@ -287,6 +292,6 @@ mod tests {
         let facts: std::collections::BTreeMap<&str, f64> = p.route.facts().iter().map(|&(_, sm, v)| (sm, v)).collect();
         assert_eq!(RouteParams::from_facts(|property| facts.get(property).copied()), Ok(p.route));
         let err = RouteParams::from_facts(|property| (property == "phaseReach").then_some(0.0)).unwrap_err();
-        assert!(err.contains("phase_reach_m"), "{err}");
+        assert_eq!(err.name, "phase_reach_m");
     }
 }

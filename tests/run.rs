@@ -291,6 +291,17 @@ fn the_route_parameters_travel_with_the_map_to_the_export() {
         }
     }
     assert!(moved.len() >= 50, "{} stations", moved.len());
+    // a map edited by hand to a reach of none is refused as bad input, saying which
+    let edited = t.path().join("edited.trig");
+    std::fs::write(&edited, trig.replace("sm:phaseReach \"5\"", "sm:phaseReach \"0\"")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_semmap"))
+        .args(["export", "lif", edited.to_str().unwrap(), "--out", t.path().join("e.json").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("`[route] phase_reach_m` must be"), "{err}");
+    assert!(!t.path().join("e.json").exists());
     // a node lies at most half way to its face's centroid: where that is nearer than the
     // depth, it moves less
     moved.sort_by(f64::total_cmp);

@@ -161,7 +161,8 @@ pub(super) fn declared(store: &Store) -> Result<Declared, StoreError> {
         passage_min: get("passage_min").unwrap_or(0.0),
         opening_min: get("opening_min").unwrap_or(0.0),
         cell_depth_min: get("cell_depth_min").unwrap_or(0.0),
-        route: RouteParams::from_facts(value).map_err(StoreError::Shape)?,
+        route: RouteParams::from_facts(value)
+            .map_err(|e| StoreError::Shape(format!("the map's route parameters: {e}")))?,
     })
 }
 
