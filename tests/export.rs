@@ -101,15 +101,7 @@ fn nav2_graph(v: &Value) -> Graph {
 
 fn lif_graph(v: &Value) -> Graph {
     let layout = &v["layouts"][0];
-    let nodes = layout["nodes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| {
-            let p = &n["nodePosition"];
-            (n["nodeId"].as_str().unwrap().to_string(), [p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()])
-        })
-        .collect();
+    let nodes = common::lif_nodes(v);
     let mut edges: Vec<(String, String)> = layout["edges"]
         .as_array()
         .unwrap()

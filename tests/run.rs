@@ -202,6 +202,22 @@ fn a_scan_at_pallet_foot_height_runs_with_the_floor_rule_file() {
     assert!(summary("warehouse.rules")["loads"].is_null());
 }
 
+/// `semmap run MAP/map.yaml --rules RULES --out DIR/NAME EXTRA…`; the folder it wrote.
+fn run_into(
+    dir: &std::path::Path,
+    map: &std::path::Path,
+    rules: &str,
+    name: &str,
+    extra: &[&str],
+) -> std::path::PathBuf {
+    let out = dir.join(name);
+    let map_yaml = map.join("map.yaml");
+    let mut a: Vec<&str> = vec!["run", map_yaml.to_str().unwrap(), "--rules", rules, "--out", out.to_str().unwrap()];
+    a.extend(extra);
+    ok(&a);
+    out
+}
+
 /// How the cell pitch is read is in the parameters (`semmap params`, `[pitch]`): a parameter
 /// file asking for more storage than the map has leaves the regions without a pitch, and the
 /// run says which parameters it ran with.
@@ -215,12 +231,7 @@ fn the_cell_pitch_is_read_as_the_parameter_file_says() {
     std::fs::write(&params, "[pitch]\nmin_read_m = 1e9\n").unwrap();
     let rules = format!("{}/rules/warehouse-floor.rules", env!("CARGO_MANIFEST_DIR"));
     let run = |name: &str, extra: &[&str]| {
-        let out = t.path().join(name);
-        let map_yaml = map.join("map.yaml");
-        let mut a: Vec<&str> =
-            vec!["run", map_yaml.to_str().unwrap(), "--rules", &rules, "--out", out.to_str().unwrap()];
-        a.extend(extra);
-        ok(&a);
+        let out = run_into(t.path(), &map, &rules, name, extra);
         let trig = std::fs::read_to_string(out.join("semantic-map.trig")).unwrap();
         let summary: serde_json::Value =
             serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
@@ -246,12 +257,7 @@ fn the_route_parameters_travel_with_the_map_to_the_export() {
     std::fs::write(&params, "[route]\naccess_depth_m = 0.2\n").unwrap();
     let rules = format!("{}/rules/warehouse.rules", env!("CARGO_MANIFEST_DIR"));
     let nodes = |name: &str, extra: &[&str]| {
-        let out = t.path().join(name);
-        let map_yaml = map.join("map.yaml");
-        let mut a: Vec<&str> =
-            vec!["run", map_yaml.to_str().unwrap(), "--rules", &rules, "--out", out.to_str().unwrap()];
-        a.extend(extra);
-        ok(&a);
+        let out = run_into(t.path(), &map, &rules, name, extra);
         let trig = std::fs::read_to_string(out.join("semantic-map.trig")).unwrap();
         let lif = out.with_extension("lif.json");
         ok(&[
@@ -264,16 +270,7 @@ fn the_route_parameters_travel_with_the_map_to_the_export() {
             "2026-01-01T00:00:00Z",
         ]);
         let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(lif).unwrap()).unwrap();
-        let nodes: std::collections::BTreeMap<String, [f64; 2]> = doc["layouts"][0]["nodes"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|n| {
-                let p = &n["nodePosition"];
-                (n["nodeId"].as_str().unwrap().to_string(), [p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()])
-            })
-            .collect();
-        (trig, nodes)
+        (trig, common::lif_nodes(&doc))
     };
     let (trig, default) = nodes("default", &[]);
     assert!(trig.contains("sm:stationDepth \"0.5\"^^xsd:double"));

@@ -225,3 +225,16 @@ pub fn routes_agree_with_lif(lif: &serde_json::Value, what: &str, query: impl Fn
     }
     found
 }
+
+/// The nodes of a VDMA LIF layout (its first), by id, with their positions.
+pub fn lif_nodes(v: &serde_json::Value) -> std::collections::BTreeMap<String, [f64; 2]> {
+    v["layouts"][0]["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| {
+            let p = &n["nodePosition"];
+            (n["nodeId"].as_str().unwrap().to_string(), [p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()])
+        })
+        .collect()
+}
