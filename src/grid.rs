@@ -150,6 +150,11 @@ pub fn is_occupied(v: u8) -> bool {
     v != UNKNOWN && v >= 50
 }
 
+/// Whether a cell value is free: known and less than 50 % occupied.
+pub fn is_free(v: u8) -> bool {
+    v != UNKNOWN && v < 50
+}
+
 /// A cell value as occupancy in [0, 1]; unknown counts as `unknown_as`.
 pub fn occupancy_value(v: u8, unknown_as: f64) -> f64 {
     if v == UNKNOWN {

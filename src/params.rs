@@ -63,6 +63,15 @@ pub struct PitchParams {
     /// rack see the same uprights, and half of them measure the pitch as well at half the
     /// cost.
     pub stripe_px: f64,
+    /// Uprights are a place along a rack occupied in at least this share of the periods a
+    /// stretch of storage reads and of its empty ones, alone in as many of those...
+    pub upright_persistence: f64,
+    /// ...on stretches at least this many periods long...
+    pub upright_periods: usize,
+    /// ...and where at least this share of what is read shows them at a whole multiple or
+    /// share of the autocorrelation's period, and not at the period itself, that is the
+    /// cells' pitch (see `crate::pitch`).
+    pub upright_share: f64,
 }
 
 impl Default for PitchParams {
@@ -74,6 +83,9 @@ impl Default for PitchParams {
             min_stretch_pitches: 3.0,
             min_read_m: 250.0,
             stripe_px: 2.0,
+            upright_persistence: 0.85,
+            upright_periods: 3,
+            upright_share: 0.01,
         }
     }
 }

@@ -18,7 +18,7 @@
 use crate::decomposition::Decomposition;
 use crate::document::DecompositionDoc;
 use crate::facts::{double, select, StoreError};
-use crate::grid::{is_occupied, OccupancyGrid};
+use crate::grid::{is_free, is_occupied, OccupancyGrid};
 use crate::params::PitchParams;
 use crate::vocab::{sm, PREFIXES};
 use oxigraph::model::{GraphName, NamedNode, Quad};
@@ -77,7 +77,7 @@ fn autocorrelation<S: AsRef<[f64]>>(stretches: &[S], hi: usize, wanted: impl Fn(
 /// read only on stretches long enough for it, the long runs of stocked cells, which repeat
 /// more regularly than short ones. So a multiple and the periods it is a multiple of are
 /// compared on the same stretches, those long enough for the multiple's double.
-fn period(stretches: &[Vec<f64>], lo: usize, hi: usize, p: &PitchParams) -> Option<(f64, f64)> {
+fn period<S: AsRef<[f64]>>(stretches: &[S], lo: usize, hi: usize, p: &PitchParams) -> Option<(f64, f64)> {
     let lo = lo.max(1);
     // a period's lag and its double, each with a pixel either side
     let wanted = |l: usize| (lo - 1..=hi + 1).contains(&l) || (2 * lo - 1..=2 * hi + 1).contains(&l);
@@ -94,13 +94,17 @@ fn period(stretches: &[Vec<f64>], lo: usize, hi: usize, p: &PitchParams) -> Opti
         candidates.push((i, (at(i).unwrap_or(0.0) + double) / 2.0));
     }
     let best = candidates.iter().copied().reduce(|b, c| if c.1 > b.1 { c } else { b })?;
-    // within a pixel of a whole multiple, for each pixel of it
+    // the peaks refined between pixels, within a pixel of a whole multiple: at short lags a
+    // pixel for each of k is a share of the lag that other repeats (the rows of a survey's
+    // poses, a rack's depth) fall within
+    let refined =
+        |i: usize| i as f64 + vertex(at(i - 1).unwrap_or(0.0), at(i).unwrap_or(0.0), at(i + 1).unwrap_or(0.0));
     let divides = |j: usize| {
         let k = (best.0 as f64 / j as f64).round();
-        k >= 2.0 && (best.0 as f64 - k * j as f64).abs() <= k
+        k >= 2.0 && (refined(best.0) - k * refined(j)).abs() <= 1.0
     };
     let compared: Vec<usize> = candidates.iter().map(|c| c.0).filter(|&j| j == best.0 || divides(j)).collect();
-    let long: Vec<&[f64]> = stretches.iter().filter(|s| 2 * s.len() / 3 > 2 * best.0).map(Vec::as_slice).collect();
+    let long: Vec<&[f64]> = stretches.iter().map(AsRef::as_ref).filter(|s| 2 * s.len() / 3 > 2 * best.0).collect();
     let near = |l: usize, i: usize| l + 1 >= i && l <= i + 1;
     let fair = autocorrelation(&long, 2 * best.0 + 1, |l| compared.iter().any(|&j| near(l, j) || near(l, 2 * j)));
     let peak = |i: usize| (i - 1..=i + 1).filter_map(|k| fair.get(k).copied().flatten()).reduce(f64::max);
@@ -116,10 +120,128 @@ fn period(stretches: &[Vec<f64>], lo: usize, hi: usize, p: &PitchParams) -> Opti
                 a >= p.fundamental_share * b
             }
     })?;
-    let (before, peak, after) = (at(i - 1)?, at(i)?, at(i + 1)?);
+    Some((refined(i), best.1))
+}
+
+/// A run of storage samples one pixel apart along a line: how occupied each is
+/// ([`occupied_at`]), and whether the scanner saw it free.
+#[derive(Default)]
+struct Stretch {
+    occupied: Vec<f64>,
+    free: Vec<bool>,
+}
+
+impl AsRef<[f64]> for Stretch {
+    fn as_ref(&self) -> &[f64] {
+        &self.occupied
+    }
+}
+
+impl Stretch {
+    fn len(&self) -> usize {
+        self.occupied.len()
+    }
+
+    /// Whether it shows uprights `lag` pixels apart: a place (within a pixel either way)
+    /// occupied in at least `share` of its periods and of its empty ones (mostly seen free:
+    /// an empty cell, seen through), and the only thing occupied in as many of the empty
+    /// ones, of which there is at least one. Uprights stand at every cell boundary, stocked
+    /// or not; the pallets of one cell are stocked together, so they repeat at a share of
+    /// the pitch, but an empty cell shows none of them; and at a multiple of the pitch the
+    /// uprights between are in every empty period too.
+    fn has_uprights(&self, lag: f64, share: f64) -> bool {
+        let (n, bins) = (self.len(), lag.ceil() as usize);
+        let count = (n as f64 / lag).floor() as usize;
+        let s = &self.occupied;
+        let (mut held, mut seen, mut occupied) =
+            (vec![false; count * bins], vec![0usize; count], vec![Vec::new(); count]);
+        for t in 0..(count as f64 * lag) as usize {
+            let (j, b) = (((t as f64 / lag) as usize).min(count - 1), ((t as f64 % lag) as usize).min(bins - 1));
+            // occupied within a pixel either way: a lag between whole pixels drifts along a stretch
+            held[j * bins + b] |= s[t.saturating_sub(1)..(t + 2).min(n)].iter().any(|&x| x >= 0.5);
+            seen[j] += usize::from(self.free[t]);
+            if s[t] >= 0.5 {
+                occupied[j].push(b);
+            }
+        }
+        let empty: Vec<usize> = (0..count).filter(|&j| 2.0 * seen[j] as f64 >= lag).collect();
+        let enough = |k: usize, of: usize| of > 0 && k as f64 >= share * of as f64;
+        let apart = |a: usize, b: usize| a.abs_diff(b).min(bins - a.abs_diff(b));
+        (0..bins).any(|b| {
+            let held_in = |js: &mut dyn Iterator<Item = usize>| js.filter(|&j| held[j * bins + b]).count();
+            let alone = |j: &&usize| held[**j * bins + b] && occupied[**j].iter().all(|&o| apart(o, b) <= 2);
+            enough(held_in(&mut (0..count)), count)
+                && enough(held_in(&mut empty.iter().copied()), empty.len())
+                && enough(empty.iter().filter(alone).count(), empty.len())
+        })
+    }
+}
+
+/// The share of the samples of `stretches` at least `periods` of `lag` (pixels) long that lie
+/// on stretches showing uprights at `lag` ([`Stretch::has_uprights`]).
+fn persistence(stretches: &[Stretch], lag: f64, periods: usize, share: f64) -> f64 {
+    let (mut upright, mut read) = (0usize, 0usize);
+    for s in stretches.iter().filter(|s| s.len() as f64 >= periods as f64 * lag) {
+        read += s.len();
+        if s.has_uprights(lag, share) {
+            upright += s.len();
+        }
+    }
+    if read > 0 {
+        upright as f64 / read as f64
+    } else {
+        0.0
+    }
+}
+
+/// The pitch the cells repeat at: `lag` (pixels, the autocorrelation's fundamental) or the
+/// whole multiple or share of it (within `lo..=hi`) that the uprights say. The pallets of one
+/// cell repeat within it, stocked or empty together, and correlate at their spacing as well as
+/// the cells do at theirs; a run of cells stocked alike repeats at a few cells' length; only
+/// the uprights, which every cell has and which stand alone in an empty one, tell them apart
+/// ([`persistence`]). Where some stand alone at `lag`, it is the pitch; else the share of it
+/// where the most do, else the multiple where the most do, if some do. (The pallets' sides,
+/// seen through the gaps between them, may stand alone at a share of the pitch too: a
+/// share is taken only where the uprights do not show at `lag`.)
+fn upright_pitch(stretches: &[Stretch], lag: f64, lo: f64, hi: f64, p: &PitchParams) -> f64 {
+    let alone_at = |l: f64| persistence(stretches, l, p.upright_periods, p.upright_persistence);
+    // the first of those where the most stand alone, if enough do
+    let most = |ls: &mut dyn Iterator<Item = f64>| {
+        ls.map(|l| (l, alone_at(l))).reduce(|a, b| if b.1 > a.1 { b } else { a }).filter(|&(_, u)| u >= p.upright_share)
+    };
+    if alone_at(lag) >= p.upright_share {
+        return lag;
+    }
+    most(&mut (2..).map(|k| lag / k as f64).take_while(|&l| l >= lo))
+        .or_else(|| most(&mut (2..).map(|k| k as f64 * lag).take_while(|&m| m <= hi)))
+        .map_or(lag, |(l, _)| l)
+}
+
+/// How far from the middle of three samples one pixel apart the parabola through them peaks
+/// (pixels, at most half a pixel; none where it does not bend down).
+fn vertex(before: f64, peak: f64, after: f64) -> f64 {
     let curvature = before - 2.0 * peak + after;
-    let shift = if curvature < 0.0 { (0.5 * (before - after) / curvature).clamp(-0.5, 0.5) } else { 0.0 };
-    Some((i as f64 + shift, best.1))
+    if curvature < 0.0 {
+        (0.5 * (before - after) / curvature).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    }
+}
+
+/// The peak of the pooled autocorrelation of `stretches` nearest `lag` (within a pixel),
+/// refined between pixels: a multiple of a period carries its error k times over.
+fn peak_near<S: AsRef<[f64]>>(stretches: &[S], lag: f64) -> f64 {
+    let (from, to) = ((lag - 2.5).floor().max(1.0) as usize, (lag + 2.5).ceil() as usize);
+    let ac = autocorrelation(stretches, to, |l| (from..=to).contains(&l));
+    let at = |i: usize| ac.get(i).copied().flatten();
+    let peak = (from + 1..to)
+        .filter(|&i| (i as f64 - lag).abs() <= 1.0)
+        .filter_map(|i| Some((i, at(i)?)))
+        .max_by(|a, b| a.1.total_cmp(&b.1));
+    match peak.and_then(|(i, r)| Some((i, at(i - 1)?, r, at(i + 1)?))) {
+        Some((i, before, peak, after)) if before <= peak && after <= peak => i as f64 + vertex(before, peak, after),
+        _ => lag,
+    }
 }
 
 /// How occupied the grid is at grid-frame point `p`: 1 on an occupied pixel, 0 elsewhere,
@@ -143,7 +265,7 @@ fn occupied_at(grid: &OccupancyGrid, p: [f64; 2]) -> f64 {
 /// Reads the storage pixels of `mask` along lines at grid-frame angle `angle`,
 /// `stripe_px` apart across and one pixel apart along: the stretches of consecutive
 /// storage samples ([`occupied_at`]) at least `min_len` long.
-fn stretches(grid: &OccupancyGrid, mask: &[bool], angle: f64, min_len: usize, stripe_px: f64) -> Vec<Vec<f64>> {
+fn stretches(grid: &OccupancyGrid, mask: &[bool], angle: f64, min_len: usize, stripe_px: f64) -> Vec<Stretch> {
     let w = grid.width();
     let (s, c) = angle.sin_cos();
     // the mask's extent in the rotated frame (u along, v across)
@@ -160,15 +282,17 @@ fn stretches(grid: &OccupancyGrid, mask: &[bool], angle: f64, min_len: usize, st
     let steps = (u1 - u0).ceil() as usize + 1;
     let mut v = v0;
     while v <= v1 {
-        let mut run: Vec<f64> = Vec::new();
+        let mut run = Stretch::default();
         for k in 0..=steps {
             let u = u0 + k as f64;
             let p = [c * u - s * v, s * u + c * v];
-            let sample = grid.frame().cell_at(p).filter(|&(r, col)| mask[r * w + col]).map(|_| occupied_at(grid, p));
-            match sample {
-                Some(x) => run.push(x),
+            match grid.frame().cell_at(p).filter(|&(r, col)| mask[r * w + col]) {
+                Some((r, col)) => {
+                    run.occupied.push(occupied_at(grid, p));
+                    run.free.push(is_free(grid.get(r, col)));
+                }
                 None if run.len() >= min_len => out.push(std::mem::take(&mut run)),
-                None => run.clear(),
+                None => run = Stretch::default(),
             }
         }
         if run.len() >= min_len {
@@ -232,13 +356,17 @@ pub fn cell_pitches(
                 let angle = deg.to_radians() - grid.frame().origin[2];
                 (stretches(grid, &mask, angle, min_len, p.stripe_px), deg)
             })
-            .max_by_key(|(read, _)| read.iter().map(Vec::len).sum::<usize>());
+            .max_by_key(|(read, _)| read.iter().map(Stretch::len).sum::<usize>());
         let Some((read, deg)) = read else { continue };
-        if (read.iter().map(Vec::len).sum::<usize>() as f64) * res < p.min_read_m {
+        if (read.iter().map(Stretch::len).sum::<usize>() as f64) * res < p.min_read_m {
             continue;
         }
         let best = period(&read, lo, hi, p);
         if let Some((lag, _)) = best.filter(|&(_, r)| r >= p.min_correlation) {
+            let lag = match upright_pitch(&read, lag, lo as f64, hi as f64, p) {
+                other if other != lag => peak_near(&read, other),
+                same => same,
+            };
             out.push(CellPitch { region: k, pitch: lag * res, axis_deg: deg });
         }
     }
@@ -319,5 +447,33 @@ mod tests {
         assert!((lag - 36.2).abs() < 0.6, "{lag}");
         // no variation: nothing to measure
         assert!(period(&[vec![1.0; 200]], 30, 120, &PitchParams::default()).is_none());
+    }
+
+    #[test]
+    fn the_uprights_tell_a_cell_from_its_pallets_and_from_a_run_of_cells() {
+        // cells 40 px wide, an upright 2 px thin at each boundary, two pallets a cell stocked
+        // together or not at all; the scanner sees the rest free
+        let stocked = [true, true, false, true, false, true, true, false, true, true, true, false];
+        let mut stretch = Stretch::default();
+        for &full in &stocked {
+            for i in 0..40 {
+                let pallet = full && ((6..17).contains(&i) || (23..34).contains(&i));
+                stretch.occupied.push(if i < 2 || pallet { 1.0 } else { 0.0 });
+                stretch.free.push(!(i < 2 || pallet));
+            }
+        }
+        let p = PitchParams::default();
+        // the pallets' spacing, the pitch, and a run of two cells all come to the pitch
+        for lag in [20.0, 40.0, 80.0] {
+            assert_eq!(upright_pitch(std::slice::from_ref(&stretch), lag, 16.0, 120.0, &p), 40.0, "{lag}");
+        }
+        // without uprights nothing tells them apart: the autocorrelation's period stands
+        for x in stretch.occupied.iter_mut().step_by(40) {
+            *x = 0.0;
+        }
+        for x in stretch.occupied.iter_mut().skip(1).step_by(40) {
+            *x = 0.0;
+        }
+        assert_eq!(upright_pitch(&[stretch], 20.0, 16.0, 120.0, &p), 20.0);
     }
 }

@@ -8,7 +8,7 @@
 //! bounds it. Walls and other long obstacles are not dilated, so the closing never thickens
 //! a wall or joins a rack to it; aisles, many times wider than the feet's spacing, stay open.
 
-use super::{is_occupied, OccupancyGrid, OCCUPIED, UNKNOWN};
+use super::{is_free, is_occupied, OccupancyGrid, OCCUPIED};
 use serde::{Deserialize, Serialize};
 
 /// How dots are measured and closed.
@@ -113,7 +113,7 @@ pub fn close_loads(grid: &OccupancyGrid, max_gap_m: f64, p: &LoadParams) -> (Opt
         let Some(at) = pixel(i) else { continue };
         // only floor the scanner saw between the dots: behind a load seen at goods height the
         // map is unknown, and closing it would fill whole racks across their uprights
-        if d > r2 && cells[at] != UNKNOWN && !is_occupied(cells[at]) {
+        if d > r2 && is_free(cells[at]) {
             cells[at] = OCCUPIED;
             report.filled += 1;
         }

@@ -12,7 +12,7 @@
 //! behind no door that another, larger room mostly surrounds (floor a desk's outline closes
 //! in) joins that room.
 
-use crate::grid::{exterior_mask, is_occupied, OccupancyGrid, UNKNOWN};
+use crate::grid::{exterior_mask, OccupancyGrid};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -98,15 +98,11 @@ pub struct Segmentation {
     pub doors: Vec<Door>,
 }
 
-fn free(v: u8) -> bool {
-    v != UNKNOWN && !is_occupied(v)
-}
-
 /// The rooms of `grid`, whose dominant orientations are `angles` (grid frame, radians).
 pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomParams) -> Segmentation {
     let (w, h) = (grid.width(), grid.height());
     let res = grid.frame().resolution;
-    let is_free: Vec<bool> = grid.cells().iter().map(|&v| free(v)).collect();
+    let is_free: Vec<bool> = grid.cells().iter().map(|&v| crate::grid::is_free(v)).collect();
     let mut barrier = vec![false; w * h];
     let mut gaps = Vec::new();
     for t in door_directions(angles) {
@@ -353,7 +349,7 @@ fn absorb_enclosed(raster: &mut [u32], doors: &mut [Door], count: usize, w: usiz
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::{MapFrame, FREE, OCCUPIED};
+    use crate::grid::{MapFrame, FREE, OCCUPIED, UNKNOWN};
 
     const SPEC: RoomSpec = RoomSpec {
         door_width_min: 0.5,
