@@ -212,8 +212,11 @@ fn upright_pitch(stretches: &[Stretch], lag: f64, lo: f64, hi: f64, p: &PitchPar
     if alone_at(lag) >= p.upright_share {
         return lag;
     }
-    most(&mut (2..).map(|k| lag / k as f64).take_while(|&l| l >= lo))
-        .or_else(|| most(&mut (2..).map(|k| k as f64 * lag).take_while(|&m| m <= hi)))
+    // each read at the autocorrelation's peak near it: a multiple carries its period's error k
+    // times over, and uprights read a few pixels off over a stretch's periods are not held
+    let at_peak = |l: f64| peak_near(stretches, l);
+    most(&mut (2..).map(|k| lag / k as f64).take_while(|&l| l >= lo).map(at_peak))
+        .or_else(|| most(&mut (2..).map(|k| k as f64 * lag).take_while(|&m| m <= hi).map(at_peak)))
         .map_or(lag, |(l, _)| l)
 }
 
@@ -363,10 +366,7 @@ pub fn cell_pitches(
         }
         let best = period(&read, lo, hi, p);
         if let Some((lag, _)) = best.filter(|&(_, r)| r >= p.min_correlation) {
-            let lag = match upright_pitch(&read, lag, lo as f64, hi as f64, p) {
-                other if other != lag => peak_near(&read, other),
-                same => same,
-            };
+            let lag = upright_pitch(&read, lag, lo as f64, hi as f64, p);
             out.push(CellPitch { region: k, pitch: lag * res, axis_deg: deg });
         }
     }
@@ -465,7 +465,8 @@ mod tests {
         let p = PitchParams::default();
         // the pallets' spacing, the pitch, and a run of two cells all come to the pitch
         for lag in [20.0, 40.0, 80.0] {
-            assert_eq!(upright_pitch(std::slice::from_ref(&stretch), lag, 16.0, 120.0, &p), 40.0, "{lag}");
+            let pitch = upright_pitch(std::slice::from_ref(&stretch), lag, 16.0, 120.0, &p);
+            assert!((pitch - 40.0).abs() < 0.1, "{lag}: {pitch}");
         }
         // without uprights nothing tells them apart: the autocorrelation's period stands
         for x in stretch.occupied.iter_mut().step_by(40) {
