@@ -179,7 +179,7 @@ impl Stretch {
 
 /// The share of the samples of `stretches` at least `periods` of `lag` (pixels) long that lie
 /// on stretches showing uprights at `lag` ([`Stretch::has_uprights`]).
-fn persistence(stretches: &[Stretch], lag: f64, periods: usize, share: f64) -> f64 {
+fn lone_upright_share(stretches: &[Stretch], lag: f64, periods: usize, share: f64) -> f64 {
     let (mut upright, mut read) = (0usize, 0usize);
     for s in stretches.iter().filter(|s| s.len() as f64 >= periods as f64 * lag) {
         read += s.len();
@@ -199,12 +199,12 @@ fn persistence(stretches: &[Stretch], lag: f64, periods: usize, share: f64) -> f
 /// cell repeat within it, stocked or empty together, and correlate at their spacing as well as
 /// the cells do at theirs; a run of cells stocked alike repeats at a few cells' length; only
 /// the uprights, which every cell has and which stand alone in an empty one, tell them apart
-/// ([`persistence`]). Where some stand alone at `lag`, it is the pitch; else the share of it
+/// ([`lone_upright_share`]). Where some stand alone at `lag`, it is the pitch; else the share of it
 /// where the most do, else the multiple where the most do, if some do. (The pallets' sides,
 /// seen through the gaps between them, may stand alone at a share of the pitch too: a
 /// share is taken only where the uprights do not show at `lag`.)
 fn upright_pitch(stretches: &[Stretch], lag: f64, lo: f64, hi: f64, p: &PitchParams) -> f64 {
-    let alone_at = |l: f64| persistence(stretches, l, p.upright_periods, p.upright_persistence);
+    let alone_at = |l: f64| lone_upright_share(stretches, l, p.upright_periods, p.upright_persistence);
     // the first of those where the most stand alone, if enough do
     let most = |ls: &mut dyn Iterator<Item = f64>| {
         ls.map(|l| (l, alone_at(l))).reduce(|a, b| if b.1 > a.1 { b } else { a }).filter(|&(_, u)| u >= p.upright_share)

@@ -102,7 +102,7 @@ pub struct Segmentation {
 pub fn segment(grid: &OccupancyGrid, angles: &[f64], spec: &RoomSpec, p: &RoomParams) -> Segmentation {
     let (w, h) = (grid.width(), grid.height());
     let res = grid.frame().resolution;
-    let is_free: Vec<bool> = grid.cells().iter().map(|&v| crate::grid::is_free(v)).collect();
+    let is_free: Vec<bool> = grid.cells().iter().copied().map(crate::grid::is_free).collect();
     let mut barrier = vec![false; w * h];
     let mut gaps = Vec::new();
     for t in door_directions(angles) {

@@ -34,10 +34,10 @@ pub fn inside(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
 /// as root (CI), the Debian `package` holding it is installed from the package registry first.
 pub fn installed(program: &str, package: &str) -> bool {
     // looked for, not run: a server started without its configuration writes a database
-    let runs = || {
+    let on_path = || {
         std::env::var_os("PATH").is_some_and(|path| std::env::split_paths(&path).any(|dir| dir.join(program).is_file()))
     };
-    if runs() {
+    if on_path() {
         return true;
     }
     let root = std::process::Command::new("id").arg("-u").output().is_ok_and(|o| o.stdout.starts_with(b"0\n"));
@@ -54,7 +54,7 @@ pub fn installed(program: &str, package: &str) -> bool {
             .is_ok_and(|o| o.status.success())
     };
     eprintln!("installing {package} (apt-get)");
-    (apt(&["install", package]) || (apt(&["update"]) && apt(&["install", package]))) && runs()
+    (apt(&["install", package]) || (apt(&["update"]) && apt(&["install", package]))) && on_path()
 }
 
 /// Headless Chromium (Debian's package, installed where [`installed`] can).
