@@ -30,7 +30,7 @@ use crate::facts::StoreError;
 use crate::rules::ast::Role;
 use crate::vocab::local_number;
 use oxigraph::store::Store;
-use read::{declared, faces, has, links, openings, pitches, Declared, Faces, LinkRow};
+use read::{declared, faces, has, inside_racks, links, openings, pitches, Declared, Faces, LinkRow};
 pub use search::{Cancelled, Router};
 use stations::{face_stations, opening_stations, StationAt};
 use std::collections::{BTreeMap, BTreeSet};
@@ -104,12 +104,20 @@ impl RouteGraph {
         // cells are served only from the main networks
         let node_of: BTreeMap<usize, usize> =
             g.nodes.iter().enumerate().map(|(k, n)| (local_number(&n.face), k)).collect();
+        // the rack models' openings serve the cells beside them and the faces inside their
+        // racks; the fronts of the faces serve the rest, so that a model found on one rack
+        // leaves the others their stations
         let openings = openings(store)?;
-        let placed = if openings.is_empty() {
-            face_stations(&faces, &links, &node_of, &pitches(store)?, &declared)
-        } else {
-            opening_stations(&faces, openings, &node_of, declared.route.access_depth_m)
-        };
+        let mut modelled = inside_racks(store)?;
+        modelled.extend(openings.iter().flat_map(|o| o.faces.iter().copied()));
+        let mut unmodelled = faces.clone();
+        for f in &modelled {
+            if let Some((_, info)) = unmodelled.get_mut(f) {
+                info.roles.remove(&Role::Storage);
+            }
+        }
+        let mut placed = opening_stations(&faces, openings, &node_of, declared.route.access_depth_m);
+        placed.extend(face_stations(&unmodelled, &links, &node_of, &pitches(store)?, &declared));
         for (serve, cell, at) in placed {
             let (cell_iri, info) = &faces[&cell];
             g.add_station(node_of[&serve], at, cell_iri, &info.label, declared.route.access_depth_m);

@@ -294,7 +294,8 @@ fn two_halls_are_modelled_each_at_its_angle() {
 /// cell still gets exactly one station. At goods height a cell with an empty cell behind it,
 /// seen through, opens onto floor from behind as well: it still gets one station, from its
 /// aisle; and the empty cell, `sm:insideRack`, is a pallet cell, not a way across the rack
-/// that would make a T-junction of the aisle before it.
+/// that would make a T-junction of the aisle before it. Where the landmark map holds the
+/// pillars of only some racks, the others keep the stations of their faces.
 #[test]
 fn rack_models_give_one_station_per_cell() {
     use semmap::route::RouteGraph;
@@ -306,19 +307,30 @@ fn rack_models_give_one_station_per_cell() {
     let program = semmap::rules::load(std::path::Path::new(rules)).unwrap();
     let names: Vec<&str> = program.labels.iter().map(|l| l.name.as_str()).collect();
     let two_halls = WarehouseParams { second_hall_deg: Some(30.0), rotation_deg: 8.0, ..WarehouseParams::default() };
+    // the landmark map whole, or only the pillars west of the hall's middle
     let cases = [
-        (82, WarehouseParams { scanner: ScannerHeight::Foot, ..WarehouseParams::default() }),
-        (81, WarehouseParams::default()),
-        (83, two_halls),
+        (82, WarehouseParams { scanner: ScannerHeight::Foot, ..WarehouseParams::default() }, false),
+        (81, WarehouseParams::default(), false),
+        (81, WarehouseParams::default(), true),
+        (83, two_halls, false),
     ];
-    for (seed, p) in cases {
+    for (seed, p, west) in cases {
         let map = synth::warehouse(&p, seed);
         let obs = synth::observe_pillars(&map, &PillarSurvey::default(), seed);
-        let dir = synth::write(&map, &obs, &t.path().join(format!("w{seed}"))).unwrap();
+        let dir = synth::write(&map, &obs, &t.path().join(format!("w{seed}{west}"))).unwrap();
         let pillars = dir.join("map.csv");
         let o = run(&["bearings", &path(&dir.join("observations.csv")), "--out", &path(&pillars)]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let out = t.path().join(format!("run{seed}"));
+        if west {
+            let text = std::fs::read_to_string(&pillars).unwrap();
+            let x = |l: &str| l.split(',').next().unwrap().parse::<f64>().unwrap();
+            let mut xs: Vec<f64> = text.lines().skip(1).map(x).collect();
+            xs.sort_by(f64::total_cmp);
+            let middle = xs[xs.len() / 2];
+            let kept: Vec<&str> = text.lines().take(1).chain(text.lines().skip(1).filter(|l| x(l) < middle)).collect();
+            std::fs::write(&pillars, kept.join("\n")).unwrap();
+        }
+        let out = t.path().join(format!("run{seed}{west}"));
         let (map_yaml, lm, out_s) = (path(&dir.join("map.yaml")), path(&pillars), path(&out));
         let o = run(&["run", &map_yaml, "--rules", rules, "--landmarks", &lm, "--out", &out_s]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -166,6 +166,12 @@ pub(super) fn declared(store: &Store) -> Result<Declared, StoreError> {
     })
 }
 
+/// The faces between the front and back pillars of a rack model (`sm:insideRack`).
+pub(super) fn inside_racks(store: &Store) -> Result<BTreeSet<usize>, StoreError> {
+    let rows = select(store, &format!("{PREFIXES}SELECT ?f WHERE {{ ?f sm:insideRack true }}"), |r| Ok(r.id("f")))?;
+    Ok(rows.into_iter().flatten().collect())
+}
+
 /// A rack model's cell opening (`semmap run --landmarks`) and the faces beside it.
 pub(super) struct Opening {
     /// `m3-7` for `model/3/opening/7`.
