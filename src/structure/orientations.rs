@@ -28,6 +28,12 @@ pub struct OrientationParams {
     pub cwt_max_width_deg: f64,
     /// A peak is kept when its smoothed height is at least this fraction of the highest.
     pub min_relative_peak: f64,
+    /// A peak square (within `min_separation_deg`) to a kept one is kept when its height is
+    /// at least this fraction of the highest: buildings and racks are mostly rectangular, and
+    /// where one orientation's boundary is long and dense (rows of pallet feet or stringers
+    /// seen at floor height) the walls and cell ends across it are a small share of the
+    /// histogram, yet where the cells part.
+    pub square_min_relative_peak: f64,
     /// Peaks closer than this (degrees) are one orientation.
     pub min_separation_deg: f64,
     /// Half-width (degrees) of the search that refines each peak by radiogram sharpness; 0
@@ -47,6 +53,7 @@ impl Default for OrientationParams {
             gmm_min_sigma_deg: 2.0,
             cwt_max_width_deg: 4.0,
             min_relative_peak: 0.12,
+            square_min_relative_peak: 0.03,
             min_separation_deg: 6.0,
             refine_window_deg: 3.0,
             alignment_tolerance_deg: 15.0,
@@ -95,11 +102,17 @@ pub fn dominant_orientations(field: &EdgeField, p: &OrientationParams) -> Orient
         ..CwtPeakParams::default()
     };
     let top = smoothed.iter().copied().fold(0.0, f64::max);
-    let mut peaks: Vec<(f64, f64)> = find_peaks_cwt(&smoothed, &cwt, true)
+    let all: Vec<(f64, f64)> = find_peaks_cwt(&smoothed, &cwt, true)
         .into_iter()
         .map(|pk| (smoothed[pk.index], -90.0 + (pk.index as f64 + 0.5) * bin_deg))
-        .filter(|&(h, _)| top > 0.0 && h >= p.min_relative_peak * top)
+        .filter(|_| top > 0.0)
         .collect();
+    let strong = |&(h, _): &(f64, f64)| h >= p.min_relative_peak * top;
+    let square_to_strong = |&(h, deg): &(f64, f64)| {
+        h >= p.square_min_relative_peak * top
+            && all.iter().filter(|pk| strong(pk)).any(|pk| angular_gap_deg(pk.1 + 90.0, deg) < p.min_separation_deg)
+    };
+    let mut peaks: Vec<(f64, f64)> = all.iter().copied().filter(|pk| strong(pk) || square_to_strong(pk)).collect();
     // strongest first; a peak too close to a stronger one is the same orientation
     peaks.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.total_cmp(&b.1)));
     let mut kept: Vec<(f64, f64)> = Vec::new();
@@ -270,6 +283,27 @@ mod tests {
         for (g, w) in got.iter().zip([-50.0, 10.0, 70.0]) {
             assert!((g - w).abs() < 0.3, "{got:?}");
         }
+    }
+
+    #[test]
+    fn a_weak_orientation_is_kept_only_square_to_a_strong_one() {
+        // rows of pallet feet: a boundary fifteen times as long along the rows as across them
+        let mixed = |across: f64| {
+            let mut f = field_of_lines(&[across], 800);
+            let rows = field_of_lines(&[3.0], 800);
+            for _ in 0..15 {
+                f.points.extend(rows.points.iter().copied());
+            }
+            f
+        };
+        let found = |f: &EdgeField, p: &OrientationParams| -> Vec<i64> {
+            dominant_orientations(f, p).angles.iter().map(|a| a.to_degrees().round() as i64).collect()
+        };
+        let p = OrientationParams::default();
+        assert_eq!(found(&mixed(93.0), &p), vec![-87, 3]);
+        assert_eq!(found(&mixed(48.0), &p), vec![3], "not square: a minor boundary");
+        let strict = OrientationParams { square_min_relative_peak: p.min_relative_peak, ..p };
+        assert_eq!(found(&mixed(93.0), &strict), vec![3]);
     }
 
     #[test]
