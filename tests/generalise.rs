@@ -47,10 +47,10 @@ fn a_handful_of_family_draws_at_goods_height_score_above_the_tenth_percentile() 
 }
 
 /// At pallet-foot height (rules/warehouse-floor.rules) a tenth of the draws still find
-/// almost no cell or junction (issue #19 point 4): those floors are low.
+/// almost no cell (issue #19 point 4): that floor is low.
 #[test]
 fn a_handful_of_family_draws_at_foot_height_score_above_the_tenth_percentile() {
-    family_draws_score_above(ScannerHeight::Foot, [0.03, 0.75, 0.0, 0.24]);
+    family_draws_score_above(ScannerHeight::Foot, [0.03, 0.79, 0.22, 0.47]);
 }
 
 #[test]

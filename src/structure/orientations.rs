@@ -34,6 +34,9 @@ pub struct OrientationParams {
     /// seen at floor height) the walls and cell ends across it are a small share of the
     /// histogram, yet where the cells part.
     pub square_min_relative_peak: f64,
+    /// A peak weaker than this fraction of the highest, within `alignment_tolerance_deg` of a
+    /// stronger orientation and with none square to it, is dropped as that one's skirt.
+    pub skirt_max_relative: f64,
     /// Peaks closer than this (degrees) are one orientation.
     pub min_separation_deg: f64,
     /// Half-width (degrees) of the search that refines each peak by radiogram sharpness; 0
@@ -54,6 +57,7 @@ impl Default for OrientationParams {
             cwt_max_width_deg: 4.0,
             min_relative_peak: 0.12,
             square_min_relative_peak: 0.03,
+            skirt_max_relative: 0.25,
             min_separation_deg: 6.0,
             refine_window_deg: 3.0,
             alignment_tolerance_deg: 15.0,
@@ -143,6 +147,23 @@ pub fn dominant_orientations(field: &EdgeField, p: &OrientationParams) -> Orient
         if out.iter().all(|o| angular_gap_deg(o.0.to_degrees(), r.0.to_degrees()) >= p.min_separation_deg) {
             out.push(r);
         }
+    }
+    // a weak peak beside a stronger orientation, with none square to it, is the stronger
+    // one's skirt (small obstacles such as pallet feet spread their gradients around the
+    // racks' direction) rather than boundary of its own
+    if p.count.is_none() {
+        let deg = |o: &(f64, f64)| o.0.to_degrees();
+        let skirt = |o: &(f64, f64)| {
+            o.1 < p.skirt_max_relative
+                && out.iter().any(|s| s.1 > o.1 && angular_gap_deg(deg(s), deg(o)) < p.alignment_tolerance_deg)
+                && !out.iter().any(|s| angular_gap_deg(deg(s), deg(o) + 90.0) < p.min_separation_deg)
+        };
+        let skirts: Vec<bool> = out.iter().map(skirt).collect();
+        let mut k = 0;
+        out.retain(|_| {
+            k += 1;
+            !skirts[k - 1]
+        });
     }
     out.sort_by(|a, b| a.0.total_cmp(&b.0));
     Orientations {
@@ -304,6 +325,27 @@ mod tests {
         assert_eq!(found(&mixed(48.0), &p), vec![3], "not square: a minor boundary");
         let strict = OrientationParams { square_min_relative_peak: p.min_relative_peak, ..p };
         assert_eq!(found(&mixed(93.0), &strict), vec![3]);
+    }
+
+    #[test]
+    fn a_weak_peak_beside_a_strong_one_is_its_skirt_unless_square_to_another() {
+        // a hall at 0° and 90°, and a sixth as much boundary at 8° (or at 8° and 98°)
+        let field = |weak: &[f64]| {
+            let mut f = field_of_lines(weak, 800);
+            let hall = field_of_lines(&[0.0, 90.0], 800);
+            for _ in 0..6 {
+                f.points.extend(hall.points.iter().copied());
+            }
+            f
+        };
+        let found = |f: &EdgeField, p: &OrientationParams| -> Vec<i64> {
+            dominant_orientations(f, p).angles.iter().map(|a| a.to_degrees().round() as i64).collect()
+        };
+        let p = OrientationParams::default();
+        assert_eq!(found(&field(&[8.0]), &p), vec![-90, 0]);
+        assert_eq!(found(&field(&[8.0, 98.0]), &p), vec![-90, -82, 0, 8], "a second hall, square");
+        let keep = OrientationParams { skirt_max_relative: 0.0, ..p };
+        assert_eq!(found(&field(&[8.0]), &keep), vec![-90, 0, 8]);
     }
 
     #[test]
