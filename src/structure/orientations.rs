@@ -34,9 +34,12 @@ pub struct OrientationParams {
     /// seen at floor height) the walls and cell ends across it are a small share of the
     /// histogram, yet where the cells part.
     pub square_min_relative_peak: f64,
-    /// A peak weaker than this fraction of the highest, within `alignment_tolerance_deg` of a
+    /// A peak weaker than this fraction of the highest, within `skirt_max_gap_deg` of a
     /// stronger orientation and with none square to it, is dropped as that one's skirt.
     pub skirt_max_relative: f64,
+    /// Degrees: as far as the radiograms' alignment tolerance (`[lines]`), within which the
+    /// lines of the two orientations would be voted for by the same edges.
+    pub skirt_max_gap_deg: f64,
     /// Peaks closer than this (degrees) are one orientation.
     pub min_separation_deg: f64,
     /// Half-width (degrees) of the search that refines each peak by radiogram sharpness; 0
@@ -58,6 +61,7 @@ impl Default for OrientationParams {
             min_relative_peak: 0.12,
             square_min_relative_peak: 0.03,
             skirt_max_relative: 0.25,
+            skirt_max_gap_deg: 20.0,
             min_separation_deg: 6.0,
             refine_window_deg: 3.0,
             alignment_tolerance_deg: 15.0,
@@ -155,7 +159,7 @@ pub fn dominant_orientations(field: &EdgeField, p: &OrientationParams) -> Orient
         let deg = |o: &(f64, f64)| o.0.to_degrees();
         let skirt = |o: &(f64, f64)| {
             o.1 < p.skirt_max_relative
-                && out.iter().any(|s| s.1 > o.1 && angular_gap_deg(deg(s), deg(o)) < p.alignment_tolerance_deg)
+                && out.iter().any(|s| s.1 > o.1 && angular_gap_deg(deg(s), deg(o)) < p.skirt_max_gap_deg)
                 && !out.iter().any(|s| angular_gap_deg(deg(s), deg(o) + 90.0) < p.min_separation_deg)
         };
         let skirts: Vec<bool> = out.iter().map(skirt).collect();
