@@ -6,10 +6,12 @@
 //! 0 / 1 / more of them.
 //!
 //! `cargo run --release --example evaluate [SEED ...]`: the classic layouts (default seeds 1 2)
-//! `cargo run --release --example evaluate family [DRAWS] [FIRST]`: DRAWS layouts of the
-//! warehouse family (default 40, seeds FIRST.., default 1) at each scanner height, one line a
-//! draw and the distribution (minimum, 10th percentile, median) of each score; a draw with
-//! solid racks is run as its site would run it, with its cell width stated in the rule file
+//! `cargo run --release --example evaluate family [DRAWS] [FIRST] [GOODS_RULES] [FOOT_RULES]`:
+//! DRAWS layouts of the warehouse family (default 40, seeds FIRST.., default 1) at each scanner
+//! height, one line a draw and the distribution (minimum, 10th percentile, median) of each
+//! score, with GOODS_RULES at goods height (default rules/warehouse.rules) and FOOT_RULES at
+//! pallet-foot height (default rules/warehouse-floor.rules); a draw with solid racks is run as
+//! its site would run it, with its cell width stated in the rule file
 //! `cargo run --release --example evaluate public [MAPS] [RULES]`: the public maps in MAPS
 //! (default ../shared/data/maps) against the racks and floor marked by hand in
 //! tests/public_maps, with RULES (default rules/warehouse.rules)
@@ -34,10 +36,9 @@ fn load(rules: &str) -> anyhow::Result<semmap::rules::Program> {
     semmap::rules::load(std::path::Path::new(rules)).map_err(|e| anyhow::anyhow!("{e}"))
 }
 
-fn family(draws: u64, first: u64) -> anyhow::Result<()> {
+fn family(draws: u64, first: u64, goods: &str, floor: &str) -> anyhow::Result<()> {
     // a site whose robot scans at pallet-foot height runs the rule file for such maps
-    let goods = load("rules/warehouse.rules")?;
-    let floor = load("rules/warehouse-floor.rules")?;
+    let (goods, floor) = (load(goods)?, load(floor)?);
     println!("scanner\tseed\tcell w×d\taisle\tflue\tdeg\twall racks\tuprights\tsolid\texplored\tcells\tdetected\tdrivable IoU\tjunction IoU\tone station (cells with 0 / 1 / more)\tstations outside cells");
     for scanner in [ScannerHeight::Goods, ScannerHeight::Foot] {
         let program = if scanner == ScannerHeight::Foot { &floor } else { &goods };
@@ -201,7 +202,8 @@ fn main() -> anyhow::Result<()> {
     if args.first().map(String::as_str) == Some("family") {
         let draws = args.get(1).map_or(Ok(40), |a| a.parse())?;
         let first = args.get(2).map_or(Ok(1), |a| a.parse())?;
-        return family(draws, first);
+        let rules = |k: usize, default: &'static str| args.get(k).map_or(default, String::as_str);
+        return family(draws, first, rules(3, "rules/warehouse.rules"), rules(4, "rules/warehouse-floor.rules"));
     }
     let seeds: Vec<u64> = args.iter().map(|a| a.parse()).collect::<Result<_, _>>()?;
     let seeds = if seeds.is_empty() { vec![1, 2] } else { seeds };
