@@ -322,13 +322,12 @@ fn rack_models_give_one_station_per_cell() {
         let o = run(&["bearings", &path(&dir.join("observations.csv")), "--out", &path(&pillars)]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         if west {
-            let text = std::fs::read_to_string(&pillars).unwrap();
-            let x = |l: &str| l.split(',').next().unwrap().parse::<f64>().unwrap();
-            let mut xs: Vec<f64> = text.lines().skip(1).map(x).collect();
+            let all = landmarks::read(&pillars).unwrap();
+            let mut xs: Vec<f64> = all.iter().map(|l| l.x).collect();
             xs.sort_by(f64::total_cmp);
             let middle = xs[xs.len() / 2];
-            let kept: Vec<&str> = text.lines().take(1).chain(text.lines().skip(1).filter(|l| x(l) < middle)).collect();
-            std::fs::write(&pillars, kept.join("\n")).unwrap();
+            let kept: Vec<Landmark> = all.into_iter().filter(|l| l.x < middle).collect();
+            std::fs::write(&pillars, landmarks::to_csv(&kept)).unwrap();
         }
         let out = t.path().join(format!("run{seed}{west}"));
         let (map_yaml, lm, out_s) = (path(&dir.join("map.yaml")), path(&pillars), path(&out));

@@ -110,17 +110,23 @@ pub fn dominant_orientations(field: &EdgeField, p: &OrientationParams) -> Orient
         ..CwtPeakParams::default()
     };
     let top = smoothed.iter().copied().fold(0.0, f64::max);
-    let all: Vec<(f64, f64)> = find_peaks_cwt(&smoothed, &cwt, true)
-        .into_iter()
-        .map(|pk| (smoothed[pk.index], -90.0 + (pk.index as f64 + 0.5) * bin_deg))
-        .filter(|_| top > 0.0)
-        .collect();
-    let strong = |&(h, _): &(f64, f64)| h >= p.min_relative_peak * top;
-    let square_to_strong = |&(h, deg): &(f64, f64)| {
-        h >= p.square_min_relative_peak * top
-            && all.iter().filter(|pk| strong(pk)).any(|pk| angular_gap_deg(pk.1 + 90.0, deg) < p.min_separation_deg)
+    let all: Vec<(f64, f64)> = if top > 0.0 {
+        find_peaks_cwt(&smoothed, &cwt, true)
+            .into_iter()
+            .map(|pk| (smoothed[pk.index], -90.0 + (pk.index as f64 + 0.5) * bin_deg))
+            .collect()
+    } else {
+        Vec::new()
     };
-    let mut peaks: Vec<(f64, f64)> = all.iter().copied().filter(|pk| strong(pk) || square_to_strong(pk)).collect();
+    let strong: Vec<f64> = all.iter().filter(|pk| pk.0 >= p.min_relative_peak * top).map(|pk| pk.1).collect();
+    let mut peaks: Vec<(f64, f64)> = all
+        .into_iter()
+        .filter(|&(h, deg)| {
+            h >= p.min_relative_peak * top
+                || (h >= p.square_min_relative_peak * top
+                    && strong.iter().any(|&s| angular_gap_deg(s + 90.0, deg) < p.min_separation_deg))
+        })
+        .collect();
     // strongest first; a peak too close to a stronger one is the same orientation
     peaks.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.total_cmp(&b.1)));
     let mut kept: Vec<(f64, f64)> = Vec::new();
@@ -162,12 +168,7 @@ pub fn dominant_orientations(field: &EdgeField, p: &OrientationParams) -> Orient
                 && out.iter().any(|s| s.1 > o.1 && angular_gap_deg(deg(s), deg(o)) < p.skirt_max_gap_deg)
                 && !out.iter().any(|s| angular_gap_deg(deg(s), deg(o) + 90.0) < p.min_separation_deg)
         };
-        let skirts: Vec<bool> = out.iter().map(skirt).collect();
-        let mut k = 0;
-        out.retain(|_| {
-            k += 1;
-            !skirts[k - 1]
-        });
+        out = out.iter().filter(|o| !skirt(o)).copied().collect();
     }
     out.sort_by(|a, b| a.0.total_cmp(&b.0));
     Orientations {
@@ -310,20 +311,25 @@ mod tests {
         }
     }
 
+    /// The lines at `weak`, and `times` as much boundary along each of `strong`.
+    fn weighted(weak: &[f64], strong: &[f64], times: usize) -> EdgeField {
+        let mut f = field_of_lines(weak, 800);
+        let more = field_of_lines(strong, 800);
+        for _ in 0..times {
+            f.points.extend(more.points.iter().copied());
+        }
+        f
+    }
+
+    /// The orientations found, in whole degrees.
+    fn found(f: &EdgeField, p: &OrientationParams) -> Vec<i64> {
+        dominant_orientations(f, p).angles.iter().map(|a| a.to_degrees().round() as i64).collect()
+    }
+
     #[test]
     fn a_weak_orientation_is_kept_only_square_to_a_strong_one() {
         // rows of pallet feet: a boundary fifteen times as long along the rows as across them
-        let mixed = |across: f64| {
-            let mut f = field_of_lines(&[across], 800);
-            let rows = field_of_lines(&[3.0], 800);
-            for _ in 0..15 {
-                f.points.extend(rows.points.iter().copied());
-            }
-            f
-        };
-        let found = |f: &EdgeField, p: &OrientationParams| -> Vec<i64> {
-            dominant_orientations(f, p).angles.iter().map(|a| a.to_degrees().round() as i64).collect()
-        };
+        let mixed = |across: f64| weighted(&[across], &[3.0], 15);
         let p = OrientationParams::default();
         assert_eq!(found(&mixed(93.0), &p), vec![-87, 3]);
         assert_eq!(found(&mixed(48.0), &p), vec![3], "not square: a minor boundary");
@@ -334,17 +340,7 @@ mod tests {
     #[test]
     fn a_weak_peak_beside_a_strong_one_is_its_skirt_unless_square_to_another() {
         // a hall at 0° and 90°, and a sixth as much boundary at 8° (or at 8° and 98°)
-        let field = |weak: &[f64]| {
-            let mut f = field_of_lines(weak, 800);
-            let hall = field_of_lines(&[0.0, 90.0], 800);
-            for _ in 0..6 {
-                f.points.extend(hall.points.iter().copied());
-            }
-            f
-        };
-        let found = |f: &EdgeField, p: &OrientationParams| -> Vec<i64> {
-            dominant_orientations(f, p).angles.iter().map(|a| a.to_degrees().round() as i64).collect()
-        };
+        let field = |weak: &[f64]| weighted(weak, &[0.0, 90.0], 6);
         let p = OrientationParams::default();
         assert_eq!(found(&field(&[8.0]), &p), vec![-90, 0]);
         assert_eq!(found(&field(&[8.0, 98.0]), &p), vec![-90, -82, 0, 8], "a second hall, square");
